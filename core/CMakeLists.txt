@@ -1,0 +1,45 @@
+# lidarcast_core: geometry, I/O, Chamfer and (with later issues) the network and engine.
+# Needs LibTorch, Eigen, Abseil and header-only libraries only.
+# Sources that include LibTorch headers compile with one shared precompiled header.
+add_library(lidarcast_core_torch OBJECT src/range_tensor.cc)
+target_precompile_headers(lidarcast_core_torch PRIVATE <ATen/ATen.h>)
+
+add_library(lidarcast_core
+  $<TARGET_OBJECTS:lidarcast_core_torch>
+  src/chamfer.cc
+  src/file_util.cc
+  src/kitti_io.cc
+  src/kitti_sequence.cc
+  src/npy.cc
+  src/ply.cc
+  src/point_kd_tree.cc
+  src/range_image.cc
+  src/range_projector.cc
+  src/sensor_config.cc
+)
+add_library(lidarcast::core ALIAS lidarcast_core)
+target_include_directories(lidarcast_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${NANOFLANN_INCLUDE_DIR})
+target_link_libraries(lidarcast_core
+  PUBLIC ${TORCH_LIBRARIES} Eigen3::Eigen absl::status absl::statusor absl::strings absl::span
+  PRIVATE nlohmann_json::nlohmann_json lidarcast_warnings Threads::Threads)
+if(LIDARCAST_WITH_CUDA)
+  target_compile_definitions(lidarcast_core PUBLIC LIDARCAST_WITH_CUDA=1)
+endif()
+foreach(target lidarcast_core_torch)
+  target_include_directories(${target} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                       PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_link_libraries(${target} PUBLIC ${TORCH_LIBRARIES} Eigen3::Eigen absl::status
+                                         absl::statusor absl::strings absl::span
+                                  PRIVATE lidarcast_warnings)
+endforeach()
+
+# lidarcast_viz: PNG pictures of range images and clouds (libpng).
+add_library(lidarcast_viz src/rgb_image.cc src/render.cc)
+add_library(lidarcast::viz ALIAS lidarcast_viz)
+target_include_directories(lidarcast_viz PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(lidarcast_viz PUBLIC lidarcast_core PNG::PNG PRIVATE lidarcast_warnings)
+
+if(LIDARCAST_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

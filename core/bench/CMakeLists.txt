@@ -1,0 +1,8 @@
+function(lidarcast_benchmark name source)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE lidarcast_core lidarcast_test_support benchmark::benchmark
+                        lidarcast_warnings)
+endfunction()
+
+lidarcast_benchmark(projection_bench projection_bench.cc)
+lidarcast_benchmark(chamfer_bench chamfer_bench.cc)

@@ -1,0 +1,37 @@
+// Pictures of scans for people: colour-mapped range images and bird's-eye views, in the colours
+// of the paper's figures (ground truth red, prediction blue).
+#pragma once
+
+#include "absl/types/span.h"
+#include "lidarcast/point_cloud.h"
+#include "lidarcast/rgb_image.h"
+
+namespace lidarcast {
+
+inline constexpr Rgb kInvalidPixel{20, 12, 40};
+inline constexpr Rgb kGroundTruthRed{220, 30, 30};
+inline constexpr Rgb kPredictionBlue{30, 80, 230};
+
+// Viridis-like map of t in [0, 1] (blue for near, yellow for far).
+Rgb ColorMap(float t);
+
+struct RangeRenderOptions {
+  float min_range = 0.0f;
+  float max_range = 85.0f;
+  int row_scale = 4;  // each row drawn this many pixels high, since 64 x 2048 is very wide
+};
+
+// range has height * width values; pixels with range <= 0 are drawn dark.
+RgbImage RenderRangeImage(absl::Span<const float> range, int height, int width,
+                          const RangeRenderOptions& options = {});
+
+struct BirdsEyeOptions {
+  float extent_m = 50.0f;  // half the side of the square shown, centred on the sensor
+  int size_px = 800;
+};
+
+// Top view: ground truth in red, the optional prediction in blue on top of it.
+RgbImage RenderBirdsEye(const PointCloud& ground_truth, const PointCloud* prediction = nullptr,
+                        const BirdsEyeOptions& options = {});
+
+}  // namespace lidarcast

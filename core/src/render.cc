@@ -1,0 +1,81 @@
+#include "lidarcast/render.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+namespace lidarcast {
+namespace {
+
+// Samples of matplotlib's viridis at t = 0, 0.125, ..., 1.
+constexpr std::array<Rgb, 9> kViridis = {{{68, 1, 84},
+                                          {71, 44, 122},
+                                          {59, 81, 139},
+                                          {44, 113, 142},
+                                          {33, 144, 141},
+                                          {39, 173, 129},
+                                          {92, 200, 99},
+                                          {170, 220, 50},
+                                          {253, 231, 37}}};
+
+uint8_t Lerp(uint8_t a, uint8_t b, float t) {
+  return static_cast<uint8_t>(std::lround(a + (static_cast<float>(b) - a) * t));
+}
+
+void DrawPoints(const PointCloud& cloud, Rgb color, const BirdsEyeOptions& o, RgbImage* image) {
+  const float scale = o.size_px / (2.0f * o.extent_m);
+  for (const Eigen::Vector3f& p : cloud.points) {
+    // x forward is up in the picture, y left is left.
+    const float col = (o.extent_m - p.y()) * scale;
+    const float row = (o.extent_m - p.x()) * scale;
+    if (!(col >= 0.0f && row >= 0.0f && col < o.size_px && row < o.size_px)) continue;
+    image->at(static_cast<int>(col), static_cast<int>(row)) = color;
+  }
+}
+
+}  // namespace
+
+Rgb ColorMap(float t) {
+  if (!(t > 0.0f)) return kViridis.front();
+  if (t >= 1.0f) return kViridis.back();
+  const float x = t * (kViridis.size() - 1);
+  const int i = static_cast<int>(x);
+  const float f = x - i;
+  const Rgb& a = kViridis[i];
+  const Rgb& b = kViridis[i + 1];
+  return {Lerp(a.r, b.r, f), Lerp(a.g, b.g, f), Lerp(a.b, b.b, f)};
+}
+
+RgbImage RenderRangeImage(absl::Span<const float> range, int height, int width,
+                          const RangeRenderOptions& options) {
+  const int scale = std::max(1, options.row_scale);
+  RgbImage image(width, height * scale, kInvalidPixel);
+  const float span = std::max(1e-6f, options.max_range - options.min_range);
+  for (int row = 0; row < height; ++row) {
+    for (int col = 0; col < width; ++col) {
+      const size_t px = static_cast<size_t>(row) * width + col;
+      if (px >= range.size() || !(range[px] > 0.0f)) continue;
+      const Rgb c = ColorMap((range[px] - options.min_range) / span);
+      for (int k = 0; k < scale; ++k) image.at(col, row * scale + k) = c;
+    }
+  }
+  return image;
+}
+
+RgbImage RenderBirdsEye(const PointCloud& ground_truth, const PointCloud* prediction,
+                        const BirdsEyeOptions& options) {
+  RgbImage image(options.size_px, options.size_px, Rgb{255, 255, 255});
+  DrawPoints(ground_truth, kGroundTruthRed, options, &image);
+  if (prediction != nullptr) DrawPoints(*prediction, kPredictionBlue, options, &image);
+  // The sensor, as a small black cross.
+  const int c = options.size_px / 2;
+  for (int d = -3; d <= 3; ++d) {
+    if (c + d >= 0 && c + d < options.size_px) {
+      image.at(c + d, c) = Rgb{0, 0, 0};
+      image.at(c, c + d) = Rgb{0, 0, 0};
+    }
+  }
+  return image;
+}
+
+}  // namespace lidarcast

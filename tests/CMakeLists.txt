@@ -1,0 +1,27 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_executable(lidarcast_core_tests
+  core/chamfer_test.cc
+  core/kitti_io_test.cc
+  core/npy_test.cc
+  core/ply_test.cc
+  core/projection_test.cc
+  core/range_tensor_test.cc
+  core/render_test.cc
+  core/sensor_config_test.cc
+)
+target_link_libraries(lidarcast_core_tests PRIVATE lidarcast_core lidarcast_viz lidarcast_test_support
+                      GTest::gtest GTest::gtest_main lidarcast_warnings)
+target_compile_definitions(lidarcast_core_tests PRIVATE LIDARCAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(lidarcast_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+# The projection against a NumPy transcription of the reference implementation's formulas.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND AND LIDARCAST_BUILD_TOOLS)
+  add_test(NAME reference_projection
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/reference/check_projection.py
+                   --project $<TARGET_FILE:lidarcast-project>
+                   --shared ${PROJECT_SOURCE_DIR}/../shared/data/kitti_object_velodyne)
+  set_tests_properties(reference_projection PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()

@@ -1,0 +1,3 @@
+add_library(lidarcast_test_support STATIC synthetic_scan.cc)
+target_include_directories(lidarcast_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(lidarcast_test_support PUBLIC lidarcast_core PRIVATE lidarcast_warnings)

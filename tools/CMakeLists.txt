@@ -1,0 +1,19 @@
+add_library(lidarcast_tool_common STATIC
+  common/progress_bar.cc
+  common/sensor_flags.cc
+  common/tool_main.cc
+)
+target_include_directories(lidarcast_tool_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(lidarcast_tool_common
+  PUBLIC lidarcast_core absl::flags absl::flags_parse absl::flags_usage
+  PRIVATE lidarcast_warnings)
+
+function(lidarcast_tool name source)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE lidarcast_tool_common lidarcast_core lidarcast_viz
+                        nlohmann_json::nlohmann_json lidarcast_warnings ${ARGN})
+  install(TARGETS ${name} RUNTIME DESTINATION bin)
+endfunction()
+
+lidarcast_tool(lidarcast-project lidarcast_project.cc)
+lidarcast_tool(lidarcast-preprocess lidarcast_preprocess.cc)
