@@ -26,6 +26,11 @@ target_link_libraries(lidarcast_core
 if(LIDARCAST_WITH_CUDA)
   target_compile_definitions(lidarcast_core PUBLIC LIDARCAST_WITH_CUDA=1)
 endif()
+# The projection's hot loop vectorises only without errno and FP-trap semantics; it reads
+# neither. No FMA contraction, so that ranges stay the reference's float32 values.
+set_source_files_properties(src/range_projector.cc PROPERTIES
+                            COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
+
 foreach(target lidarcast_core_torch)
   target_include_directories(${target} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                        PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

@@ -8,15 +8,17 @@
 namespace lidarcast {
 namespace {
 
-PointCloud Scan120k(const SensorConfig& sensor) {
+// state.range(0): 1 for KITTI's ring order, 0 for firing order.
+PointCloud Scan120k(const SensorConfig& sensor, bool ring_order = true) {
   testing::SyntheticScanOptions o;
   o.azimuth_steps = 1970;  // 64 beams x 1970 steps x 95% returns ~ 120,000 points
+  o.ring_order = ring_order;
   return testing::SyntheticScan(sensor, o);
 }
 
 void BM_ProjectRangeAndIndex(benchmark::State& state) {
   const RangeProjector p = *RangeProjector::Create(*SensorPreset("hdl64e"));
-  const PointCloud cloud = Scan120k(p.config());
+  const PointCloud cloud = Scan120k(p.config(), state.range(0) != 0);
   RangeImage image;
   ProjectionOptions options;
   options.with_attributes = false;
@@ -27,11 +29,11 @@ void BM_ProjectRangeAndIndex(benchmark::State& state) {
   state.counters["points"] = static_cast<double>(cloud.size());
   state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(cloud.size()));
 }
-BENCHMARK(BM_ProjectRangeAndIndex)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ProjectRangeAndIndex)->ArgName("ring_order")->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
 
 void BM_ProjectWithAttributes(benchmark::State& state) {
   const RangeProjector p = *RangeProjector::Create(*SensorPreset("hdl64e"));
-  const PointCloud cloud = Scan120k(p.config());
+  const PointCloud cloud = Scan120k(p.config(), state.range(0) != 0);
   RangeImage image;
   for (auto _ : state) {
     p.ProjectInto(cloud, &image);
@@ -39,7 +41,7 @@ void BM_ProjectWithAttributes(benchmark::State& state) {
   }
   state.counters["points"] = static_cast<double>(cloud.size());
 }
-BENCHMARK(BM_ProjectWithAttributes)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ProjectWithAttributes)->ArgName("ring_order")->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
 
 void BM_Reproject(benchmark::State& state) {
   const RangeProjector p = *RangeProjector::Create(*SensorPreset("hdl64e"));

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace lidarcast::internal {
 
@@ -25,7 +26,8 @@ inline float FastAtan2(float y, float x) {
   const float ay = std::fabs(y);
   const float mx = std::max(ax, ay);
   const float mn = std::min(ax, ay);
-  const float a = mx > 0.0f ? mn / mx : 0.0f;
+  // mn <= mx, and mn is 0 whenever mx is: no branch, no 0/0.
+  const float a = mn / std::max(mx, std::numeric_limits<float>::min());
   const float s = a * a;
   float r = ((((((c6 * s + c5) * s + c4) * s + c3) * s + c2) * s + c1) * s + c0) * a;
   r = ay > ax ? kHalfPi - r : r;

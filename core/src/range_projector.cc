@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include "fast_atan2.h"
@@ -10,6 +11,25 @@ namespace lidarcast {
 namespace {
 
 constexpr int kChunk = 1024;
+constexpr uint64_t kEmptyKey = ~uint64_t{0};
+
+uint32_t FloatToBits(float f) {
+  uint32_t bits;
+  std::memcpy(&bits, &f, sizeof(bits));
+  return bits;
+}
+
+float BitsToFloat(uint32_t bits) {
+  float f;
+  std::memcpy(&f, &bits, sizeof(f));
+  return f;
+}
+
+const uint32_t kInvalidRangeBits = FloatToBits(kInvalidRange);
+
+// Rows of the key buffer are padded by one cache line: with a power-of-two width, points of one
+// firing (all beams at one azimuth) would otherwise fall into the same L1 cache set.
+int KeyStride(int width) { return width + 8; }
 
 // Distance, in pixels, from a pixel border below which the exact formula decides. The fast
 // atan2 is off by at most kFastAtan2MaxError rad; a pixel spans at least 2 pi / width rad.
@@ -18,11 +38,6 @@ float BorderMargin(int pixels, double span_rad) {
   // Plus a few float32 ulps of the coordinate, by which the reference's own rounding may differ.
   const double rounding_px = 8.0 * pixels * std::numeric_limits<float>::epsilon();
   return static_cast<float>(8.0 * error_px + rounding_px + 1e-4);
-}
-
-bool NearBorder(float coord, float margin) {
-  const float frac = coord - std::floor(coord);
-  return frac < margin || frac > 1.0f - margin;
 }
 
 int ClampFloor(float coord, int size) {
@@ -36,6 +51,63 @@ Eigen::Vector3f RayOf(double yaw, double pitch) {
   return Eigen::Vector3d(std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw),
                          std::sin(pitch))
       .cast<float>();
+}
+
+// Constants of the vectorised pass.
+struct ApproxParams {
+  int stride;  // keys per row
+  float w, h, inv_pi, inv_fov, abs_fov_down, col_margin, row_margin, lo, hi;
+};
+
+// Approximate pixel of every point, and whether the exact formula must decide (near a pixel
+// border, clamped, invalid or out of range). Cloned for AVX2, chosen at run time, so one binary
+// runs everywhere and uses 8 lanes where it can; fp-contract is off for the file, so the depth
+// stays the reference's float32 value in every clone.
+__attribute__((target_clones("avx2", "default"))) void ApproxPixels(
+    const ApproxParams& p, const float* __restrict xs, const float* __restrict ys,
+    const float* __restrict zs, int count, float* __restrict depth, int32_t* __restrict pixel,
+    int32_t* __restrict slow) {
+  const float last_col = p.w - 1.0f;
+  const float last_row = p.h - 1.0f;
+  for (int j = 0; j < count; ++j) {
+    const float xy2 = xs[j] * xs[j] + ys[j] * ys[j];
+    const float d = std::sqrt(xy2 + zs[j] * zs[j]);
+    const float yaw = -internal::FastAtan2(ys[j], xs[j]);
+    const float pitch = internal::FastAtan2(zs[j], std::sqrt(xy2));
+    const float cf = std::min(std::max(0.0f, 0.5f * (yaw * p.inv_pi + 1.0f) * p.w), last_col);
+    const float rf = std::min(
+        std::max(0.0f, (1.0f - (pitch + p.abs_fov_down) * p.inv_fov) * p.h), last_row);
+    const int32_t col = static_cast<int32_t>(cf);
+    const int32_t row = static_cast<int32_t>(rf);
+    const float col_frac = cf - static_cast<float>(col);
+    const float row_frac = rf - static_cast<float>(row);
+    // Bitwise, not short-circuit, operators keep the loop free of branches.
+    const int32_t near = static_cast<int32_t>(col_frac < p.col_margin) |
+                         static_cast<int32_t>(col_frac > 1.0f - p.col_margin) |
+                         static_cast<int32_t>(row_frac < p.row_margin) |
+                         static_cast<int32_t>(row_frac > 1.0f - p.row_margin);
+    const int32_t usable = static_cast<int32_t>(d > 0.0f) & static_cast<int32_t>(d >= p.lo) &
+                           static_cast<int32_t>(d <= p.hi);
+    depth[j] = d;
+    pixel[j] = row * p.stride + col;
+    slow[j] = near | (usable ^ 1);
+  }
+}
+
+// Unpacks the per-pixel keys into ranges and point indices; returns the number of filled pixels.
+__attribute__((target_clones("avx2", "default"))) int64_t DecodeKeys(
+    const uint64_t* __restrict keys, size_t n, float* __restrict range,
+    int32_t* __restrict index) {
+  int64_t filled = 0;
+  for (size_t px = 0; px < n; ++px) {
+    const uint64_t key = keys[px];
+    const bool empty = key == kEmptyKey;
+    const uint32_t bits = empty ? kInvalidRangeBits : static_cast<uint32_t>(key >> 32);
+    range[px] = BitsToFloat(bits);
+    index[px] = empty ? -1 : static_cast<int32_t>(key & 0xffffffffu);
+    filled += empty ? 0 : 1;
+  }
+  return filled;
 }
 
 }  // namespace
@@ -53,6 +125,8 @@ RangeProjector::RangeProjector(const SensorConfig& config) : config_(config) {
   abs_fov_down_f_ = static_cast<float>(-config.fov_down_rad());
   min_range_f_ = static_cast<float>(config.min_range_m);
   max_range_f_ = static_cast<float>(config.max_range_m);
+  col_margin_ = BorderMargin(config.width, 2.0 * M_PI);
+  row_margin_ = BorderMargin(config.height, config.fov_rad());
 
   const int h = config.height;
   const int w = config.width;
@@ -100,80 +174,96 @@ RangeImage RangeProjector::Project(const PointCloud& cloud, const ProjectionOpti
 
 void RangeProjector::ProjectInto(const PointCloud& cloud, RangeImage* image,
                                  const ProjectionOptions& options, ProjectionStats* stats) const {
-  image->Reset(config_.height, config_.width, options.with_attributes);
+  // Each pixel keeps min((range bits << 32) | point index): positive floats order as their bits,
+  // so one compare picks the closest point and, on equal ranges, the lower index.
+  thread_local std::vector<uint64_t> keys;
+  const int stride = KeyStride(config_.width);
+  keys.assign(static_cast<size_t>(config_.height) * stride, kEmptyKey);
   ProjectionStats local;
   local.input_points = static_cast<int64_t>(cloud.size());
   const int64_t n = local.input_points;
   for (int64_t begin = 0; begin < n; begin += kChunk) {
-    ProjectChunk(cloud, begin, std::min<int64_t>(n, begin + kChunk), options.filter_range, image,
-                 &local);
+    ProjectChunk(cloud, begin, std::min<int64_t>(n, begin + kChunk), options.filter_range,
+                 keys.data(), &local);
   }
-
-  const bool intensity = cloud.has_intensity();
-  const size_t pixels = image->range.size();
-  for (size_t px = 0; px < pixels; ++px) {
-    const int32_t idx = image->index[px];
-    if (idx < 0) continue;
-    ++local.pixels_filled;
-    if (!options.with_attributes) continue;
-    const Eigen::Vector3f& p = cloud.points[idx];
-    image->xyz[3 * px] = p.x();
-    image->xyz[3 * px + 1] = p.y();
-    image->xyz[3 * px + 2] = p.z();
-    image->intensity[px] = intensity ? cloud.intensity[idx] : 0.0f;
+  image->height = config_.height;
+  image->width = config_.width;
+  const size_t pixels = static_cast<size_t>(config_.height) * config_.width;
+  image->range.resize(pixels);
+  image->index.resize(pixels);
+  image->xyz.assign(options.with_attributes ? pixels * 3 : 0, -1.0f);
+  image->intensity.assign(options.with_attributes ? pixels : 0, -1.0f);
+  for (int row = 0; row < config_.height; ++row) {
+    const size_t out = static_cast<size_t>(row) * config_.width;
+    local.pixels_filled += DecodeKeys(keys.data() + static_cast<size_t>(row) * stride,
+                                      config_.width, image->range.data() + out,
+                                      image->index.data() + out);
   }
+  if (options.with_attributes) FillAttributes(cloud, image);
   local.occluded = n - local.dropped_invalid - local.dropped_range - local.pixels_filled;
   if (stats != nullptr) *stats = local;
 }
 
 void RangeProjector::ProjectChunk(const PointCloud& cloud, int64_t begin, int64_t end,
-                                  bool filter_range, RangeImage* image,
+                                  bool filter_range, uint64_t* keys,
                                   ProjectionStats* stats) const {
-  float col_f[kChunk];
-  float row_f[kChunk];
+  float xs[kChunk];
+  float ys[kChunk];
+  float zs[kChunk];
   float depth[kChunk];
+  int32_t pixel[kChunk];
+  int32_t slow[kChunk];
   const int count = static_cast<int>(end - begin);
   const Eigen::Vector3f* pts = cloud.points.data() + begin;
-  const float w = static_cast<float>(config_.width);
-  const float h = static_cast<float>(config_.height);
-  const float inv_pi = 1.0f / pi_f_;
-  const float inv_fov = 1.0f / fov_f_;
-  // Vectorisable pass: approximate pixel coordinates of every point in the chunk.
   for (int j = 0; j < count; ++j) {
-    const float x = pts[j].x();
-    const float y = pts[j].y();
-    const float z = pts[j].z();
-    const float xy2 = x * x + y * y;
-    depth[j] = std::sqrt(xy2 + z * z);
-    const float yaw = -internal::FastAtan2(y, x);
-    const float pitch = internal::FastAtan2(z, std::sqrt(xy2));
-    col_f[j] = 0.5f * (yaw * inv_pi + 1.0f) * w;
-    row_f[j] = (1.0f - (pitch + abs_fov_down_f_) * inv_fov) * h;
+    xs[j] = pts[j].x();
+    ys[j] = pts[j].y();
+    zs[j] = pts[j].z();
   }
-
-  const float col_margin = BorderMargin(config_.width, 2.0 * M_PI);
-  const float row_margin = BorderMargin(config_.height, config_.fov_rad());
-  float* range = image->range.data();
-  int32_t* index = image->index.data();
+  const int width = config_.width;
+  const int stride = KeyStride(width);
+  ApproxParams params;
+  params.stride = stride;
+  params.w = static_cast<float>(width);
+  params.h = static_cast<float>(config_.height);
+  params.inv_pi = 1.0f / pi_f_;
+  params.inv_fov = 1.0f / fov_f_;
+  params.abs_fov_down = abs_fov_down_f_;
+  params.col_margin = col_margin_;
+  params.row_margin = row_margin_;
+  params.lo = filter_range ? min_range_f_ : 0.0f;
+  params.hi = filter_range ? max_range_f_ : std::numeric_limits<float>::max();
+  ApproxPixels(params, xs, ys, zs, count, depth, pixel, slow);
   for (int j = 0; j < count; ++j) {
     const float d = depth[j];
-    if (!(d > 0.0f && d <= std::numeric_limits<float>::max())) {
-      ++stats->dropped_invalid;
-      continue;
+    int32_t px = pixel[j];
+    if (slow[j]) {
+      if (!(d > 0.0f && d <= std::numeric_limits<float>::max())) {
+        ++stats->dropped_invalid;
+        continue;
+      }
+      if (filter_range && (d < min_range_f_ || d > max_range_f_)) {
+        ++stats->dropped_range;
+        continue;
+      }
+      px = ExactRow(pts[j], d) * stride + ExactCol(pts[j]);
     }
-    if (filter_range && (d < min_range_f_ || d > max_range_f_)) {
-      ++stats->dropped_range;
-      continue;
-    }
-    const int col = NearBorder(col_f[j], col_margin) ? ExactCol(pts[j])
-                                                     : ClampFloor(col_f[j], config_.width);
-    const int row = NearBorder(row_f[j], row_margin) ? ExactRow(pts[j], d)
-                                                     : ClampFloor(row_f[j], config_.height);
-    const int px = row * config_.width + col;
-    if (range[px] < 0.0f || d < range[px]) {
-      range[px] = d;
-      index[px] = static_cast<int32_t>(begin + j);
-    }
+    const uint64_t key =
+        (static_cast<uint64_t>(FloatToBits(d)) << 32) | static_cast<uint64_t>(begin + j);
+    keys[px] = std::min(keys[px], key);
+  }
+}
+
+void RangeProjector::FillAttributes(const PointCloud& cloud, RangeImage* image) {
+  const bool intensity = cloud.has_intensity();
+  for (size_t px = 0; px < image->index.size(); ++px) {
+    const int32_t idx = image->index[px];
+    if (idx < 0) continue;
+    const Eigen::Vector3f& p = cloud.points[idx];
+    image->xyz[3 * px] = p.x();
+    image->xyz[3 * px + 1] = p.y();
+    image->xyz[3 * px + 2] = p.z();
+    image->intensity[px] = intensity ? cloud.intensity[idx] : 0.0f;
   }
 }
 

@@ -13,10 +13,14 @@ PointCloud SyntheticScan(const SensorConfig& sensor, const SyntheticScanOptions&
   const double down = sensor.fov_down_rad();
   PointCloud cloud;
   cloud.points.reserve(static_cast<size_t>(sensor.height) * o.azimuth_steps);
-  for (int step = 0; step < o.azimuth_steps; ++step) {
-    const double yaw = M_PI - 2.0 * M_PI * (step + 0.3) / o.azimuth_steps;
-    const double wall = 18.0 + 8.0 * std::sin(3.0 * yaw) + 4.0 * std::cos(7.0 * yaw);
-    for (int beam = 0; beam < sensor.height; ++beam) {
+  const int outer = o.ring_order ? sensor.height : o.azimuth_steps;
+  const int inner = o.ring_order ? o.azimuth_steps : sensor.height;
+  for (int i = 0; i < outer; ++i) {
+    for (int k = 0; k < inner; ++k) {
+      const int step = o.ring_order ? k : i;
+      const int beam = o.ring_order ? i : k;
+      const double yaw = M_PI - 2.0 * M_PI * (step + 0.3) / o.azimuth_steps;
+      const double wall = 18.0 + 8.0 * std::sin(3.0 * yaw) + 4.0 * std::cos(7.0 * yaw);
       if (unit(rng) < o.dropout) continue;
       // Beams a little off the pixel rows, as real lasers are.
       const double pitch = up - (beam + 0.5 + 0.3 * std::sin(1.7 * beam)) / sensor.height * (up - down);

@@ -16,6 +16,9 @@ struct SyntheticScanOptions {
   double noise_m = 0.02;
   double sensor_height_m = 1.73;
   uint64_t seed = 1;
+  // Firing order (all beams of one azimuth, then the next: Velodyne packets, Ouster) or ring
+  // order (one beam all around, then the next: how KITTI's .bin files are sorted).
+  bool ring_order = false;
 };
 
 PointCloud SyntheticScan(const SensorConfig& sensor, const SyntheticScanOptions& options = {});

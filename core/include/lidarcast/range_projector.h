@@ -55,6 +55,7 @@ class RangeProjector {
   PixelCoord PixelOf(const Eigen::Vector3f& point) const;
 
   // Projects a scan; the closest point wins each pixel (the lower index on equal ranges).
+  // Clouds must hold fewer than 2^31 points.
   RangeImage Project(const PointCloud& cloud, const ProjectionOptions& options = {},
                      ProjectionStats* stats = nullptr) const;
   // As Project, reusing the buffers of *image.
@@ -77,7 +78,8 @@ class RangeProjector {
  private:
   explicit RangeProjector(const SensorConfig& config);
   void ProjectChunk(const PointCloud& cloud, int64_t begin, int64_t end, bool filter_range,
-                    RangeImage* image, ProjectionStats* stats) const;
+                    uint64_t* keys, ProjectionStats* stats) const;
+  static void FillAttributes(const PointCloud& cloud, RangeImage* image);
   int ExactCol(const Eigen::Vector3f& p) const;
   int ExactRow(const Eigen::Vector3f& p, float depth) const;
 
@@ -88,6 +90,8 @@ class RangeProjector {
   float abs_fov_down_f_;
   float min_range_f_;
   float max_range_f_;
+  float col_margin_;  // distance to a pixel border, in pixels, below which ExactCol decides
+  float row_margin_;
   std::vector<Eigen::Vector3f> center_directions_;
   std::vector<Eigen::Vector3f> corner_directions_;
 };
