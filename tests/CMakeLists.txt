@@ -17,10 +17,12 @@ target_compile_definitions(lidarcast_core_tests PRIVATE LIDARCAST_SOURCE_DIR="${
 gtest_discover_tests(lidarcast_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
 # The projection against a NumPy transcription of the reference implementation's formulas.
-find_package(Python3 COMPONENTS Interpreter)
-if(Python3_Interpreter_FOUND AND LIDARCAST_BUILD_TOOLS)
+# Debian's python3 (with python3-numpy from setup.sh) first, not a python3 earlier on the PATH.
+find_program(LIDARCAST_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+find_program(LIDARCAST_PYTHON python3)
+if(LIDARCAST_PYTHON AND LIDARCAST_BUILD_TOOLS)
   add_test(NAME reference_projection
-           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/reference/check_projection.py
+           COMMAND ${LIDARCAST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/reference/check_projection.py
                    --project $<TARGET_FILE:lidarcast-project>
                    --shared ${PROJECT_SOURCE_DIR}/../shared/data/kitti_object_velodyne)
   set_tests_properties(reference_projection PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

@@ -147,14 +147,16 @@ RangeProjector::RangeProjector(const SensorConfig& config) : config_(config) {
 }
 
 int RangeProjector::ExactCol(const Eigen::Vector3f& p) const {
-  const float yaw = -std::atan2(p.y(), p.x());
+  // atan2 and asin correctly rounded to float32 (computed in double), so the pixel does not
+  // depend on the libm: glibc's and NumPy's float32 versions differ in the last bit.
+  const float yaw = -static_cast<float>(std::atan2(double{p.y()}, double{p.x()}));
   float col = 0.5f * (yaw / pi_f_ + 1.0f);
   col *= static_cast<float>(config_.width);
   return ClampFloor(col, config_.width);
 }
 
 int RangeProjector::ExactRow(const Eigen::Vector3f& p, float depth) const {
-  const float pitch = std::asin(p.z() / depth);
+  const float pitch = static_cast<float>(std::asin(double{p.z() / depth}));
   float row = 1.0f - (pitch + abs_fov_down_f_) / fov_f_;
   row *= static_cast<float>(config_.height);
   return ClampFloor(row, config_.height);
@@ -191,8 +193,8 @@ void RangeProjector::ProjectInto(const PointCloud& cloud, RangeImage* image,
   const size_t pixels = static_cast<size_t>(config_.height) * config_.width;
   image->range.resize(pixels);
   image->index.resize(pixels);
-  image->xyz.assign(options.with_attributes ? pixels * 3 : 0, -1.0f);
-  image->intensity.assign(options.with_attributes ? pixels : 0, -1.0f);
+  image->xyz.resize(options.with_attributes ? pixels * 3 : 0);
+  image->intensity.resize(options.with_attributes ? pixels : 0);
   for (int row = 0; row < config_.height; ++row) {
     const size_t out = static_cast<size_t>(row) * config_.width;
     local.pixels_filled += DecodeKeys(keys.data() + static_cast<size_t>(row) * stride,
@@ -255,14 +257,20 @@ void RangeProjector::ProjectChunk(const PointCloud& cloud, int64_t begin, int64_
 }
 
 void RangeProjector::FillAttributes(const PointCloud& cloud, RangeImage* image) {
+  // Writes every pixel, so the buffers need no fill beforehand.
   const bool intensity = cloud.has_intensity();
+  float* xyz = image->xyz.data();
   for (size_t px = 0; px < image->index.size(); ++px) {
     const int32_t idx = image->index[px];
-    if (idx < 0) continue;
+    if (idx < 0) {
+      xyz[3 * px] = xyz[3 * px + 1] = xyz[3 * px + 2] = -1.0f;
+      image->intensity[px] = -1.0f;
+      continue;
+    }
     const Eigen::Vector3f& p = cloud.points[idx];
-    image->xyz[3 * px] = p.x();
-    image->xyz[3 * px + 1] = p.y();
-    image->xyz[3 * px + 2] = p.z();
+    xyz[3 * px] = p.x();
+    xyz[3 * px + 1] = p.y();
+    xyz[3 * px + 2] = p.z();
     image->intensity[px] = intensity ? cloud.intensity[idx] : 0.0f;
   }
 }

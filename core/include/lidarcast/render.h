@@ -8,7 +8,7 @@
 
 namespace lidarcast {
 
-inline constexpr Rgb kInvalidPixel{20, 12, 40};
+inline constexpr Rgb kInvalidPixel{0, 0, 0};
 inline constexpr Rgb kGroundTruthRed{220, 30, 30};
 inline constexpr Rgb kPredictionBlue{30, 80, 230};
 

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages lidarcast builds and tests with. Idempotent: when everything is
+# there it only checks (about a second). Runs as root or through sudo.
+set -euo pipefail
+
+PACKAGES=(
+  build-essential cmake ninja-build pkg-config ccache git
+  libtorch-dev            # the network, tensors (LibTorch 1.13, CPU)
+  libeigen3-dev           # small fixed-size geometry (points, poses)
+  libabsl-dev             # absl::Status, strings, command-line flags
+  nlohmann-json3-dev      # JSON configs and machine-readable reports
+  libnanoflann-dev        # KD-tree for exact Chamfer distance and ICP
+  libpng-dev              # PNG pictures of range images and clouds
+  libgtest-dev libgmock-dev libbenchmark-dev
+  python3 python3-numpy   # the reference-projection check (tests/reference)
+)
+
+missing=()
+for pkg in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$pkg")
+  fi
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "setup: all ${#PACKAGES[@]} packages present"
+  exit 0
+fi
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then
+  command -v sudo >/dev/null || { echo "setup: need root or sudo to install: ${missing[*]}" >&2; exit 1; }
+  SUDO="sudo"
+fi
+echo "setup: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
