@@ -45,6 +45,22 @@ add_library(lidarcast::viz ALIAS lidarcast_viz)
 target_include_directories(lidarcast_viz PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(lidarcast_viz PUBLIC lidarcast_core PNG::PNG PRIVATE lidarcast_warnings)
 
+# lidarcast_sim: the LiDAR sequence simulator (procedural town, traffic, Embree ray casting).
+add_library(lidarcast_sim
+  src/sim/lidar_model.cc
+  src/sim/lidar_simulator.cc
+  src/sim/mesh.cc
+  src/sim/polyline.cc
+  src/sim/prototypes.cc
+  src/sim/sequence_simulation.cc
+  src/sim/town.cc
+  src/sim/town_config.cc
+  src/sim/traffic.cc
+)
+add_library(lidarcast::sim ALIAS lidarcast_sim)
+target_link_libraries(lidarcast_sim PUBLIC lidarcast_core lidarcast_viz
+                      PRIVATE embree nlohmann_json::nlohmann_json lidarcast_warnings Threads::Threads)
+
 if(LIDARCAST_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()

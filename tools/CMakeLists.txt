@@ -17,3 +17,4 @@ endfunction()
 
 lidarcast_tool(lidarcast-project lidarcast_project.cc)
 lidarcast_tool(lidarcast-preprocess lidarcast_preprocess.cc)
+lidarcast_tool(lidarcast-sim lidarcast_sim.cc lidarcast_sim)
