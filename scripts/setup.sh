@@ -11,6 +11,7 @@ PACKAGES=(
   nlohmann-json3-dev      # JSON configs and machine-readable reports
   libnanoflann-dev        # KD-tree for exact Chamfer distance and ICP
   libpng-dev              # PNG pictures of range images and clouds
+  libembree-dev           # ray casting in the LiDAR simulator (Embree 3)
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy   # the reference-projection check (tests/reference)
 )

@@ -16,6 +16,12 @@ target_link_libraries(lidarcast_core_tests PRIVATE lidarcast_core lidarcast_viz 
 target_compile_definitions(lidarcast_core_tests PRIVATE LIDARCAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(lidarcast_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
+add_executable(lidarcast_sim_tests sim/simulator_test.cc)
+target_link_libraries(lidarcast_sim_tests PRIVATE lidarcast_sim lidarcast_test_support
+                      nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main lidarcast_warnings)
+target_compile_definitions(lidarcast_sim_tests PRIVATE LIDARCAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(lidarcast_sim_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
 # The projection against a NumPy transcription of the reference implementation's formulas.
 # Debian's python3 (with python3-numpy from setup.sh) first, not a python3 earlier on the PATH.
 find_program(LIDARCAST_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)

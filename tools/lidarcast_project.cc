@@ -68,6 +68,7 @@ RoundTrip MeasureRoundTrip(const RangeProjector& projector, const PointCloud& cl
 absl::StatusOr<nlohmann::json> ProjectOne(const RangeProjector& projector, const fs::path& input,
                                           const fs::path& out_dir, PixelAnchor anchor) {
   LIDARCAST_ASSIGN_OR_RETURN(PointCloud cloud, ReadKittiScan(input));
+  projector.Project(cloud);  // once untimed: the first call allocates its buffers
   const auto start = std::chrono::steady_clock::now();
   ProjectionStats stats;
   const RangeImage image = projector.Project(cloud, {}, &stats);

@@ -6,3 +6,5 @@ endfunction()
 
 lidarcast_benchmark(projection_bench projection_bench.cc)
 lidarcast_benchmark(chamfer_bench chamfer_bench.cc)
+lidarcast_benchmark(sim_bench sim_bench.cc)
+target_link_libraries(sim_bench PRIVATE lidarcast_sim)

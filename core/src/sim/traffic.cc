@@ -207,7 +207,12 @@ AgentState Traffic::StateOf(size_t i) const {
   return state;
 }
 
-Eigen::Isometry3d Traffic::EgoPose() const { return PoseOf(movers_[0]).cast<double>(); }
+Eigen::Isometry3d Traffic::EgoPose() const {
+  Eigen::Isometry3d pose = PoseOf(movers_[0]).cast<double>();
+  // Re-orthonormalised in double, so that poses compose and invert without drift.
+  pose.linear() = Eigen::Quaterniond(pose.linear()).normalized().toRotationMatrix();
+  return pose;
+}
 
 float Traffic::ego_speed() const { return movers_[0].speed; }
 
