@@ -5,9 +5,8 @@
 #include <filesystem>
 #include <fstream>
 #include <mutex>
-#include <thread>
-
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
@@ -107,14 +106,18 @@ absl::Status Run() {
     for (const char* sub : {"range", "xyz", "intensity"}) {
       std::error_code ec;
       fs::create_directories(processed / sub, ec);
-      if (ec) return absl::PermissionDeniedError(absl::StrCat((processed / sub).string(), ": ", ec.message()));
+      if (ec)
+        return absl::PermissionDeniedError(
+            absl::StrCat((processed / sub).string(), ": ", ec.message()));
     }
     for (int f = 0; f < seq.num_frames(); ++f) jobs.push_back({&seq, f, processed});
-    per_sequence.push_back({{"sequence", seq.id()}, {"frames", seq.num_frames()}, {"processed", processed.string()}});
+    per_sequence.push_back(
+        {{"sequence", seq.id()}, {"frames", seq.num_frames()}, {"processed", processed.string()}});
   }
   const auto start = std::chrono::steady_clock::now();
   LIDARCAST_RETURN_IF_ERROR(RunJobs(projector, jobs));
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   std::printf("%-10s %8s  %s\n", "sequence", "frames", "processed folder");
   for (const nlohmann::json& s : per_sequence) {

@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-
 #include <nlohmann/json.hpp>
 
 #include "absl/flags/flag.h"
@@ -112,8 +111,8 @@ absl::StatusOr<nlohmann::json> ProjectOne(const RangeProjector& projector, const
 }
 
 void PrintTable(const nlohmann::json& rows) {
-  std::printf("%-28s %8s %8s %9s %7s %9s %9s %9s\n", "scan", "points", "occluded", "pixels",
-              "fill", "col_err", "row_err", "ms");
+  std::printf("%-28s %8s %8s %9s %7s %9s %9s %9s\n", "scan", "points", "occluded", "pixels", "fill",
+              "col_err", "row_err", "ms");
   for (const nlohmann::json& r : rows) {
     std::printf("%-28s %8lld %8lld %9lld %6.1f%% %8.3fpx %8.3fpx %9.2f\n",
                 fs::path(r["input"].get<std::string>()).filename().c_str(),
@@ -141,7 +140,8 @@ absl::Status Run() {
 
   nlohmann::json rows = nlohmann::json::array();
   for (absl::string_view input : absl::StrSplit(inputs, ',', absl::SkipEmpty())) {
-    LIDARCAST_ASSIGN_OR_RETURN(nlohmann::json row, ProjectOne(projector, fs::path(std::string(input)), out_dir, anchor));
+    LIDARCAST_ASSIGN_OR_RETURN(
+        nlohmann::json row, ProjectOne(projector, fs::path(std::string(input)), out_dir, anchor));
     rows.push_back(std::move(row));
   }
   PrintTable(rows);

@@ -2,7 +2,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-
 #include <nlohmann/json.hpp>
 
 #include "absl/flags/flag.h"
@@ -45,7 +44,8 @@ absl::StatusOr<sim::SimulationConfig> ConfigFromFlags() {
   LIDARCAST_ASSIGN_OR_RETURN(c.sensor, tools::SensorFromFlags());
   c.lidar = sim::DefaultLidarModel(c.sensor);
   const double density = absl::GetFlag(FLAGS_density);
-  if (!(density >= 0.0 && density <= 4.0)) return absl::InvalidArgumentError("--density must be in [0, 4]");
+  if (!(density >= 0.0 && density <= 4.0))
+    return absl::InvalidArgumentError("--density must be in [0, 4]");
   c.town.building_density = std::min(1.0f, static_cast<float>(c.town.building_density * density));
   c.town.trees_per_100m *= static_cast<float>(density);
   c.town.poles_per_100m *= static_cast<float>(density);
@@ -56,7 +56,8 @@ absl::StatusOr<sim::SimulationConfig> ConfigFromFlags() {
     if (flag > 500) return absl::InvalidArgumentError("at most 500 agents of a kind");
     if (flag >= 0) *field = flag;
   }
-  if (absl::GetFlag(FLAGS_ego_max_speed) >= 0) c.town.ego_speed_max_mps = absl::GetFlag(FLAGS_ego_max_speed);
+  if (absl::GetFlag(FLAGS_ego_max_speed) >= 0)
+    c.town.ego_speed_max_mps = absl::GetFlag(FLAGS_ego_max_speed);
   if (absl::GetFlag(FLAGS_agent_max_speed) >= 0) {
     c.town.car_speed_max_mps = absl::GetFlag(FLAGS_agent_max_speed);
     c.town.car_speed_min_mps = std::min(c.town.car_speed_min_mps, c.town.car_speed_max_mps);
@@ -70,8 +71,10 @@ absl::StatusOr<sim::SimulationConfig> ConfigFromFlags() {
   c.write_agents = absl::GetFlag(FLAGS_agents);
   c.render = absl::GetFlag(FLAGS_render);
   c.threads = absl::GetFlag(FLAGS_threads);
-  if (!(c.lidar.range_noise_m >= 0 && c.lidar.range_noise_m < 1)) return absl::InvalidArgumentError("--noise must be in [0, 1)");
-  if (!(c.lidar.dropout >= 0 && c.lidar.dropout < 1)) return absl::InvalidArgumentError("--dropout must be in [0, 1)");
+  if (!(c.lidar.range_noise_m >= 0 && c.lidar.range_noise_m < 1))
+    return absl::InvalidArgumentError("--noise must be in [0, 1)");
+  if (!(c.lidar.dropout >= 0 && c.lidar.dropout < 1))
+    return absl::InvalidArgumentError("--dropout must be in [0, 1)");
   return c;
 }
 
@@ -79,7 +82,8 @@ absl::Status Run() {
   const std::filesystem::path out = absl::GetFlag(FLAGS_out);
   if (out.empty()) return absl::InvalidArgumentError("--out is required (see --help)");
   LIDARCAST_ASSIGN_OR_RETURN(sim::SimulationConfig base, ConfigFromFlags());
-  LIDARCAST_ASSIGN_OR_RETURN(std::vector<std::string> ids, ParseSequenceList(absl::GetFlag(FLAGS_sequences)));
+  LIDARCAST_ASSIGN_OR_RETURN(std::vector<std::string> ids,
+                             ParseSequenceList(absl::GetFlag(FLAGS_sequences)));
   tools::ProgressBar bar("simulate", static_cast<int64_t>(ids.size()) * base.frames);
   nlohmann::json rows = nlohmann::json::array();
   int64_t done = 0;
@@ -94,11 +98,17 @@ absl::Status Run() {
                                  bar.Update(done + frames, "sequence " + id);
                                }));
     done += base.frames;
-    rows.push_back({{"sequence", id}, {"dir", dir.string()}, {"frames", s.frames},
-                    {"points_min", s.points_min}, {"points_mean", s.points_mean},
-                    {"points_max", s.points_max}, {"distance_m", s.distance_m},
-                    {"ego_speed_max_mps", s.speed_max_mps}, {"agents", s.agents},
-                    {"world_triangles", s.world_triangles}, {"seconds", s.seconds},
+    rows.push_back({{"sequence", id},
+                    {"dir", dir.string()},
+                    {"frames", s.frames},
+                    {"points_min", s.points_min},
+                    {"points_mean", s.points_mean},
+                    {"points_max", s.points_max},
+                    {"distance_m", s.distance_m},
+                    {"ego_speed_max_mps", s.speed_max_mps},
+                    {"agents", s.agents},
+                    {"world_triangles", s.world_triangles},
+                    {"seconds", s.seconds},
                     {"scans_per_second", s.frames / s.seconds}});
   }
   bar.Finish();
@@ -112,10 +122,11 @@ absl::Status Run() {
                 r["ego_speed_max_mps"].get<double>(), r["agents"].get<int>(),
                 r["scans_per_second"].get<double>());
   }
-  const nlohmann::json summary = {{"preset", absl::GetFlag(FLAGS_preset)},
-                                  {"seed", absl::GetFlag(FLAGS_seed)},
-                                  {"sensor", nlohmann::json::parse(SensorConfigToJson(base.sensor))},
-                                  {"sequences", rows}};
+  const nlohmann::json summary = {
+      {"preset", absl::GetFlag(FLAGS_preset)},
+      {"seed", absl::GetFlag(FLAGS_seed)},
+      {"sensor", nlohmann::json::parse(SensorConfigToJson(base.sensor))},
+      {"sequences", rows}};
   std::ofstream(out / "sim_summary.json") << summary.dump(2) << "\n";
   std::printf("wrote %s (KITTI layout) and %s\n", (out / "sequences").c_str(),
               (out / "sim_summary.json").c_str());

@@ -33,7 +33,11 @@ void BM_ChamferBruteForce(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(BruteForceChamferDistance(a, b, options)->distance);
   state.counters["points"] = static_cast<double>(a.size());
 }
-BENCHMARK(BM_ChamferBruteForce)->Arg(2)->Iterations(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ChamferBruteForce)
+    ->Arg(2)
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 void BM_ChamferSampled32k(benchmark::State& state) {
   const auto a = Scan(1);

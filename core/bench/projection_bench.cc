@@ -29,7 +29,11 @@ void BM_ProjectRangeAndIndex(benchmark::State& state) {
   state.counters["points"] = static_cast<double>(cloud.size());
   state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(cloud.size()));
 }
-BENCHMARK(BM_ProjectRangeAndIndex)->ArgName("ring_order")->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ProjectRangeAndIndex)
+    ->ArgName("ring_order")
+    ->Arg(1)
+    ->Arg(0)
+    ->Unit(benchmark::kMicrosecond);
 
 void BM_ProjectWithAttributes(benchmark::State& state) {
   const RangeProjector p = *RangeProjector::Create(*SensorPreset("hdl64e"));
@@ -41,7 +45,11 @@ void BM_ProjectWithAttributes(benchmark::State& state) {
   }
   state.counters["points"] = static_cast<double>(cloud.size());
 }
-BENCHMARK(BM_ProjectWithAttributes)->ArgName("ring_order")->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ProjectWithAttributes)
+    ->ArgName("ring_order")
+    ->Arg(1)
+    ->Arg(0)
+    ->Unit(benchmark::kMicrosecond);
 
 void BM_Reproject(benchmark::State& state) {
   const RangeProjector p = *RangeProjector::Create(*SensorPreset("hdl64e"));

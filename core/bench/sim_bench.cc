@@ -15,7 +15,8 @@ namespace {
 void BM_GenerateTown(benchmark::State& state) {
   const TownConfig config = *TownPreset("town");
   uint64_t seed = 0;
-  for (auto _ : state) benchmark::DoNotOptimize(GenerateTown(config, ++seed).mesh().triangle_count());
+  for (auto _ : state)
+    benchmark::DoNotOptimize(GenerateTown(config, ++seed).mesh().triangle_count());
 }
 BENCHMARK(BM_GenerateTown)->Unit(benchmark::kMillisecond);
 
@@ -37,8 +38,8 @@ void BM_ScanHdl64(benchmark::State& state) {
     points += static_cast<int64_t>(lidar->Scan(poses, traffic.Agents(), ++frame).size());
   }
   state.counters["points_per_scan"] = static_cast<double>(points) / state.iterations();
-  state.counters["scans_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                                     benchmark::Counter::kIsRate);
+  state.counters["scans_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_ScanHdl64)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 

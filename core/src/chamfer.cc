@@ -16,8 +16,9 @@ using Points = std::vector<Eigen::Vector3f>;
 
 absl::Status CheckNonEmpty(const Points& pred, const Points& gt) {
   if (pred.empty() || gt.empty()) {
-    return absl::InvalidArgumentError(absl::StrCat("Chamfer distance needs two non-empty clouds, got ",
-                                                   pred.size(), " and ", gt.size(), " points"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("Chamfer distance needs two non-empty clouds, got ", pred.size(), " and ",
+                     gt.size(), " points"));
   }
   return absl::OkStatus();
 }

@@ -24,8 +24,8 @@ absl::StatusOr<std::string> ReadFileBytes(const std::filesystem::path& path) {
   std::string bytes(size, '\0');
   in.read(bytes.data(), static_cast<std::streamsize>(size));
   if (in.gcount() != static_cast<std::streamsize>(size)) {
-    return absl::DataLossError(absl::StrCat(path.string(), ": read ", in.gcount(), " of ", size,
-                                            " bytes"));
+    return absl::DataLossError(
+        absl::StrCat(path.string(), ": read ", in.gcount(), " of ", size, " bytes"));
   }
   return bytes;
 }

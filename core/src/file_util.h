@@ -3,10 +3,10 @@
 
 #include <filesystem>
 #include <string>
-#include "absl/strings/string_view.h"
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 
 namespace lidarcast::internal {
 

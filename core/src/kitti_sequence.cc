@@ -14,9 +14,8 @@ namespace fs = std::filesystem;
 namespace {
 
 absl::Status CountMismatch(const fs::path& file, size_t lines, size_t frames) {
-  return absl::FailedPreconditionError(absl::StrCat(file.string(), ": ", lines,
-                                                    " entries, but velodyne/ holds ", frames,
-                                                    " scans"));
+  return absl::FailedPreconditionError(
+      absl::StrCat(file.string(), ": ", lines, " entries, but velodyne/ holds ", frames, " scans"));
 }
 
 // The sequence's own poses.txt, else the official layout's poses/NN.txt beside sequences/.
@@ -43,7 +42,8 @@ absl::StatusOr<KittiSequence> KittiSequence::Open(const fs::path& sequence_dir) 
   KittiSequence seq;
   seq.dir_ = sequence_dir;
   seq.id_ = fs::path(sequence_dir).lexically_normal().filename().string();
-  if (seq.id_.empty()) seq.id_ = fs::path(sequence_dir).lexically_normal().parent_path().filename().string();
+  if (seq.id_.empty())
+    seq.id_ = fs::path(sequence_dir).lexically_normal().parent_path().filename().string();
   for (const fs::directory_entry& entry : fs::directory_iterator(velodyne, ec)) {
     if (entry.is_regular_file() && entry.path().extension() == ".bin") {
       seq.scan_paths_.push_back(entry.path());
@@ -81,8 +81,8 @@ absl::StatusOr<KittiSequence> KittiSequence::Open(const fs::path& dataset_root,
 
 absl::StatusOr<PointCloud> KittiSequence::Scan(int frame) const {
   if (frame < 0 || frame >= num_frames()) {
-    return absl::OutOfRangeError(absl::StrCat("sequence ", id_, ": frame ", frame,
-                                              " outside [0, ", num_frames(), ")"));
+    return absl::OutOfRangeError(
+        absl::StrCat("sequence ", id_, ": frame ", frame, " outside [0, ", num_frames(), ")"));
   }
   return ReadKittiScan(scan_paths_[frame]);
 }

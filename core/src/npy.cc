@@ -109,7 +109,8 @@ absl::StatusOr<NpyArray> ReadNpy(const std::filesystem::path& path) {
     header_start = 10;
   } else if (major == 2 || major == 3) {
     if (b.size() < 12) return Malformed(path, "truncated header");
-    for (int i = 0; i < 4; ++i) header_len |= static_cast<size_t>(static_cast<unsigned char>(b[8 + i])) << (8 * i);
+    for (int i = 0; i < 4; ++i)
+      header_len |= static_cast<size_t>(static_cast<unsigned char>(b[8 + i])) << (8 * i);
     header_start = 12;
   } else {
     return Malformed(path, absl::StrCat("format version ", major, " is unknown"));

@@ -10,10 +10,10 @@ namespace lidarcast {
 
 absl::Status WritePly(const std::filesystem::path& path, const PointCloud& cloud) {
   const bool intensity = cloud.has_intensity();
-  std::string bytes = absl::StrCat("ply\nformat binary_little_endian 1.0\ncomment lidarcast\n",
-                                   "element vertex ", cloud.size(),
-                                   "\nproperty float x\nproperty float y\nproperty float z\n",
-                                   intensity ? "property float intensity\n" : "", "end_header\n");
+  std::string bytes =
+      absl::StrCat("ply\nformat binary_little_endian 1.0\ncomment lidarcast\n", "element vertex ",
+                   cloud.size(), "\nproperty float x\nproperty float y\nproperty float z\n",
+                   intensity ? "property float intensity\n" : "", "end_header\n");
   const size_t stride = intensity ? 4 : 3;
   const size_t offset = bytes.size();
   bytes.resize(offset + cloud.size() * stride * sizeof(float));

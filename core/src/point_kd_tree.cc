@@ -18,8 +18,9 @@ struct PointsAdaptor {
 };
 
 // float coordinates, double distances: the search is exact for the double metric.
-using Tree = nanoflann::KDTreeSingleIndexAdaptor<
-    nanoflann::L2_Simple_Adaptor<float, PointsAdaptor, double>, PointsAdaptor, 3, uint32_t>;
+using Tree =
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, PointsAdaptor, double>,
+                                        PointsAdaptor, 3, uint32_t>;
 
 constexpr int kLeafSize = 16;
 

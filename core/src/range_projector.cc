@@ -75,8 +75,8 @@ __attribute__((target_clones("avx2", "default"))) void ApproxPixels(
     const float yaw = -internal::FastAtan2(ys[j], xs[j]);
     const float pitch = internal::FastAtan2(zs[j], std::sqrt(xy2));
     const float cf = std::min(std::max(0.0f, 0.5f * (yaw * p.inv_pi + 1.0f) * p.w), last_col);
-    const float rf = std::min(
-        std::max(0.0f, (1.0f - (pitch + p.abs_fov_down) * p.inv_fov) * p.h), last_row);
+    const float rf =
+        std::min(std::max(0.0f, (1.0f - (pitch + p.abs_fov_down) * p.inv_fov) * p.h), last_row);
     const int32_t col = static_cast<int32_t>(cf);
     const int32_t row = static_cast<int32_t>(rf);
     const float col_frac = cf - static_cast<float>(col);
@@ -96,8 +96,7 @@ __attribute__((target_clones("avx2", "default"))) void ApproxPixels(
 
 // Unpacks the per-pixel keys into ranges and point indices; returns the number of filled pixels.
 __attribute__((target_clones("avx2", "default"))) int64_t DecodeKeys(
-    const uint64_t* __restrict keys, size_t n, float* __restrict range,
-    int32_t* __restrict index) {
+    const uint64_t* __restrict keys, size_t n, float* __restrict range, int32_t* __restrict index) {
   int64_t filled = 0;
   for (size_t px = 0; px < n; ++px) {
     const uint64_t key = keys[px];
@@ -197,9 +196,9 @@ void RangeProjector::ProjectInto(const PointCloud& cloud, RangeImage* image,
   image->intensity.resize(options.with_attributes ? pixels : 0);
   for (int row = 0; row < config_.height; ++row) {
     const size_t out = static_cast<size_t>(row) * config_.width;
-    local.pixels_filled += DecodeKeys(keys.data() + static_cast<size_t>(row) * stride,
-                                      config_.width, image->range.data() + out,
-                                      image->index.data() + out);
+    local.pixels_filled +=
+        DecodeKeys(keys.data() + static_cast<size_t>(row) * stride, config_.width,
+                   image->range.data() + out, image->index.data() + out);
   }
   if (options.with_attributes) FillAttributes(cloud, image);
   local.occluded = n - local.dropped_invalid - local.dropped_range - local.pixels_filled;
@@ -207,8 +206,7 @@ void RangeProjector::ProjectInto(const PointCloud& cloud, RangeImage* image,
 }
 
 void RangeProjector::ProjectChunk(const PointCloud& cloud, int64_t begin, int64_t end,
-                                  bool filter_range, uint64_t* keys,
-                                  ProjectionStats* stats) const {
+                                  bool filter_range, uint64_t* keys, ProjectionStats* stats) const {
   float xs[kChunk];
   float ys[kChunk];
   float zs[kChunk];

@@ -1,8 +1,8 @@
 #include "lidarcast/range_tensor.h"
 
-#include <cstring>
-
 #include <ATen/ATen.h>
+
+#include <cstring>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
@@ -11,15 +11,17 @@
 namespace lidarcast {
 namespace {
 
-std::string ShapeOf(const at::Tensor& t) { return absl::StrCat("(", absl::StrJoin(t.sizes(), ", "), ")"); }
+std::string ShapeOf(const at::Tensor& t) {
+  return absl::StrCat("(", absl::StrJoin(t.sizes(), ", "), ")");
+}
 
 absl::Status CheckImageShape(const at::Tensor& t, const RangeProjector& projector,
                              absl::string_view what) {
   if (!t.defined() || t.dim() < 2 || t.size(-2) != projector.height() ||
       t.size(-1) != projector.width()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        what, " must end in (", projector.height(), ", ", projector.width(), "), got ",
-        t.defined() ? ShapeOf(t) : "an undefined tensor"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(what, " must end in (", projector.height(), ", ", projector.width(), "), got ",
+                     t.defined() ? ShapeOf(t) : "an undefined tensor"));
   }
   return absl::OkStatus();
 }
@@ -34,7 +36,8 @@ absl::StatusOr<at::Tensor> ProjectBatch(const RangeProjector& projector,
                                                    " clouds for a batch of ", batch, " x ", time));
   }
   for (size_t i = 0; i < clouds.size(); ++i) {
-    if (clouds[i] == nullptr) return absl::InvalidArgumentError(absl::StrCat("cloud ", i, " is null"));
+    if (clouds[i] == nullptr)
+      return absl::InvalidArgumentError(absl::StrCat("cloud ", i, " is null"));
   }
   const int64_t h = projector.height();
   const int64_t w = projector.width();
@@ -65,9 +68,9 @@ absl::StatusOr<at::Tensor> ReprojectTensor(const at::Tensor& range, const at::Te
   }
   if (!range.defined() || range.dim() < 2 || range.size(-2) != directions.size(0) ||
       range.size(-1) != directions.size(1)) {
-    return absl::InvalidArgumentError(absl::StrCat("range ", range.defined() ? ShapeOf(range) : "undefined",
-                                                   " does not end in the directions' (H, W) ",
-                                                   ShapeOf(directions)));
+    return absl::InvalidArgumentError(
+        absl::StrCat("range ", range.defined() ? ShapeOf(range) : "undefined",
+                     " does not end in the directions' (H, W) ", ShapeOf(directions)));
   }
   return range.unsqueeze(-1) * directions.to(range.device(), range.scalar_type());
 }
@@ -78,8 +81,8 @@ absl::StatusOr<std::vector<PointCloud>> TensorToClouds(const RangeProjector& pro
                                                        const ReprojectionOptions& options) {
   if (absl::Status s = CheckImageShape(range, projector, "range"); !s.ok()) return s;
   if (mask.defined() && !mask.sizes().equals(range.sizes())) {
-    return absl::InvalidArgumentError(absl::StrCat("mask ", ShapeOf(mask), " differs from range ",
-                                                   ShapeOf(range)));
+    return absl::InvalidArgumentError(
+        absl::StrCat("mask ", ShapeOf(mask), " differs from range ", ShapeOf(range)));
   }
   const int64_t pixels = projector.height() * projector.width();
   const at::Tensor r = range.detach().to(at::kCPU, at::kFloat).contiguous();
@@ -92,7 +95,8 @@ absl::StatusOr<std::vector<PointCloud>> TensorToClouds(const RangeProjector& pro
   for (int64_t f = 0; f < frames; ++f) {
     absl::Span<const float> mask_span;
     if (mp != nullptr) mask_span = absl::MakeConstSpan(mp + f * pixels, pixels);
-    clouds[f] = projector.Reproject(absl::MakeConstSpan(rp + f * pixels, pixels), mask_span, options);
+    clouds[f] =
+        projector.Reproject(absl::MakeConstSpan(rp + f * pixels, pixels), mask_span, options);
   }
   return clouds;
 }

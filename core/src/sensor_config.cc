@@ -3,11 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <limits>
 #include <fstream>
-#include <sstream>
-
+#include <limits>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
@@ -80,10 +79,9 @@ absl::Status SensorConfig::Validate() const {
   if (width < 4 || width > kMaxWidth) {
     return FieldError("width", absl::StrCat("must be in [4, ", kMaxWidth, "], got ", width));
   }
-  for (const auto& [field, value] : {std::pair{"fov_up_deg", fov_up_deg},
-                                     std::pair{"fov_down_deg", fov_down_deg},
-                                     std::pair{"min_range_m", min_range_m},
-                                     std::pair{"max_range_m", max_range_m}}) {
+  for (const auto& [field, value] :
+       {std::pair{"fov_up_deg", fov_up_deg}, std::pair{"fov_down_deg", fov_down_deg},
+        std::pair{"min_range_m", min_range_m}, std::pair{"max_range_m", max_range_m}}) {
     if (!std::isfinite(value)) return FieldError(field, "must be finite");
   }
   if (fov_up_deg > 90.0 || fov_down_deg < -90.0) {
@@ -95,8 +93,8 @@ absl::Status SensorConfig::Validate() const {
   }
   if (min_range_m < 0.0) return FieldError("min_range_m", "must not be negative");
   if (!(max_range_m > min_range_m)) {
-    return FieldError("max_range_m", absl::StrCat("(", max_range_m,
-                                                  ") must be above min_range_m (", min_range_m, ")"));
+    return FieldError("max_range_m", absl::StrCat("(", max_range_m, ") must be above min_range_m (",
+                                                  min_range_m, ")"));
   }
   return absl::OkStatus();
 }
@@ -123,11 +121,12 @@ std::vector<std::string> SensorPresetNames() {
 }
 
 absl::StatusOr<SensorConfig> SensorConfigFromJson(absl::string_view json_text) {
-  nlohmann::json object = nlohmann::json::parse(std::string(json_text), nullptr, /*allow_exceptions=*/false);
+  nlohmann::json object =
+      nlohmann::json::parse(std::string(json_text), nullptr, /*allow_exceptions=*/false);
   if (object.is_discarded()) return absl::InvalidArgumentError("sensor config: not valid JSON");
   if (!object.is_object()) return absl::InvalidArgumentError("sensor config: expected an object");
-  static const char* kKeys[] = {"preset",       "name",        "height",     "width", "fov_up_deg",
-                                "fov_down_deg", "min_range_m", "max_range_m"};
+  static const char* kKeys[] = {"preset",     "name",         "height",      "width",
+                                "fov_up_deg", "fov_down_deg", "min_range_m", "max_range_m"};
   for (const auto& item : object.items()) {
     if (std::find(std::begin(kKeys), std::end(kKeys), item.key()) == std::end(kKeys)) {
       return FieldError(item.key(), "is not a known field");
@@ -143,13 +142,13 @@ absl::StatusOr<SensorConfig> SensorConfigFromJson(absl::string_view json_text) {
   if (!object.contains("name") && object.contains("preset") && object.size() > 1) {
     config.name = "custom";
   }
-  for (absl::Status s : {ReadField(object, "name", &config.name),
-                         ReadField(object, "height", &config.height),
-                         ReadField(object, "width", &config.width),
-                         ReadField(object, "fov_up_deg", &config.fov_up_deg),
-                         ReadField(object, "fov_down_deg", &config.fov_down_deg),
-                         ReadField(object, "min_range_m", &config.min_range_m),
-                         ReadField(object, "max_range_m", &config.max_range_m)}) {
+  for (absl::Status s :
+       {ReadField(object, "name", &config.name), ReadField(object, "height", &config.height),
+        ReadField(object, "width", &config.width),
+        ReadField(object, "fov_up_deg", &config.fov_up_deg),
+        ReadField(object, "fov_down_deg", &config.fov_down_deg),
+        ReadField(object, "min_range_m", &config.min_range_m),
+        ReadField(object, "max_range_m", &config.max_range_m)}) {
     if (!s.ok()) return s;
   }
   status = config.Validate();
@@ -173,8 +172,7 @@ absl::StatusOr<SensorConfig> LoadSensorConfig(absl::string_view preset_or_path) 
   if (preset.ok()) return preset;
   std::ifstream in{std::string(preset_or_path)};
   if (!in) {
-    return absl::NotFoundError(absl::StrCat("'", preset_or_path,
-                                            "' is neither a sensor preset (",
+    return absl::NotFoundError(absl::StrCat("'", preset_or_path, "' is neither a sensor preset (",
                                             absl::StrJoin(SensorPresetNames(), ", "),
                                             ") nor a readable JSON file"));
   }

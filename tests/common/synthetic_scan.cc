@@ -23,7 +23,8 @@ PointCloud SyntheticScan(const SensorConfig& sensor, const SyntheticScanOptions&
       const double wall = 18.0 + 8.0 * std::sin(3.0 * yaw) + 4.0 * std::cos(7.0 * yaw);
       if (unit(rng) < o.dropout) continue;
       // Beams a little off the pixel rows, as real lasers are.
-      const double pitch = up - (beam + 0.5 + 0.3 * std::sin(1.7 * beam)) / sensor.height * (up - down);
+      const double pitch =
+          up - (beam + 0.5 + 0.3 * std::sin(1.7 * beam)) / sensor.height * (up - down);
       double range = wall / std::cos(pitch);
       if (pitch < 0.0) range = std::min(range, o.sensor_height_m / std::sin(-pitch));
       range += noise(rng);

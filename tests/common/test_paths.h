@@ -1,12 +1,12 @@
 // Paths that tests share: a fresh temporary folder per test and the optional real KITTI frames.
 #pragma once
 
+#include <gtest/gtest.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <random>
 #include <string>
-
-#include <gtest/gtest.h>
 
 namespace lidarcast::testing {
 
@@ -36,8 +36,8 @@ inline std::filesystem::path RealKittiFramesDir() {
     const std::filesystem::path p = std::filesystem::path(env) / "kitti_object_velodyne";
     if (std::filesystem::is_directory(p)) return p;
   }
-  const std::filesystem::path p =
-      std::filesystem::path(LIDARCAST_SOURCE_DIR) / ".." / "shared" / "data" / "kitti_object_velodyne";
+  const std::filesystem::path p = std::filesystem::path(LIDARCAST_SOURCE_DIR) / ".." / "shared" /
+                                  "data" / "kitti_object_velodyne";
   if (std::filesystem::is_directory(p)) return p;
   return {};
 }

@@ -1,8 +1,8 @@
 #include "lidarcast/chamfer.h"
 
-#include <random>
-
 #include <gtest/gtest.h>
+
+#include <random>
 
 #include "lidarcast/kitti_io.h"
 #include "lidarcast/point_kd_tree.h"

@@ -1,8 +1,8 @@
 #include "lidarcast/kitti_io.h"
 
-#include <fstream>
-
 #include <gtest/gtest.h>
+
+#include <fstream>
 
 #include "lidarcast/kitti_sequence.h"
 #include "test_paths.h"
@@ -87,8 +87,7 @@ TEST_F(KittiIoTest, PosesRoundTrip) {
 }
 
 TEST_F(KittiIoTest, UnparsablePoseLineNamesFileAndLine) {
-  WriteText(dir() / "poses.txt",
-            "1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 0 0 1 0 0 0 0 1\n");
+  WriteText(dir() / "poses.txt", "1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 0 0 1 0 0 0 0 1\n");
   absl::StatusOr<std::vector<Pose>> r = ReadPoses(dir() / "poses.txt");
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.status().message().find("poses.txt:2"), std::string::npos) << r.status();

@@ -1,8 +1,8 @@
 #include "lidarcast/npy.h"
 
-#include <fstream>
-
 #include <gtest/gtest.h>
+
+#include <fstream>
 
 #include "test_paths.h"
 

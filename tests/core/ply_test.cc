@@ -1,9 +1,9 @@
 #include "lidarcast/ply.h"
 
+#include <gtest/gtest.h>
+
 #include <cstring>
 #include <fstream>
-
-#include <gtest/gtest.h>
 
 #include "test_paths.h"
 

@@ -1,12 +1,11 @@
-#include "lidarcast/range_projector.h"
+#include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
 #include <random>
 
-#include <gtest/gtest.h>
-
 #include "lidarcast/kitti_io.h"
+#include "lidarcast/range_projector.h"
 #include "synthetic_scan.h"
 #include "test_paths.h"
 
@@ -16,7 +15,9 @@ namespace {
 RangeProjector Hdl64() { return *RangeProjector::Create(*SensorPreset("hdl64e")); }
 
 double Yaw(const Eigen::Vector3f& p) { return std::atan2(double(p.y()), double(p.x())); }
-double Pitch(const Eigen::Vector3f& p) { return std::asin(double(p.z()) / p.cast<double>().norm()); }
+double Pitch(const Eigen::Vector3f& p) {
+  return std::asin(double(p.z()) / p.cast<double>().norm());
+}
 
 double AngleDiff(double a, double b) {
   double d = std::fmod(a - b, 2.0 * M_PI);
@@ -149,7 +150,7 @@ TEST(RangeProjector, ColumnsFollowTheReferenceYaw) {
   EXPECT_EQ(p.PixelOf({10.0f, 0.0f, 0.0f}).col, p.width() / 2);
   EXPECT_LT(p.PixelOf({10.0f, 1.0f, 0.0f}).col, p.width() / 2);
   EXPECT_GT(p.PixelOf({10.0f, -1.0f, 0.0f}).col, p.width() / 2);
-  EXPECT_EQ(p.PixelOf({-10.0f, 0.0f, 0.0f}).col, 0);   // atan2(+0, -x) = pi
+  EXPECT_EQ(p.PixelOf({-10.0f, 0.0f, 0.0f}).col, 0);               // atan2(+0, -x) = pi
   EXPECT_EQ(p.PixelOf({-10.0f, -0.0f, 0.0f}).col, p.width() - 1);  // -pi, clamped
 }
 
@@ -194,7 +195,8 @@ TEST(RangeProjector, RoundTripOnRandomPointsWithCollisions) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<float> coord(-40.0f, 40.0f);
   PointCloud cloud;
-  for (int i = 0; i < 300000; ++i) cloud.points.emplace_back(coord(rng), coord(rng), coord(rng) * 0.3f);
+  for (int i = 0; i < 300000; ++i)
+    cloud.points.emplace_back(coord(rng), coord(rng), coord(rng) * 0.3f);
   ProjectionStats stats;
   p.Project(cloud, {}, &stats);
   EXPECT_GT(stats.occluded, 0);

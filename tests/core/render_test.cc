@@ -12,8 +12,8 @@ class RenderTest : public testing::TempDirTest {};
 
 TEST_F(RenderTest, RangeImageColoursAndInvalidPixels) {
   std::vector<float> range(4 * 8, -1.0f);
-  range[0] = 1.0f;    // near: dark blue end of the map
-  range[9] = 85.0f;   // far: yellow end
+  range[0] = 1.0f;   // near: dark blue end of the map
+  range[9] = 85.0f;  // far: yellow end
   const RgbImage img = RenderRangeImage(range, 4, 8, {0.0f, 85.0f, 2});
   ASSERT_EQ(img.width, 8);
   ASSERT_EQ(img.height, 8);

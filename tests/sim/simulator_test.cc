@@ -1,10 +1,10 @@
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <fstream>
 #include <map>
-#include <set>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "lidarcast/chamfer.h"
 #include "lidarcast/kitti_sequence.h"
@@ -108,7 +108,8 @@ TEST_F(SimulatorTest, Hdl64ScansLookLikeKitti) {
   for (uint64_t seed : {3u, 4u}) {
     c.seed = seed;
     ASSERT_TRUE(SimulateSequence(c, dir() / std::to_string(seed)).ok());
-    const PointCloud cloud = *ReadKittiScan(dir() / std::to_string(seed) / "velodyne" / "000000.bin");
+    const PointCloud cloud =
+        *ReadKittiScan(dir() / std::to_string(seed) / "velodyne" / "000000.bin");
     EXPECT_GE(cloud.size(), 100000u) << "seed " << seed;
     EXPECT_LE(cloud.size(), 130000u) << "seed " << seed;
     std::set<int> beams;
@@ -152,7 +153,8 @@ TEST_F(SimulatorTest, StaticSceneRealignsWithTruePoses) {
   dense.lidar.beam_elevation_deg.clear();
   const std::vector<float>& beams = c.lidar.beam_elevation_deg;
   for (size_t b = 0; b + 1 < beams.size(); ++b) {
-    for (int k = 0; k < 8; ++k) dense.lidar.beam_elevation_deg.push_back(beams[b] + (beams[b + 1] - beams[b]) * k / 8.0f);
+    for (int k = 0; k < 8; ++k)
+      dense.lidar.beam_elevation_deg.push_back(beams[b] + (beams[b + 1] - beams[b]) * k / 8.0f);
   }
   dense.lidar.azimuth_steps = 2 * c.lidar.azimuth_steps;
   ASSERT_TRUE(SimulateSequence(dense, dir() / "sequences" / "01").ok());
@@ -185,8 +187,9 @@ TEST_F(SimulatorTest, MovingAgentsMove) {
   const KittiSequence seq = *KittiSequence::Open(dir(), "00");
   auto world_positions = [&](int frame) {
     std::map<int, Eigen::Vector3d> out;
-    const nlohmann::json j = nlohmann::json::parse(
-        ReadAll(dir() / "sequences" / "00" / "agents" / (std::string(6 - std::to_string(frame).size(), '0') + std::to_string(frame) + ".json")));
+    const nlohmann::json j = nlohmann::json::parse(ReadAll(
+        dir() / "sequences" / "00" / "agents" /
+        (std::string(6 - std::to_string(frame).size(), '0') + std::to_string(frame) + ".json")));
     for (const auto& a : j["agents"]) {
       const Eigen::Vector3d local(a["center"][0], a["center"][1], a["center"][2]);
       out[a["id"].get<int>()] = seq.poses()[frame] * local;
@@ -236,8 +239,10 @@ TEST(Traffic, EgoDrivesOnRoadsWithinItsSpeedRange) {
     top = std::max(top, traffic.ego_speed());
     ASSERT_LE(traffic.ego_speed(), town.config().ego_speed_max_mps + 1e-3f);
     float nearest = 1e9f;
-    for (const RoadEdge& e : town.edges()) nearest = std::min(nearest, e.centerline.Distance(now.head<2>().cast<float>()));
-    for (const RoadNode& n : town.nodes()) nearest = std::min(nearest, (n.position - now.head<2>().cast<float>()).norm());
+    for (const RoadEdge& e : town.edges())
+      nearest = std::min(nearest, e.centerline.Distance(now.head<2>().cast<float>()));
+    for (const RoadNode& n : town.nodes())
+      nearest = std::min(nearest, (n.position - now.head<2>().cast<float>()).norm());
     ASSERT_LT(nearest, town.road_half_width() + 1.0f) << "off the road at step " << i;
   }
   EXPECT_GT(distance, 150.0);

@@ -2,10 +2,9 @@
 // point to its nearest ground-truth point plus the same from ground truth to prediction.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "absl/status/statusor.h"
 

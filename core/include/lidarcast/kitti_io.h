@@ -2,13 +2,12 @@
 // Every error names the file and, for text files, the line.
 #pragma once
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <filesystem>
 #include <map>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
-#include <Eigen/Geometry>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -41,6 +40,7 @@ absl::StatusOr<KittiCalib> ReadCalib(const std::filesystem::path& path);
 absl::Status WriteCalib(const std::filesystem::path& path, const KittiCalib& calib);
 
 // KITTI's ground-truth poses are those of camera 0; this gives the LiDAR's, Tr^-1 * T * Tr.
-std::vector<Pose> CameraPosesToLidar(const std::vector<Pose>& camera_poses, const KittiCalib& calib);
+std::vector<Pose> CameraPosesToLidar(const std::vector<Pose>& camera_poses,
+                                     const KittiCalib& calib);
 
 }  // namespace lidarcast

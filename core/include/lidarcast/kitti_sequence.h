@@ -4,10 +4,10 @@
 
 #include <filesystem>
 #include <string>
-#include "absl/strings/string_view.h"
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "lidarcast/kitti_io.h"
 #include "lidarcast/point_cloud.h"
 

@@ -1,10 +1,9 @@
 // A LiDAR scan: points in the sensor frame and, optionally, one intensity per point.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace lidarcast {
 

@@ -2,11 +2,10 @@
 // evaluated in double precision.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <memory>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace lidarcast {
 

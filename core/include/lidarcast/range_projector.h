@@ -2,10 +2,9 @@
 // formulas of the reference implementation (see README, "Range images").
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
@@ -26,7 +25,8 @@ struct PixelCoord {
 
 struct ProjectionOptions {
   bool with_attributes = true;  // fill xyz and intensity per pixel (range and index always)
-  bool filter_range = false;    // drop points outside [min_range, max_range]; the reference keeps them
+  bool filter_range =
+      false;  // drop points outside [min_range, max_range]; the reference keeps them
 };
 
 struct ProjectionStats {
@@ -59,8 +59,8 @@ class RangeProjector {
   RangeImage Project(const PointCloud& cloud, const ProjectionOptions& options = {},
                      ProjectionStats* stats = nullptr) const;
   // As Project, reusing the buffers of *image.
-  void ProjectInto(const PointCloud& cloud, RangeImage* image, const ProjectionOptions& options = {},
-                   ProjectionStats* stats = nullptr) const;
+  void ProjectInto(const PointCloud& cloud, RangeImage* image,
+                   const ProjectionOptions& options = {}, ProjectionStats* stats = nullptr) const;
 
   // Unit ray of a pixel.
   Eigen::Vector3f PixelDirection(int row, int col, PixelAnchor anchor) const;

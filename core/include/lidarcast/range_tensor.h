@@ -2,9 +2,9 @@
 // for training.
 #pragma once
 
-#include <vector>
-
 #include <ATen/core/Tensor.h>
+
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"

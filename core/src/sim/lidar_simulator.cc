@@ -25,9 +25,8 @@ MeshScene BuildMeshScene(RTCDevice device, const TriangleMesh& mesh) {
   out.scene = rtcNewScene(device);
   rtcSetSceneBuildQuality(out.scene, RTC_BUILD_QUALITY_HIGH);
   RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
-  auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
-                                                        RTC_FORMAT_FLOAT3, 3 * sizeof(float),
-                                                        mesh.vertices.size()));
+  auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
+      geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), mesh.vertices.size()));
   for (size_t i = 0; i < mesh.vertices.size(); ++i) {
     v[3 * i] = mesh.vertices[i].x();
     v[3 * i + 1] = mesh.vertices[i].y();
@@ -65,7 +64,8 @@ void AttachInstance(RTCDevice device, RTCScene top, RTCScene object, const Eigen
 Eigen::Isometry3d Interpolate(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double t) {
   Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
   out.translation() = (1.0 - t) * a.translation() + t * b.translation();
-  out.linear() = Eigen::Quaterniond(a.linear()).slerp(t, Eigen::Quaterniond(b.linear())).toRotationMatrix();
+  out.linear() =
+      Eigen::Quaterniond(a.linear()).slerp(t, Eigen::Quaterniond(b.linear())).toRotationMatrix();
   return out;
 }
 
@@ -107,8 +107,8 @@ absl::StatusOr<std::unique_ptr<LidarSimulator>> LidarSimulator::Create(const Tri
   // Embree's own threads only build BVHs; rays are cast from our threads.
   sim->embree_->device = rtcNewDevice("threads=1");
   if (sim->embree_->device == nullptr) {
-    return absl::InternalError(absl::StrCat("Embree: rtcNewDevice failed (error ",
-                                            rtcGetDeviceError(nullptr), ")"));
+    return absl::InternalError(
+        absl::StrCat("Embree: rtcNewDevice failed (error ", rtcGetDeviceError(nullptr), ")"));
   }
   sim->embree_->world = BuildMeshScene(sim->embree_->device, world);
   for (AgentKind kind :

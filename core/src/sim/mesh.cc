@@ -6,19 +6,32 @@ namespace lidarcast::sim {
 
 float Reflectivity(Material material) {
   switch (material) {
-    case Material::kAsphalt: return 0.12f;
-    case Material::kLaneMarking: return 0.7f;
-    case Material::kConcrete: return 0.35f;
-    case Material::kGrass: return 0.45f;
-    case Material::kFacade: return 0.5f;
-    case Material::kGlass: return 0.08f;
-    case Material::kWood: return 0.4f;
-    case Material::kFoliage: return 0.55f;
-    case Material::kMetal: return 0.6f;
-    case Material::kCarPaint: return 0.3f;
-    case Material::kTire: return 0.05f;
-    case Material::kClothing: return 0.25f;
-    case Material::kCount: break;
+    case Material::kAsphalt:
+      return 0.12f;
+    case Material::kLaneMarking:
+      return 0.7f;
+    case Material::kConcrete:
+      return 0.35f;
+    case Material::kGrass:
+      return 0.45f;
+    case Material::kFacade:
+      return 0.5f;
+    case Material::kGlass:
+      return 0.08f;
+    case Material::kWood:
+      return 0.4f;
+    case Material::kFoliage:
+      return 0.55f;
+    case Material::kMetal:
+      return 0.6f;
+    case Material::kCarPaint:
+      return 0.3f;
+    case Material::kTire:
+      return 0.05f;
+    case Material::kClothing:
+      return 0.25f;
+    case Material::kCount:
+      break;
   }
   return 0.3f;
 }
@@ -91,7 +104,8 @@ TriangleMesh Cylinder(float radius, float height, int segments, const Eigen::Iso
 
 TriangleMesh Blob(const Eigen::Vector3f& centre, float radius, float z_scale, Material m) {
   // Octahedron faces, each split into four; vertices pushed onto the sphere.
-  const Eigen::Vector3f v[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  const Eigen::Vector3f v[6] = {{1, 0, 0},  {-1, 0, 0}, {0, 1, 0},
+                                {0, -1, 0}, {0, 0, 1},  {0, 0, -1}};
   const int faces[8][3] = {{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
                            {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}};
   auto place = [&](const Eigen::Vector3f& d) {

@@ -3,7 +3,6 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
-
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
@@ -64,8 +63,9 @@ absl::Status Render(const RangeProjector& projector, const PointCloud& cloud, co
   const RangeImage image = projector.Project(cloud, {false});
   RangeRenderOptions options;
   options.max_range = static_cast<float>(projector.config().max_range_m);
-  LIDARCAST_RETURN_IF_ERROR(WritePng(dir / (stem + "_range.png"),
-                                     RenderRangeImage(image.range, image.height, image.width, options)));
+  LIDARCAST_RETURN_IF_ERROR(
+      WritePng(dir / (stem + "_range.png"),
+               RenderRangeImage(image.range, image.height, image.width, options)));
   return WritePng(dir / (stem + "_bev.png"), RenderBirdsEye(cloud));
 }
 
@@ -89,7 +89,9 @@ absl::StatusOr<SequenceSummary> SimulateSequence(const SimulationConfig& config,
       continue;
     }
     fs::create_directories(sequence_dir / sub, ec);
-    if (ec) return absl::PermissionDeniedError(absl::StrCat((sequence_dir / sub).string(), ": ", ec.message()));
+    if (ec)
+      return absl::PermissionDeniedError(
+          absl::StrCat((sequence_dir / sub).string(), ": ", ec.message()));
   }
 
   const double half_period = 0.5 / config.rate_hz;
@@ -121,17 +123,22 @@ absl::StatusOr<SequenceSummary> SimulateSequence(const SimulationConfig& config,
     const double time = f / config.rate_hz;
     advance(half_period);
     sweep.sweep_end = sensor_pose();
-    if (f == 0) first = sweep.sensor;
-    else summary.distance_m += (sweep.sensor.translation() - sweep.sweep_start.translation()).norm() * 2.0;
+    if (f == 0)
+      first = sweep.sensor;
+    else
+      summary.distance_m +=
+          (sweep.sensor.translation() - sweep.sweep_start.translation()).norm() * 2.0;
 
-    const PointCloud cloud = lidar->Scan(sweep, agents, HashSeed(config.seed, 3, static_cast<uint64_t>(f)));
+    const PointCloud cloud =
+        lidar->Scan(sweep, agents, HashSeed(config.seed, 3, static_cast<uint64_t>(f)));
     const std::string stem = absl::StrFormat("%06d", f);
     LIDARCAST_RETURN_IF_ERROR(WriteKittiScan(sequence_dir / "velodyne" / (stem + ".bin"), cloud));
     if (config.write_agents) {
       LIDARCAST_RETURN_IF_ERROR(WriteText(sequence_dir / "agents" / (stem + ".json"),
                                           AgentsJson(agents, sweep.sensor, time, speed).dump(1)));
     }
-    if (config.render) LIDARCAST_RETURN_IF_ERROR(Render(projector, cloud, sequence_dir / "render", stem));
+    if (config.render)
+      LIDARCAST_RETURN_IF_ERROR(Render(projector, cloud, sequence_dir / "render", stem));
     poses.push_back(first.inverse() * sweep.sensor);
     times.push_back(time);
     const int64_t n = static_cast<int64_t>(cloud.size());
@@ -148,7 +155,8 @@ absl::StatusOr<SequenceSummary> SimulateSequence(const SimulationConfig& config,
   LIDARCAST_RETURN_IF_ERROR(WriteCalib(sequence_dir / "calib.txt", calib));
   summary.frames = config.frames;
   summary.points_mean = static_cast<double>(total_points) / config.frames;
-  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+  summary.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   return summary;
 }
 

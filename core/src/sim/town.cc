@@ -33,8 +33,9 @@ void BuildRoadGraph(const TownConfig& c, Rng& rng, std::vector<RoadNode>* nodes,
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {
       RoadNode node;
-      node.position = Eigen::Vector2f(origin + i * c.block_m + rng.Uniform(-1, 1) * c.block_jitter_m,
-                                      origin + j * c.block_m + rng.Uniform(-1, 1) * c.block_jitter_m);
+      node.position =
+          Eigen::Vector2f(origin + i * c.block_m + rng.Uniform(-1, 1) * c.block_jitter_m,
+                          origin + j * c.block_m + rng.Uniform(-1, 1) * c.block_jitter_m);
       nodes->push_back(node);
     }
   }
@@ -92,9 +93,9 @@ Polyline Centerline(const Eigen::Vector2f& a, const Eigen::Vector2f& b, bool cur
   const int n = std::max(2, static_cast<int>(std::ceil(len / kSampleStep)));
   const Eigen::Vector2f mid = 0.5f * (a + b);
   const Eigen::Vector2f bend =
-      curved ? Eigen::Vector2f(RightOf((b - a).normalized()) *
-                               static_cast<float>(rng.Uniform(0.1, 0.22) * len *
-                                                  (rng.Bernoulli(0.5) ? 1 : -1)))
+      curved ? Eigen::Vector2f(
+                   RightOf((b - a).normalized()) *
+                   static_cast<float>(rng.Uniform(0.1, 0.22) * len * (rng.Bernoulli(0.5) ? 1 : -1)))
              : Eigen::Vector2f::Zero();
   const Eigen::Vector2f control = mid + 2.0f * bend;  // the curve passes `bend` off the chord
   std::vector<Eigen::Vector2f> pts;
@@ -131,8 +132,10 @@ void AddCurbFace(const Town& town, const Polyline& path, float at, float lift_lo
   for (size_t i = 0; i + 1 < pts.size(); ++i) {
     const float h0 = t.Height(pts[i].x(), pts[i].y());
     const float h1 = t.Height(pts[i + 1].x(), pts[i + 1].y());
-    mesh->AddQuad({pts[i].x(), pts[i].y(), h0 + lift_low}, {pts[i + 1].x(), pts[i + 1].y(), h1 + lift_low},
-                  {pts[i + 1].x(), pts[i + 1].y(), h1 + lift_high}, {pts[i].x(), pts[i].y(), h0 + lift_high}, m);
+    mesh->AddQuad({pts[i].x(), pts[i].y(), h0 + lift_low},
+                  {pts[i + 1].x(), pts[i + 1].y(), h1 + lift_low},
+                  {pts[i + 1].x(), pts[i + 1].y(), h1 + lift_high},
+                  {pts[i].x(), pts[i].y(), h0 + lift_high}, m);
   }
 }
 
@@ -148,7 +151,8 @@ void AddGround(const Town& town, TriangleMesh* mesh) {
     return Eigen::Vector3f(x, y, t.Height(x, y) - 0.05f);
   };
   for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < n; ++j) mesh->AddQuad(v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j + 1), Material::kGrass);
+    for (int j = 0; j < n; ++j)
+      mesh->AddQuad(v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j + 1), Material::kGrass);
   }
 }
 
@@ -202,7 +206,8 @@ bool Clear(const Town& town, const std::vector<Footprint>& taken, const Eigen::V
   const Eigen::Vector2f side = RightOf(dir);
   std::vector<Eigen::Vector2f> probes = {centre};
   for (float u : {-0.5f, 0.0f, 0.5f}) {
-    for (float v : {-0.5f, 0.0f, 0.5f}) probes.push_back(centre + u * width * dir + v * depth * side);
+    for (float v : {-0.5f, 0.0f, 0.5f})
+      probes.push_back(centre + u * width * dir + v * depth * side);
   }
   for (const RoadEdge& e : town.edges()) {
     if (e.centerline.Distance(centre) > road_clearance + radius + 1.0f) continue;
@@ -231,13 +236,17 @@ void AddLots(const Town& town, const Polyline& side_path, Rng& rng, std::vector<
     const Eigen::Vector2f centre =
         side_path.At(s + width / 2) + RightOf(dir) * (front + setback + depth / 2);
     const float radius = 0.5f * std::hypot(width, depth);
-    if (rng.Bernoulli(c.building_density) && Clear(town, *taken, centre, dir, width, depth, front)) {
-      const float height = static_cast<float>(rng.Uniform(c.building_height_min_m, c.building_height_max_m));
+    if (rng.Bernoulli(c.building_density) &&
+        Clear(town, *taken, centre, dir, width, depth, front)) {
+      const float height =
+          static_cast<float>(rng.Uniform(c.building_height_min_m, c.building_height_max_m));
       const Material facade = rng.Bernoulli(0.2) ? Material::kGlass : Material::kFacade;
-      mesh->Append(Box({width, depth, height + 1.0f}, GroundPose(town.terrain(), centre, Yaw(dir), -1.0f), facade));
+      mesh->Append(Box({width, depth, height + 1.0f},
+                       GroundPose(town.terrain(), centre, Yaw(dir), -1.0f), facade));
       if (height > 10.0f && rng.Bernoulli(0.4)) {  // a set-back top storey
         mesh->Append(Box({0.6f * width, 0.6f * depth, 3.5f},
-                         GroundPose(town.terrain(), centre, Yaw(dir), height - 0.5f), Material::kConcrete));
+                         GroundPose(town.terrain(), centre, Yaw(dir), height - 0.5f),
+                         Material::kConcrete));
       }
       taken->push_back({centre, radius});
     }
@@ -245,10 +254,12 @@ void AddLots(const Town& town, const Polyline& side_path, Rng& rng, std::vector<
       const bool wall = rng.Bernoulli(0.4);
       const Eigen::Vector2f at = side_path.At(s + width + gap / 2) +
                                  RightOf(side_path.Direction(s + width + gap / 2)) * (front + 0.4f);
-      const Eigen::Vector3f size(gap, wall ? 0.3f : 0.06f,
-                                 static_cast<float>(wall ? rng.Uniform(1.5, 2.5) : rng.Uniform(1.0, 1.8)));
+      const Eigen::Vector3f size(
+          gap, wall ? 0.3f : 0.06f,
+          static_cast<float>(wall ? rng.Uniform(1.5, 2.5) : rng.Uniform(1.0, 1.8)));
       if (Clear(town, {}, at, side_path.Direction(s + width), gap, 0.3f, front)) {
-        mesh->Append(Box(size, GroundPose(town.terrain(), at, Yaw(side_path.Direction(s + width)), -0.1f),
+        mesh->Append(Box(size,
+                         GroundPose(town.terrain(), at, Yaw(side_path.Direction(s + width)), -0.1f),
                          wall ? Material::kConcrete : Material::kWood));
       }
     }
@@ -273,12 +284,14 @@ void AddRoadside(const Town& town, const Polyline& side_path, Rng& rng, Triangle
     if (per_100m <= 0.0f) return;
     const double mean_gap = 100.0 / per_100m;
     for (float s = start + static_cast<float>(rng.Uniform(0, mean_gap)); s < end;
-         s += static_cast<float>(std::max<double>(min_gap, -mean_gap * std::log(1.0 - rng.Uniform())))) {
+         s +=
+         static_cast<float>(std::max<double>(min_gap, -mean_gap * std::log(1.0 - rng.Uniform())))) {
       add(s);
     }
   };
   place(c.trees_per_100m, 4.0f, [&](float s) {
-    const Eigen::Vector2f p = side_path.At(s) + RightOf(side_path.Direction(s)) * (half + 0.3f * c.sidewalk_width_m + 0.8f);
+    const Eigen::Vector2f p = side_path.At(s) + RightOf(side_path.Direction(s)) *
+                                                    (half + 0.3f * c.sidewalk_width_m + 0.8f);
     const float trunk = static_cast<float>(rng.Uniform(1.8, 3.2));
     const float crown = static_cast<float>(rng.Uniform(1.4, 3.0));
     mesh->Append(Cylinder(static_cast<float>(rng.Uniform(0.12, 0.25)), trunk + 0.5f, 6,
@@ -291,7 +304,8 @@ void AddRoadside(const Town& town, const Polyline& side_path, Rng& rng, Triangle
     const Eigen::Vector2f dir = side_path.Direction(s);
     const Eigen::Vector2f p = side_path.At(s) + RightOf(dir) * (half + 0.4f);
     const float height = static_cast<float>(rng.Uniform(6.0, 9.0));
-    mesh->Append(Cylinder(0.1f, height, 6, GroundPose(town.terrain(), p, 0.0f, -0.2f), Material::kMetal));
+    mesh->Append(
+        Cylinder(0.1f, height, 6, GroundPose(town.terrain(), p, 0.0f, -0.2f), Material::kMetal));
     mesh->Append(Box({0.2f, 1.8f, 0.15f},
                      GroundPose(town.terrain(), p - RightOf(dir) * 0.9f, Yaw(dir), height - 0.3f),
                      Material::kMetal));
@@ -312,8 +326,8 @@ void AddRoadside(const Town& town, const Polyline& side_path, Rng& rng, Triangle
       const Eigen::Vector2f b = rail.points()[i + 1];
       const Eigen::Vector2f mid = 0.5f * (a + b);
       if (NearJunction(town, mid, 4.0f)) continue;
-      mesh->Append(Box({(b - a).norm(), 0.1f, 0.35f}, GroundPose(town.terrain(), mid, Yaw(b - a), 0.45f),
-                       Material::kMetal));
+      mesh->Append(Box({(b - a).norm(), 0.1f, 0.35f},
+                       GroundPose(town.terrain(), mid, Yaw(b - a), 0.45f), Material::kMetal));
     }
   }
 }

@@ -22,7 +22,8 @@ float TurnAngle(const Eigen::Vector2f& a, const Eigen::Vector2f& b) {
 Traffic::Traffic(const Town& town, uint64_t seed) : town_(&town), rng_(HashSeed(seed, 0x7472aull)) {
   const TownConfig& c = town.config();
   Spawn(AgentKind::kCar, /*ego=*/true, rng_);
-  for (int i = 0; i < c.cars; ++i) Spawn(rng_.Bernoulli(0.2) ? AgentKind::kVan : AgentKind::kCar, false, rng_);
+  for (int i = 0; i < c.cars; ++i)
+    Spawn(rng_.Bernoulli(0.2) ? AgentKind::kVan : AgentKind::kCar, false, rng_);
   for (int i = 0; i < c.cyclists; ++i) Spawn(AgentKind::kCyclist, false, rng_);
   for (int i = 0; i < c.pedestrians; ++i) Spawn(AgentKind::kPedestrian, false, rng_);
 }
@@ -42,14 +43,13 @@ void Traffic::Spawn(AgentKind kind, bool ego, Rng& rng) {
       m.desired = static_cast<float>(rng.Uniform(0.8, 1.6));
       m.walk_direction = rng.Bernoulli(0.5) ? 1 : -1;
     } else {
-      m.lateral = kind == AgentKind::kCyclist
-                      ? c.lanes_per_direction * c.lane_width_m - 0.8f
-                      : (lane + 0.5f) * c.lane_width_m;
+      m.lateral = kind == AgentKind::kCyclist ? c.lanes_per_direction * c.lane_width_m - 0.8f
+                                              : (lane + 0.5f) * c.lane_width_m;
       m.route = town_->LanePath(edge, from, m.lateral);
       m.desired = kind == AgentKind::kCyclist
                       ? static_cast<float>(rng.Uniform(3.0, 6.0))
-                      : static_cast<float>(rng.Uniform(c.car_speed_min_mps, ego ? c.ego_speed_max_mps
-                                                                                : c.car_speed_max_mps));
+                      : static_cast<float>(rng.Uniform(
+                            c.car_speed_min_mps, ego ? c.ego_speed_max_mps : c.car_speed_max_mps));
       m.last_edge = edge;
       m.end_node = town_->OtherEnd(edge, from);
     }

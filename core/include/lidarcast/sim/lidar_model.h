@@ -11,11 +11,11 @@ struct LidarModel {
   std::vector<float> beam_elevation_deg;  // one per beam, top first
   int azimuth_steps = 2083;               // firings per turn
   float min_range_m = 0.9f;
-  float max_range_m = 120.0f;             // no return beyond
-  float range_noise_m = 0.02f;            // standard deviation along the ray
-  float dropout = 0.02f;                  // share of returns lost at random
-  float min_signal = 0.01f;               // reflectivity x cos(incidence) x (50 m / range)^2 below: lost
-  bool rolling_shutter = false;           // the sensor moves while it turns
+  float max_range_m = 120.0f;    // no return beyond
+  float range_noise_m = 0.02f;   // standard deviation along the ray
+  float dropout = 0.02f;         // share of returns lost at random
+  float min_signal = 0.01f;      // reflectivity x cos(incidence) x (50 m / range)^2 below: lost
+  bool rolling_shutter = false;  // the sensor moves while it turns
 };
 
 // For KITTI's HDL-64E ("hdl64e", "apollo"): 64 beams in the sensor's two blocks from +2 to

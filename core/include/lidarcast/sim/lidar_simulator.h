@@ -1,11 +1,10 @@
 // Ray casting of a LiDAR sweep through Embree 3 against the static town and the agents.
 #pragma once
 
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <memory>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "absl/status/statusor.h"
 #include "lidarcast/point_cloud.h"

@@ -1,11 +1,10 @@
 // Triangle meshes of the simulated world and the primitives they are built from.
 #pragma once
 
-#include <cstdint>
-#include <vector>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cstdint>
+#include <vector>
 
 #include "lidarcast/sim/material.h"
 

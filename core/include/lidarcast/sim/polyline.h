@@ -1,9 +1,8 @@
 // A 2D polyline parametrised by arc length: roads, lanes and sidewalks.
 #pragma once
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 namespace lidarcast::sim {
 

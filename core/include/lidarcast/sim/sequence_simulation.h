@@ -19,7 +19,7 @@ struct SimulationConfig {
   LidarModel lidar;
   int frames = 100;
   double rate_hz = 10.0;
-  double warmup_s = 3.0;   // traffic runs this long before the first frame
+  double warmup_s = 3.0;         // traffic runs this long before the first frame
   float mount_height_m = 1.73f;  // sensor above the ground, as on KITTI's car
   uint64_t seed = 0;
   bool write_agents = false;

@@ -3,10 +3,9 @@
 // parked cars). Deterministic in its seed.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "lidarcast/sim/mesh.h"
 #include "lidarcast/sim/polyline.h"

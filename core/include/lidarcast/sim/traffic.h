@@ -4,11 +4,10 @@
 // sometimes stops at a junction. Deterministic in its seed.
 #pragma once
 
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <deque>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "lidarcast/sim/polyline.h"
 #include "lidarcast/sim/prototypes.h"
@@ -21,7 +20,7 @@ struct AgentState {
   int id = 0;
   AgentKind kind = AgentKind::kCar;
   Eigen::Isometry3f pose = Eigen::Isometry3f::Identity();  // world; origin on the ground
-  Eigen::Vector3f velocity = Eigen::Vector3f::Zero();       // world, m/s
+  Eigen::Vector3f velocity = Eigen::Vector3f::Zero();      // world, m/s
 };
 
 class Traffic {
