@@ -1,11 +1,12 @@
 add_library(lidarcast_tool_common STATIC
+  common/json_output.cc
   common/progress_bar.cc
   common/sensor_flags.cc
   common/tool_main.cc
 )
 target_include_directories(lidarcast_tool_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(lidarcast_tool_common
-  PUBLIC lidarcast_core absl::flags absl::flags_parse absl::flags_usage
+  PUBLIC lidarcast_core nlohmann_json::nlohmann_json absl::flags absl::flags_parse absl::flags_usage
   PRIVATE lidarcast_warnings)
 
 function(lidarcast_tool name source)

@@ -11,6 +11,7 @@
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "common/json_output.h"
 #include "common/progress_bar.h"
 #include "common/sensor_flags.h"
 #include "common/tool_main.h"
@@ -131,7 +132,7 @@ absl::Status Run() {
                                   {"seconds", seconds}};
   std::string json_out = absl::GetFlag(FLAGS_json_out);
   if (json_out.empty()) json_out = (out / "preprocess_summary.json").string();
-  std::ofstream(json_out) << summary.dump(2) << "\n";
+  LIDARCAST_RETURN_IF_ERROR(tools::WriteJsonFile(json_out, summary));
   return absl::OkStatus();
 }
 

@@ -10,6 +10,7 @@
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "common/json_output.h"
 #include "common/sensor_flags.h"
 #include "common/tool_main.h"
 #include "lidarcast/kitti_io.h"
@@ -150,7 +151,7 @@ absl::Status Run() {
                                   {"scans", rows}};
   std::string json_out = absl::GetFlag(FLAGS_json_out);
   if (json_out.empty()) json_out = (out_dir / "project_summary.json").string();
-  std::ofstream(json_out) << summary.dump(2) << "\n";
+  LIDARCAST_RETURN_IF_ERROR(tools::WriteJsonFile(json_out, summary));
   std::printf("wrote %s and the pictures and arrays beside it\n", json_out.c_str());
   return absl::OkStatus();
 }

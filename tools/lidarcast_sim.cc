@@ -7,6 +7,7 @@
 #include "absl/flags/flag.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "common/json_output.h"
 #include "common/progress_bar.h"
 #include "common/sensor_flags.h"
 #include "common/tool_main.h"
@@ -127,7 +128,7 @@ absl::Status Run() {
       {"seed", absl::GetFlag(FLAGS_seed)},
       {"sensor", nlohmann::json::parse(SensorConfigToJson(base.sensor))},
       {"sequences", rows}};
-  std::ofstream(out / "sim_summary.json") << summary.dump(2) << "\n";
+  LIDARCAST_RETURN_IF_ERROR(tools::WriteJsonFile(out / "sim_summary.json", summary));
   std::printf("wrote %s (KITTI layout) and %s\n", (out / "sequences").c_str(),
               (out / "sim_summary.json").c_str());
   return absl::OkStatus();

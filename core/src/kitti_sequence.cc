@@ -21,9 +21,9 @@ absl::Status CountMismatch(const fs::path& file, size_t lines, size_t frames) {
 // The sequence's own poses.txt, else the official layout's poses/NN.txt beside sequences/.
 fs::path FindPoses(const fs::path& dir, const std::string& id) {
   std::error_code ec;
-  const fs::path own = dir / "poses.txt";
+  fs::path own = dir / "poses.txt";
   if (fs::is_regular_file(own, ec)) return own;
-  const fs::path official = dir.parent_path().parent_path() / "poses" / (id + ".txt");
+  fs::path official = dir.parent_path().parent_path() / "poses" / (id + ".txt");
   if (fs::is_regular_file(official, ec)) return official;
   return {};
 }

@@ -206,6 +206,24 @@ TEST_F(SimulatorTest, MovingAgentsMove) {
   EXPECT_GT(moved, static_cast<int>(first.size()) / 3);
 }
 
+TEST_F(SimulatorTest, RollingShutterBendsTheSweepOfAMovingSensor) {
+  SimulationConfig c = SmallConfig("static", 9, 1);
+  c.lidar.range_noise_m = 0.0f;
+  c.lidar.dropout = 0.0f;
+  c.warmup_s = 4.0;
+  ASSERT_TRUE(SimulateSequence(c, dir() / "still").ok());
+  c.lidar.rolling_shutter = true;
+  ASSERT_TRUE(SimulateSequence(c, dir() / "rolling").ok());
+  const PointCloud still = *ReadKittiScan(dir() / "still" / "velodyne" / "000000.bin");
+  const PointCloud rolling = *ReadKittiScan(dir() / "rolling" / "velodyne" / "000000.bin");
+  ASSERT_NEAR(static_cast<double>(rolling.size()), static_cast<double>(still.size()),
+              0.02 * still.size());
+  // The sweep starts and ends half a period away from the scan's pose, so firings away from
+  // the middle of the sweep see the world from elsewhere.
+  const double moved = ChamferDistance(rolling.points, still.points)->distance;
+  EXPECT_GT(moved, 1e-4);
+}
+
 TEST(Town, RoadGraphIsConnectedWithoutDeadEnds) {
   for (const std::string& preset : TownPresetNames()) {
     const Town town = GenerateTown(*TownPreset(preset), 11);
