@@ -1,8 +1,8 @@
 # lidarcast_core: geometry, I/O, Chamfer and (with later issues) the network and engine.
 # Needs LibTorch, Eigen, Abseil and header-only libraries only.
 # Sources that include LibTorch headers compile with one shared precompiled header.
-add_library(lidarcast_core_torch OBJECT src/range_tensor.cc)
-target_precompile_headers(lidarcast_core_torch PRIVATE <ATen/ATen.h>)
+add_library(lidarcast_core_torch OBJECT src/range_tensor.cc src/tcnet.cc)
+target_precompile_headers(lidarcast_core_torch PRIVATE <torch/torch.h>)
 
 add_library(lidarcast_core
   $<TARGET_OBJECTS:lidarcast_core_torch>
@@ -10,6 +10,7 @@ add_library(lidarcast_core
   src/file_util.cc
   src/kitti_io.cc
   src/kitti_sequence.cc
+  src/network_config.cc
   src/npy.cc
   src/ply.cc
   src/point_kd_tree.cc
@@ -36,7 +37,7 @@ foreach(target lidarcast_core_torch)
                                        PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_link_libraries(${target} PUBLIC ${TORCH_LIBRARIES} Eigen3::Eigen absl::status
                                          absl::statusor absl::strings absl::span
-                                  PRIVATE lidarcast_warnings)
+                                  PRIVATE lidarcast_warnings nlohmann_json::nlohmann_json)
 endforeach()
 
 # lidarcast_viz: PNG pictures of range images and clouds (libpng).

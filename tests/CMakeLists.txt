@@ -10,10 +10,12 @@ add_executable(lidarcast_core_tests
   core/range_tensor_test.cc
   core/render_test.cc
   core/sensor_config_test.cc
+  core/tcnet_test.cc
 )
 target_link_libraries(lidarcast_core_tests PRIVATE lidarcast_core lidarcast_viz lidarcast_test_support
                       GTest::gtest GTest::gtest_main lidarcast_warnings)
 target_compile_definitions(lidarcast_core_tests PRIVATE LIDARCAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_precompile_headers(lidarcast_core_tests PRIVATE <torch/torch.h>)
 gtest_discover_tests(lidarcast_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
 add_executable(lidarcast_sim_tests sim/simulator_test.cc)
