@@ -3,7 +3,9 @@ include(GoogleTest)
 
 add_executable(lidarcast_core_tests
   core/chamfer_test.cc
+  core/engine_test.cc
   core/kitti_io_test.cc
+  core/model_file_test.cc
   core/npy_test.cc
   core/ply_test.cc
   core/projection_test.cc

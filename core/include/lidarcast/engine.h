@@ -1,0 +1,60 @@
+// The inference engine the server batches onto: a model file loaded onto a device, run in
+// inference mode on batches of windows. Predict may be called from several threads at once.
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include <ATen/core/Tensor.h>
+
+#include "absl/status/statusor.h"
+#include "lidarcast/model_file.h"
+
+namespace lidarcast {
+
+struct EngineOptions {
+  std::string device = "cpu";     // "cpu", "cuda" or "cuda:N"
+  int threads = 0;                // intra-op CPU threads (process-wide in LibTorch); 0: all cores
+  bool fast_path = true;          // FastTCNet (folded batch norm, oneDNN) instead of the plain module
+  std::string precision = "fp32";  // "fp32", "bf16" (CPU with AVX-512 BF16, CUDA), "fp16" (CUDA)
+};
+
+struct PredictOptions {
+  // Frames to predict: 0 for the network's F; fewer are cut, more are rolled out
+  // auto-regressively (predicted frames, masked, are fed back as the newest past frames).
+  int horizon = 0;
+  bool reproject = false;  // also return the points, on the engine's device
+};
+
+struct EnginePrediction {
+  at::Tensor range;      // (B, F', H, W) metres
+  at::Tensor mask_prob;  // (B, F', H, W) probability that the pixel holds a point
+  at::Tensor points;     // (B, F', H, W, 3) when reproject; use with mask_prob >= threshold
+};
+
+class Engine {
+ public:
+  static absl::StatusOr<std::unique_ptr<Engine>> Load(const std::filesystem::path& model_path,
+                                                      const EngineOptions& options = {});
+  static absl::StatusOr<std::unique_ptr<Engine>> FromModel(LoadedModel model,
+                                                           const EngineOptions& options = {});
+  ~Engine();
+
+  const ModelMetadata& metadata() const;
+  std::string device() const;
+  int past_frames() const;
+  int future_frames() const;
+
+  // past: (B, P, H, W) ranges with -1 at invalid pixels (range-only models), or
+  // (B, C, P, H, W) with the model's input channels; on any device, float32.
+  absl::StatusOr<EnginePrediction> Predict(const at::Tensor& past,
+                                           const PredictOptions& options = {}) const;
+
+ private:
+  struct Impl;
+  explicit Engine(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace lidarcast

@@ -1,0 +1,160 @@
+#include "lidarcast/engine.h"
+
+#include <optional>
+
+#include <torch/torch.h>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "lidarcast/fast_tcnet.h"
+#include "lidarcast/range_projector.h"
+#include "lidarcast/range_tensor.h"
+
+namespace lidarcast {
+namespace {
+
+absl::StatusOr<torch::Device> ParseDevice(const std::string& name) {
+  try {
+    torch::Device device(name);
+    if (device.is_cuda() && !torch::cuda::is_available()) {
+      return absl::FailedPreconditionError(absl::StrCat("device '", name, "': this LibTorch has no CUDA or no GPU is visible"));
+    }
+    if (!device.is_cpu() && !device.is_cuda()) {
+      return absl::InvalidArgumentError(absl::StrCat("device '", name, "' is not cpu or cuda[:N]"));
+    }
+    return device;
+  } catch (const c10::Error&) {
+    return absl::InvalidArgumentError(absl::StrCat("device '", name, "' is not cpu or cuda[:N]"));
+  }
+}
+
+absl::StatusOr<torch::Dtype> ParsePrecision(const std::string& name, const torch::Device& device) {
+  if (name == "fp32") return torch::kFloat32;
+  if (name == "bf16") return torch::kBFloat16;
+  if (name == "fp16") {
+    if (!device.is_cuda()) return absl::InvalidArgumentError("fp16 is offered on CUDA; use bf16 on the CPU");
+    return torch::kHalf;
+  }
+  return absl::InvalidArgumentError(absl::StrCat("precision '", name, "' is not fp32, bf16 or fp16"));
+}
+
+}  // namespace
+
+struct Engine::Impl {
+  LoadedModel model;
+  torch::Device device{torch::kCPU};
+  std::optional<FastTCNet> fast;
+  torch::Dtype dtype = torch::kFloat32;
+  torch::Tensor directions;  // (H, W, 3) on the device
+  float mask_threshold = 0.5f;
+
+  torch::Tensor Logits(const torch::Tensor& standardized) const {
+    if (fast) return fast->Logits(standardized);
+    if (dtype != torch::kFloat32) {
+      return model.net.ptr()->Logits(standardized.to(dtype)).to(torch::kFloat);
+    }
+    return model.net.ptr()->Logits(standardized);
+  }
+
+  // One pass of the network: (B, C, P, H, W) -> F frames.
+  TCNetOutput Forward(const torch::Tensor& past) const {
+    return MapOutputs(Logits(model.net->Standardize(past)), model.metadata.network);
+  }
+};
+
+Engine::Engine(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Engine::~Engine() = default;
+
+absl::StatusOr<std::unique_ptr<Engine>> Engine::Load(const std::filesystem::path& model_path,
+                                                     const EngineOptions& options) {
+  absl::StatusOr<LoadedModel> model = LoadModel(model_path);
+  if (!model.ok()) return model.status();
+  return FromModel(std::move(*model), options);
+}
+
+absl::StatusOr<std::unique_ptr<Engine>> Engine::FromModel(LoadedModel model,
+                                                          const EngineOptions& options) {
+  absl::StatusOr<torch::Device> device = ParseDevice(options.device);
+  if (!device.ok()) return device.status();
+  absl::StatusOr<torch::Dtype> dtype = ParsePrecision(options.precision, *device);
+  if (!dtype.ok()) return dtype.status();
+  if (options.threads > 0) torch::set_num_threads(options.threads);
+  auto impl = std::make_unique<Impl>();
+  impl->device = *device;
+  impl->dtype = *dtype;
+  impl->model = std::move(model);
+  impl->model.net->eval();
+  impl->mask_threshold = impl->model.metadata.network.mask_threshold;
+  try {
+    impl->model.net->to(*device);
+    if (options.fast_path) {
+      absl::StatusOr<FastTCNet> fast = FastTCNet::Build(impl->model.net, *device, {true, *dtype});
+      if (!fast.ok()) return fast.status();
+      impl->fast = std::move(*fast);
+    } else if (*dtype != torch::kFloat32) {
+      impl->model.net->to(*dtype);
+      impl->model.net->mean = impl->model.net->mean.to(torch::kFloat);
+      impl->model.net->std = impl->model.net->std.to(torch::kFloat);
+    }
+    absl::StatusOr<RangeProjector> projector = RangeProjector::Create(impl->model.metadata.sensor);
+    if (!projector.ok()) return projector.status();
+    impl->directions = PixelDirectionTensor(*projector, PixelAnchor::kCenter).to(*device);
+  } catch (const c10::Error& e) {
+    return absl::InternalError(absl::StrCat("setting up the engine: ", e.what_without_backtrace()));
+  }
+  return std::unique_ptr<Engine>(new Engine(std::move(impl)));
+}
+
+const ModelMetadata& Engine::metadata() const { return impl_->model.metadata; }
+std::string Engine::device() const { return impl_->device.str(); }
+int Engine::past_frames() const { return impl_->model.metadata.network.past_frames; }
+int Engine::future_frames() const { return impl_->model.metadata.network.future_frames(); }
+
+absl::StatusOr<EnginePrediction> Engine::Predict(const at::Tensor& past_in,
+                                                 const PredictOptions& options) const {
+  const NetworkConfig& c = impl_->model.metadata.network;
+  const int64_t channels = static_cast<int64_t>(c.input_channels().size());
+  if (!past_in.defined()) return absl::InvalidArgumentError("no input tensor");
+  at::Tensor past = past_in;
+  if (past.dim() == 4 && channels == 1) past = past.unsqueeze(1);
+  const std::vector<int64_t> want = {channels, c.past_frames, c.height, c.width};
+  if (past.dim() != 5 || past.size(0) < 1 || past.sizes().slice(1).vec() != want) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "input must be (B, ", absl::StrJoin(want, ", "), ")", channels == 1 ? " or (B, P, H, W)" : "",
+        ", got (", absl::StrJoin(past_in.sizes(), ", "), ")"));
+  }
+  if (past.scalar_type() != torch::kFloat32) return absl::InvalidArgumentError("input must be float32");
+  const int horizon = options.horizon > 0 ? options.horizon : c.future_frames();
+  if (horizon > 100) return absl::InvalidArgumentError("horizon must be at most 100 frames");
+  EnginePrediction out;
+  try {
+    torch::InferenceMode guard;
+    torch::Tensor window = past.to(impl_->device);
+    std::vector<torch::Tensor> ranges, masks;
+    int produced = 0;
+    while (produced < horizon) {
+      const TCNetOutput y = impl_->Forward(window);
+      const torch::Tensor prob = torch::sigmoid(y.mask_logits);
+      ranges.push_back(y.range);
+      masks.push_back(prob);
+      produced += static_cast<int>(y.range.size(1));
+      if (produced >= horizon) break;
+      // Auto-regression (range-only models): the predicted frames, masked, become the newest past.
+      if (channels != 1) {
+        return absl::InvalidArgumentError("horizons beyond F need a range-only model");
+      }
+      const torch::Tensor fed = torch::where(prob >= impl_->mask_threshold, y.range,
+                                             torch::full({}, -1.0f, y.range.options()));
+      window = torch::cat({window.squeeze(1), fed}, 1).narrow(1, -c.past_frames, c.past_frames)
+                   .unsqueeze(1).contiguous();
+    }
+    out.range = torch::cat(ranges, 1).narrow(1, 0, horizon);
+    out.mask_prob = torch::cat(masks, 1).narrow(1, 0, horizon);
+    if (options.reproject) out.points = out.range.unsqueeze(-1) * impl_->directions;
+  } catch (const c10::Error& e) {
+    return absl::InternalError(absl::StrCat("inference failed: ", e.what_without_backtrace()));
+  }
+  return out;
+}
+
+}  // namespace lidarcast

@@ -1,0 +1,215 @@
+#include "lidarcast/model_file.h"
+
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "file_util.h"
+
+namespace lidarcast {
+namespace {
+
+constexpr char kFormat[] = "lidarcast-model";
+
+std::string MetadataJson(const ModelMetadata& m) {
+  nlohmann::json j = {
+      {"network", nlohmann::json::parse(NetworkConfigToJson(m.network))},
+      {"sensor", nlohmann::json::parse(SensorConfigToJson(m.sensor))},
+      {"provenance",
+       {{"data", m.provenance.data},
+        {"epochs", m.provenance.epochs},
+        {"losses", m.provenance.losses},
+        {"code_version", m.provenance.code_version},
+        {"notes", m.provenance.notes}}}};
+  return j.dump();
+}
+
+absl::StatusOr<ModelMetadata> ParseMetadata(const std::string& text, const std::string& where) {
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.contains("network") || !j.contains("sensor")) {
+    return absl::DataLossError(absl::StrCat(where, ": metadata is not valid"));
+  }
+  ModelMetadata m;
+  absl::StatusOr<NetworkConfig> network = NetworkConfigFromJson(j["network"].dump());
+  if (!network.ok()) return absl::InvalidArgumentError(absl::StrCat(where, ": ", network.status().message()));
+  m.network = *network;
+  absl::StatusOr<SensorConfig> sensor = SensorConfigFromJson(j["sensor"].dump());
+  if (!sensor.ok()) return absl::InvalidArgumentError(absl::StrCat(where, ": ", sensor.status().message()));
+  m.sensor = *sensor;
+  const nlohmann::json p = j.value("provenance", nlohmann::json::object());
+  m.provenance.data = p.value("data", "");
+  m.provenance.epochs = p.value("epochs", 0);
+  m.provenance.losses = p.value("losses", "");
+  m.provenance.code_version = p.value("code_version", "");
+  m.provenance.notes = p.value("notes", "");
+  return m;
+}
+
+absl::StatusOr<c10::IValue> Unpickle(const std::filesystem::path& path) {
+  absl::StatusOr<std::string> bytes = internal::ReadFileBytes(path);
+  if (!bytes.ok()) return bytes.status();
+  try {
+    return torch::pickle_load(std::vector<char>(bytes->begin(), bytes->end()));
+  } catch (const c10::Error& e) {
+    return absl::DataLossError(absl::StrCat(
+        path.string(), ": LibTorch cannot read this file (", e.what_without_backtrace(),
+        "). Files holding Python objects (an OrderedDict, a Lightning checkpoint) must first go "
+        "through tools/convert_checkpoint.py"));
+  }
+}
+
+// The file's top-level dict, checked to be a lidarcast model of this format version.
+absl::StatusOr<c10::Dict<c10::IValue, c10::IValue>> ModelDict(const std::filesystem::path& path) {
+  absl::StatusOr<c10::IValue> value = Unpickle(path);
+  if (!value.ok()) return value.status();
+  const std::string where = path.string();
+  if (!value->isGenericDict()) return absl::InvalidArgumentError(absl::StrCat(where, ": not a lidarcast model file"));
+  c10::Dict<c10::IValue, c10::IValue> dict = value->toGenericDict();
+  if (!dict.contains("format") || !dict.at("format").isString() ||
+      dict.at("format").toStringRef() != kFormat) {
+    return absl::InvalidArgumentError(absl::StrCat(where, ": not a lidarcast model file"));
+  }
+  const int64_t version = dict.contains("format_version") && dict.at("format_version").isInt()
+                              ? dict.at("format_version").toInt()
+                              : -1;
+  if (version != kModelFormatVersion) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        where, ": written in model format version ", version, "; this lidarcast reads version ",
+        kModelFormatVersion, version > kModelFormatVersion ? " (the file is newer: upgrade lidarcast)" : ""));
+  }
+  if (!dict.contains("metadata") || !dict.at("metadata").isString() ||
+      !dict.contains("state_dict") || !dict.at("state_dict").isGenericDict()) {
+    return absl::DataLossError(absl::StrCat(where, ": model file lacks metadata or weights"));
+  }
+  return dict;
+}
+
+absl::StatusOr<StateDict> TensorDict(const c10::IValue& value, const std::string& where,
+                                     absl::string_view prefix) {
+  StateDict out;
+  for (const auto& item : value.toGenericDict()) {
+    if (!item.key().isString() || !item.value().isTensor()) {
+      return absl::InvalidArgumentError(absl::StrCat(where, ": entries must map names to tensors"));
+    }
+    std::string name = item.key().toStringRef();
+    if (!prefix.empty() && absl::StartsWith(name, prefix)) name = name.substr(prefix.size());
+    out[name] = item.value().toTensor();
+  }
+  return out;
+}
+
+}  // namespace
+
+absl::Status CheckConsistent(const ModelMetadata& m) {
+  if (absl::Status s = m.network.Validate(); !s.ok()) return s;
+  if (absl::Status s = m.sensor.Validate(); !s.ok()) return s;
+  if (m.network.height != m.sensor.height || m.network.width != m.sensor.width) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "the network expects ", m.network.height, " x ", m.network.width,
+        " range images but the sensor '", m.sensor.name, "' gives ", m.sensor.height, " x ",
+        m.sensor.width));
+  }
+  return absl::OkStatus();
+}
+
+StateDict GetStateDict(TCNet& net) {
+  StateDict out;
+  for (const auto& item : net->named_parameters()) out[item.key()] = item.value();
+  for (const auto& item : net->named_buffers()) out[item.key()] = item.value();
+  return out;
+}
+
+absl::Status SetStateDict(TCNet& net, const StateDict& dict) {
+  StateDict own = GetStateDict(net);
+  std::vector<std::string> missing, unexpected, mismatched;
+  for (const auto& [name, tensor] : own) {
+    auto it = dict.find(name);
+    if (it == dict.end()) {
+      missing.push_back(name);
+    } else if (it->second.sizes() != tensor.sizes()) {
+      mismatched.push_back(absl::StrCat(name, " (file ", absl::StrJoin(it->second.sizes(), "x"),
+                                        ", network ", absl::StrJoin(tensor.sizes(), "x"), ")"));
+    }
+  }
+  for (const auto& [name, tensor] : dict) {
+    if (!own.count(name)) unexpected.push_back(name);
+  }
+  if (!missing.empty() || !unexpected.empty() || !mismatched.empty()) {
+    auto first = [](const std::vector<std::string>& v) {
+      std::vector<std::string> head(v.begin(), v.begin() + std::min<size_t>(v.size(), 4));
+      return absl::StrCat(absl::StrJoin(head, ", "), v.size() > 4 ? ", ..." : "");
+    };
+    std::string why = "the weights do not fit this architecture:";
+    if (!missing.empty()) absl::StrAppend(&why, " missing ", missing.size(), " (", first(missing), ");");
+    if (!unexpected.empty()) absl::StrAppend(&why, " unexpected ", unexpected.size(), " (", first(unexpected), ");");
+    if (!mismatched.empty()) absl::StrAppend(&why, " wrong shape ", mismatched.size(), " (", first(mismatched), ")");
+    return absl::InvalidArgumentError(why);
+  }
+  torch::NoGradGuard no_grad;
+  for (auto& [name, tensor] : own) tensor.copy_(dict.at(name));
+  return absl::OkStatus();
+}
+
+absl::Status SaveModel(const std::filesystem::path& path, const ModelMetadata& metadata,
+                       TCNet& net) {
+  if (absl::Status s = CheckConsistent(metadata); !s.ok()) return s;
+  if (NetworkConfigToJson(net->config()) != NetworkConfigToJson(metadata.network)) {
+    return absl::InvalidArgumentError("the metadata's network config is not the network's");
+  }
+  c10::Dict<std::string, torch::Tensor> weights;
+  for (const auto& [name, tensor] : GetStateDict(net)) weights.insert(name, tensor.detach().cpu().contiguous());
+  c10::impl::GenericDict file(c10::StringType::get(), c10::AnyType::get());
+  file.insert("format", kFormat);
+  file.insert("format_version", static_cast<int64_t>(kModelFormatVersion));
+  file.insert("metadata", MetadataJson(metadata));
+  file.insert("state_dict", weights);
+  std::vector<char> bytes;
+  try {
+    bytes = torch::pickle_save(file);
+  } catch (const c10::Error& e) {
+    return absl::InternalError(absl::StrCat("saving the model: ", e.what_without_backtrace()));
+  }
+  return internal::WriteFileBytes(path, absl::string_view(bytes.data(), bytes.size()));
+}
+
+absl::StatusOr<ModelMetadata> ReadModelMetadata(const std::filesystem::path& path) {
+  absl::StatusOr<c10::Dict<c10::IValue, c10::IValue>> dict = ModelDict(path);
+  if (!dict.ok()) return dict.status();
+  return ParseMetadata(dict->at("metadata").toStringRef(), path.string());
+}
+
+absl::StatusOr<LoadedModel> LoadModel(const std::filesystem::path& path) {
+  absl::StatusOr<c10::Dict<c10::IValue, c10::IValue>> dict = ModelDict(path);
+  if (!dict.ok()) return dict.status();
+  LoadedModel model;
+  absl::StatusOr<ModelMetadata> metadata = ParseMetadata(dict->at("metadata").toStringRef(), path.string());
+  if (!metadata.ok()) return metadata.status();
+  model.metadata = *metadata;
+  if (absl::Status s = CheckConsistent(model.metadata); !s.ok()) {
+    return absl::Status(s.code(), absl::StrCat(path.string(), ": ", s.message()));
+  }
+  absl::StatusOr<StateDict> weights = TensorDict(dict->at("state_dict"), path.string(), "");
+  if (!weights.ok()) return weights.status();
+  model.net = TCNet(model.metadata.network);
+  if (absl::Status s = SetStateDict(model.net, *weights); !s.ok()) {
+    return absl::Status(s.code(), absl::StrCat(path.string(), ": ", s.message()));
+  }
+  model.net->eval();
+  return model;
+}
+
+absl::StatusOr<StateDict> ReadTorchStateDict(const std::filesystem::path& path) {
+  absl::StatusOr<c10::IValue> value = Unpickle(path);
+  if (!value.ok()) return value.status();
+  if (!value->isGenericDict()) {
+    return absl::InvalidArgumentError(absl::StrCat(path.string(), ": expected a dict of tensors"));
+  }
+  c10::Dict<c10::IValue, c10::IValue> dict = value->toGenericDict();
+  if (dict.contains("state_dict") && dict.at("state_dict").isGenericDict()) {
+    return TensorDict(dict.at("state_dict"), path.string(), "model.");
+  }
+  return TensorDict(*value, path.string(), "model.");
+}
+
+}  // namespace lidarcast

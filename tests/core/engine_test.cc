@@ -1,0 +1,137 @@
+#include "lidarcast/engine.h"
+
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "lidarcast/fast_tcnet.h"
+#include "model_test_util.h"
+
+namespace lidarcast {
+namespace {
+
+double MaxRelative(const torch::Tensor& a, const torch::Tensor& b) {
+  return ((a - b).abs().max() / b.abs().max().clamp_min(1e-12)).item<double>();
+}
+
+TEST(FastTCNet, EqualsThePlainForward) {
+  for (NormKind norm : {NormKind::kBatch, NormKind::kGroup, NormKind::kNone}) {
+    for (bool circular : {true, false}) {
+      NetworkConfig c = SmallNetworkConfig();
+      c.norm = norm;
+      c.circular_padding = circular;
+      TCNet net(c);
+      testing::RandomizeNet(net, 4);
+      torch::NoGradGuard no_grad;
+      const torch::Tensor x = net->Standardize(testing::RandomWindow(2, c, 5));
+      const torch::Tensor plain = net->Logits(x);
+      for (bool onednn : {true, false}) {
+        absl::StatusOr<FastTCNet> fast = FastTCNet::Build(net, torch::kCPU, {onednn, torch::kFloat});
+        ASSERT_TRUE(fast.ok()) << fast.status();
+        EXPECT_LT(MaxRelative(fast->Logits(x), plain), 1e-4)
+            << NormKindName(norm) << " circular " << circular << " onednn " << onednn;
+      }
+    }
+  }
+}
+
+TEST(FastTCNet, FoldingBatchNormLeavesOutputsUnchanged) {
+  // The default architecture's stage shapes, at a size a test can run.
+  NetworkConfig c = DefaultNetworkConfig();
+  c.height = 32;
+  c.width = 1024;
+  c.channels = {4, 8, 8, 16, 16, 32};
+  c.skip_channels = {8, 16};
+  TCNet net(c);
+  testing::RandomizeNet(net, 6);
+  torch::NoGradGuard no_grad;
+  const torch::Tensor x = net->Standardize(testing::RandomWindow(1, c, 7));
+  absl::StatusOr<FastTCNet> fast = FastTCNet::Build(net, torch::kCPU);
+  ASSERT_TRUE(fast.ok());
+  EXPECT_LT(MaxRelative(fast->Logits(x), net->Logits(x)), 1e-4);
+}
+
+TEST(FastTCNet, NeedsEvalMode) {
+  TCNet net(SmallNetworkConfig());
+  net->train();
+  EXPECT_FALSE(FastTCNet::Build(net, torch::kCPU).ok());
+}
+
+class EngineTest : public ::testing::Test {
+ protected:
+  static LoadedModel Model() {
+    LoadedModel m;
+    m.metadata = testing::SmallMetadata();
+    m.net = TCNet(m.metadata.network);
+    testing::RandomizeNet(m.net, 8);
+    return m;
+  }
+};
+
+TEST_F(EngineTest, FastAndPlainEnginesAgree) {
+  EngineOptions plain_options;
+  plain_options.fast_path = false;
+  auto plain = Engine::FromModel(Model(), plain_options);
+  auto fast = Engine::FromModel(Model(), {});
+  ASSERT_TRUE(plain.ok() && fast.ok());
+  const torch::Tensor past = testing::RandomWindow(3, (*fast)->metadata().network, 9).squeeze(1);
+  absl::StatusOr<EnginePrediction> a = (*plain)->Predict(past);
+  absl::StatusOr<EnginePrediction> b = (*fast)->Predict(past, {0, true});
+  ASSERT_TRUE(a.ok() && b.ok()) << a.status() << b.status();
+  EXPECT_EQ(b->range.sizes(), (std::vector<int64_t>{3, 5, 16, 128}));
+  EXPECT_LT(MaxRelative(b->range, a->range), 1e-4);
+  EXPECT_LT((b->mask_prob - a->mask_prob).abs().max().item<float>(), 1e-4);
+  ASSERT_EQ(b->points.sizes(), (std::vector<int64_t>{3, 5, 16, 128, 3}));
+  EXPECT_TRUE(torch::allclose(b->points.norm(2, -1), b->range, 1e-4, 1e-4));
+}
+
+TEST_F(EngineTest, HorizonCutsOrRollsOut) {
+  auto engine = Engine::FromModel(Model(), {});
+  ASSERT_TRUE(engine.ok());
+  const torch::Tensor past = testing::RandomWindow(1, (*engine)->metadata().network, 10).squeeze(1);
+  const EnginePrediction five = *(*engine)->Predict(past);
+  const EnginePrediction three = *(*engine)->Predict(past, {3, false});
+  const EnginePrediction twelve = *(*engine)->Predict(past, {12, false});
+  EXPECT_EQ(three.range.size(1), 3);
+  EXPECT_EQ(twelve.range.size(1), 12);
+  EXPECT_TRUE(torch::equal(three.range, five.range.narrow(1, 0, 3)));
+  EXPECT_TRUE(torch::allclose(twelve.range.narrow(1, 0, 5), five.range));
+  EXPECT_FALSE(torch::allclose(twelve.range.narrow(1, 5, 5), five.range));
+}
+
+TEST_F(EngineTest, RejectsBadInputAndOptions) {
+  auto engine = Engine::FromModel(Model(), {});
+  ASSERT_TRUE(engine.ok());
+  EXPECT_FALSE((*engine)->Predict(torch::zeros({1, 4, 16, 128})).ok());   // P = 4
+  EXPECT_FALSE((*engine)->Predict(torch::zeros({1, 5, 16, 64})).ok());    // W = 64
+  EXPECT_FALSE((*engine)->Predict(torch::zeros({0, 5, 16, 128})).ok());   // empty batch
+  EXPECT_FALSE((*engine)->Predict(torch::zeros({1, 5, 16, 128}, torch::kDouble)).ok());
+  EXPECT_FALSE((*engine)->Predict(torch::Tensor()).ok());
+  EXPECT_FALSE((*engine)->Predict(torch::zeros({1, 5, 16, 128}), {1000, false}).ok());
+  EngineOptions bad;
+  bad.device = "tpu";
+  EXPECT_FALSE(Engine::FromModel(Model(), bad).ok());
+  bad.device = "cpu";
+  bad.precision = "fp16";
+  EXPECT_FALSE(Engine::FromModel(Model(), bad).ok());
+  bad.precision = "int4";
+  EXPECT_FALSE(Engine::FromModel(Model(), bad).ok());
+}
+
+TEST_F(EngineTest, ConcurrentCallersGetTheirOwnAnswers) {
+  auto engine = Engine::FromModel(Model(), {});
+  ASSERT_TRUE(engine.ok());
+  const NetworkConfig& c = (*engine)->metadata().network;
+  std::vector<torch::Tensor> inputs, expected(4), got(4);
+  for (int i = 0; i < 4; ++i) inputs.push_back(testing::RandomWindow(1, c, 20 + i).squeeze(1));
+  for (int i = 0; i < 4; ++i) expected[i] = (*engine)->Predict(inputs[i])->range;
+  std::vector<std::thread> threads;
+  for (int i = 0; i < 4; ++i) {
+    threads.emplace_back([&, i] { got[i] = (*engine)->Predict(inputs[i])->range; });
+  }
+  for (auto& t : threads) t.join();
+  for (int i = 0; i < 4; ++i) EXPECT_TRUE(torch::allclose(got[i], expected[i])) << i;
+}
+
+}  // namespace
+}  // namespace lidarcast

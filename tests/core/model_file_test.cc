@@ -1,0 +1,108 @@
+#include "lidarcast/model_file.h"
+
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "model_test_util.h"
+#include "test_paths.h"
+
+namespace lidarcast {
+namespace {
+
+class ModelFileTest : public testing::TempDirTest {};
+
+TEST_F(ModelFileTest, RoundTripKeepsWeightsAndMetadata) {
+  ModelMetadata m = testing::SmallMetadata();
+  m.provenance.epochs = 7;
+  m.provenance.losses = "range 1.0, mask 1.0";
+  TCNet net(m.network);
+  testing::RandomizeNet(net, 1);
+  ASSERT_TRUE(SaveModel(dir() / "m.lcm", m, net).ok());
+  absl::StatusOr<LoadedModel> back = LoadModel(dir() / "m.lcm");
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->metadata.provenance.epochs, 7);
+  EXPECT_EQ(back->metadata.provenance.losses, "range 1.0, mask 1.0");
+  EXPECT_EQ(back->metadata.sensor, m.sensor);
+  EXPECT_EQ(NetworkConfigToJson(back->metadata.network), NetworkConfigToJson(m.network));
+  const StateDict a = GetStateDict(net);
+  const StateDict b = GetStateDict(back->net);
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [name, t] : a) EXPECT_TRUE(torch::equal(t, b.at(name))) << name;
+  const torch::Tensor x = testing::RandomWindow(2, m.network, 3);
+  torch::NoGradGuard no_grad;
+  EXPECT_TRUE(torch::equal(net->forward(x).range, back->net->forward(x).range));
+  EXPECT_EQ(ReadModelMetadata(dir() / "m.lcm")->network.past_frames, 5);
+}
+
+TEST_F(ModelFileTest, RefusesCorruptForeignAndMismatchedFiles) {
+  std::ofstream(dir() / "junk.lcm") << "not a model";
+  EXPECT_EQ(LoadModel(dir() / "junk.lcm").status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_EQ(LoadModel(dir() / "none.lcm").status().code(), absl::StatusCode::kNotFound);
+
+  // A truncated model file.
+  ModelMetadata m = testing::SmallMetadata();
+  TCNet net(m.network);
+  ASSERT_TRUE(SaveModel(dir() / "m.lcm", m, net).ok());
+  std::filesystem::copy_file(dir() / "m.lcm", dir() / "cut.lcm");
+  std::filesystem::resize_file(dir() / "cut.lcm", std::filesystem::file_size(dir() / "m.lcm") / 2);
+  EXPECT_FALSE(LoadModel(dir() / "cut.lcm").ok());
+
+  // A pickle that is a dict but not ours, and one from a future format version.
+  c10::impl::GenericDict other(c10::StringType::get(), c10::AnyType::get());
+  other.insert("format", std::string("something-else"));
+  std::vector<char> bytes = torch::pickle_save(other);
+  std::ofstream(dir() / "other.lcm", std::ios::binary).write(bytes.data(), bytes.size());
+  EXPECT_NE(LoadModel(dir() / "other.lcm").status().message().find("not a lidarcast model"),
+            absl::string_view::npos);
+  other.insert_or_assign("format", std::string("lidarcast-model"));
+  other.insert("format_version", int64_t{2});
+  bytes = torch::pickle_save(other);
+  std::ofstream(dir() / "future.lcm", std::ios::binary).write(bytes.data(), bytes.size());
+  absl::Status future = LoadModel(dir() / "future.lcm").status();
+  EXPECT_EQ(future.code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(future.message().find("version 2"), absl::string_view::npos);
+}
+
+TEST_F(ModelFileTest, WeightsOfAnotherArchitectureAreRefusedByName) {
+  TCNet small(SmallNetworkConfig());
+  NetworkConfig wider = SmallNetworkConfig();
+  wider.channels = {8, 16, 64};
+  TCNet other(wider);
+  absl::Status s = SetStateDict(other, GetStateDict(small));
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("wrong shape"), absl::string_view::npos);
+  StateDict partial = GetStateDict(small);
+  partial.erase("output_layer.conv.bias");
+  partial["extra.weight"] = torch::zeros({1});
+  s = SetStateDict(small, partial);
+  EXPECT_NE(s.message().find("missing 1 (output_layer.conv.bias)"), absl::string_view::npos);
+  EXPECT_NE(s.message().find("unexpected 1 (extra.weight)"), absl::string_view::npos);
+}
+
+TEST_F(ModelFileTest, SensorMustMatchTheNetwork) {
+  ModelMetadata m = testing::SmallMetadata();
+  m.sensor = *SensorPreset("hdl64e");
+  TCNet net(m.network);
+  EXPECT_FALSE(SaveModel(dir() / "m.lcm", m, net).ok());
+}
+
+TEST_F(ModelFileTest, ReadsAPlainTorchStateDictWithPrefix) {
+  TCNet net(SmallNetworkConfig());
+  testing::RandomizeNet(net, 2);
+  c10::Dict<std::string, torch::Tensor> weights;
+  for (const auto& [name, t] : GetStateDict(net)) weights.insert("model." + name, t);
+  c10::impl::GenericDict ckpt(c10::StringType::get(), c10::AnyType::get());
+  ckpt.insert("state_dict", weights);
+  const std::vector<char> bytes = torch::pickle_save(ckpt);
+  std::ofstream(dir() / "ckpt.pt", std::ios::binary).write(bytes.data(), bytes.size());
+  absl::StatusOr<StateDict> dict = ReadTorchStateDict(dir() / "ckpt.pt");
+  ASSERT_TRUE(dict.ok()) << dict.status();
+  TCNet copy(SmallNetworkConfig());
+  ASSERT_TRUE(SetStateDict(copy, *dict).ok());
+  EXPECT_TRUE(torch::equal(GetStateDict(copy).at("input_layer.conv.weight"),
+                           GetStateDict(net).at("input_layer.conv.weight")));
+}
+
+}  // namespace
+}  // namespace lidarcast
