@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "lidarcast/caching_cpu_allocator.h"
 #include "lidarcast/fast_tcnet.h"
 #include "lidarcast/range_projector.h"
 #include "lidarcast/range_tensor.h"
@@ -79,6 +80,7 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::FromModel(LoadedModel model,
   absl::StatusOr<torch::Dtype> dtype = ParsePrecision(options.precision, *device);
   if (!dtype.ok()) return dtype.status();
   if (options.threads > 0) torch::set_num_threads(options.threads);
+  if (device->is_cpu() && options.cache_cpu_memory) InstallCachingCpuAllocator();
   auto impl = std::make_unique<Impl>();
   impl->device = *device;
   impl->dtype = *dtype;

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include "lidarcast/caching_cpu_allocator.h"
 #include "lidarcast/fast_tcnet.h"
 #include "model_test_util.h"
 
@@ -131,6 +132,28 @@ TEST_F(EngineTest, ConcurrentCallersGetTheirOwnAnswers) {
   }
   for (auto& t : threads) t.join();
   for (int i = 0; i < 4; ++i) EXPECT_TRUE(torch::allclose(got[i], expected[i])) << i;
+}
+
+}  // namespace
+}  // namespace lidarcast
+
+namespace lidarcast {
+namespace {
+
+TEST(CachingCpuAllocator, ReusesLargeBlocksAcrossForwards) {
+  InstallCachingCpuAllocator();
+  ASSERT_TRUE(CachingCpuAllocatorInstalled());
+  const CachingCpuAllocatorStats before = GetCachingCpuAllocatorStats();
+  for (int i = 0; i < 3; ++i) {
+    torch::Tensor a = torch::ones({4, 1024, 1024});  // 16 MiB
+    torch::Tensor b = a * 2;
+    ASSERT_EQ(b.sum().item<double>(), 2.0 * 4 * 1024 * 1024);
+  }
+  const CachingCpuAllocatorStats after = GetCachingCpuAllocatorStats();
+  EXPECT_GE(after.hits - before.hits, 4u);  // the 2nd and 3rd rounds reuse both blocks
+  EXPECT_GT(after.cached_bytes, 0u);
+  torch::Tensor small = torch::arange(10);  // below 1 MiB: the fallback allocator
+  EXPECT_EQ(small.sum().item<int64_t>(), 45);
 }
 
 }  // namespace

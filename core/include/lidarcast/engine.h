@@ -18,6 +18,8 @@ struct EngineOptions {
   int threads = 0;                // intra-op CPU threads (process-wide in LibTorch); 0: all cores
   bool fast_path = true;          // FastTCNet (folded batch norm, oneDNN) instead of the plain module
   std::string precision = "fp32";  // "fp32", "bf16" (CPU with AVX-512 BF16, CUDA), "fp16" (CUDA)
+  // Install the process-wide caching CPU allocator (caching_cpu_allocator.h) on a CPU engine.
+  bool cache_cpu_memory = true;
 };
 
 struct PredictOptions {

@@ -1,0 +1,160 @@
+// lidarcast-bench engine: forward-pass speed of the plain LibTorch module against the fast path,
+// per batch size and precision, as JSON and a table.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "absl/flags/flag.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "common/json_output.h"
+#include "common/progress_bar.h"
+#include "common/tool_main.h"
+#include "lidarcast/engine.h"
+#include "lidarcast/status_macros.h"
+
+ABSL_FLAG(std::string, model, "", "Model file to time (default: random weights, see --configs)");
+ABSL_FLAG(std::string, configs, "default,small", "Architectures with random weights: default, small");
+ABSL_FLAG(std::string, batches, "1,2,4,8", "Batch sizes");
+ABSL_FLAG(std::string, paths, "plain,fast", "plain (the LibTorch module) and/or fast (FastTCNet)");
+ABSL_FLAG(std::string, precisions, "fp32", "fp32, bf16, fp16 (CUDA)");
+ABSL_FLAG(int, repeats, 5, "Timed forwards per point (the median is reported)");
+ABSL_FLAG(int, warmup, 1, "Untimed forwards first");
+ABSL_FLAG(int, plain_max_batch, 8, "Largest batch timed on the plain path (it is slow on CPU)");
+ABSL_FLAG(std::string, device, "cpu", "cpu or cuda[:N]");
+ABSL_FLAG(int, threads, 0, "CPU threads (0: all cores)");
+ABSL_FLAG(std::string, json_out, "engine_bench.json", "Where the JSON goes");
+
+namespace lidarcast {
+namespace {
+
+absl::StatusOr<std::vector<int>> IntList(const std::string& text) {
+  std::vector<int> out;
+  for (absl::string_view part : absl::StrSplit(text, ',', absl::SkipEmpty())) {
+    int v = 0;
+    if (!absl::SimpleAtoi(part, &v) || v < 1 || v > 256) {
+      return absl::InvalidArgumentError(absl::StrCat("'", part, "' is not a batch size in [1, 256]"));
+    }
+    out.push_back(v);
+  }
+  return out;
+}
+
+absl::StatusOr<LoadedModel> RandomModel(const std::string& name) {
+  LoadedModel m;
+  if (name == "default") {
+    m.metadata.network = DefaultNetworkConfig();
+  } else if (name == "small") {
+    m.metadata.network = SmallNetworkConfig();
+  } else {
+    return absl::InvalidArgumentError(absl::StrCat("config '", name, "' is not default or small"));
+  }
+  m.metadata.sensor = *SensorPreset("hdl64e");
+  m.metadata.sensor.name = name;
+  m.metadata.sensor.height = m.metadata.network.height;
+  m.metadata.sensor.width = m.metadata.network.width;
+  torch::manual_seed(1);
+  m.net = TCNet(m.metadata.network);
+  m.net->eval();
+  return m;
+}
+
+absl::StatusOr<LoadedModel> GetModel(const std::string& config) {
+  if (!absl::GetFlag(FLAGS_model).empty()) return LoadModel(absl::GetFlag(FLAGS_model));
+  return RandomModel(config);
+}
+
+double MedianMs(const Engine& engine, const torch::Tensor& input) {
+  for (int i = 0; i < absl::GetFlag(FLAGS_warmup); ++i) (void)engine.Predict(input);
+  std::vector<double> ms;
+  for (int i = 0; i < std::max(1, absl::GetFlag(FLAGS_repeats)); ++i) {
+    const auto start = std::chrono::steady_clock::now();
+    absl::StatusOr<EnginePrediction> p = engine.Predict(input);
+    if (p.ok() && p->range.is_cuda()) torch::cuda::synchronize();
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+  }
+  std::sort(ms.begin(), ms.end());
+  return ms[ms.size() / 2];
+}
+
+absl::Status Run(const std::vector<std::string>& args) {
+  if (args.empty() || args[0] != "engine") {
+    return absl::InvalidArgumentError("usage: lidarcast-bench engine [flags] (see --help)");
+  }
+  LIDARCAST_ASSIGN_OR_RETURN(std::vector<int> batches, IntList(absl::GetFlag(FLAGS_batches)));
+  std::vector<std::string> configs = absl::StrSplit(absl::GetFlag(FLAGS_configs), ',', absl::SkipEmpty());
+  if (!absl::GetFlag(FLAGS_model).empty()) configs = {"model"};
+  const std::vector<std::string> paths = absl::StrSplit(absl::GetFlag(FLAGS_paths), ',', absl::SkipEmpty());
+  const std::vector<std::string> precisions = absl::StrSplit(absl::GetFlag(FLAGS_precisions), ',', absl::SkipEmpty());
+  struct Point {
+    std::string config, path, precision;
+    int batch;
+  };
+  std::vector<Point> points;
+  for (const auto& c : configs) {
+    for (const auto& precision : precisions) {
+      for (const auto& path : paths) {
+        if (path != "plain" && path != "fast") return absl::InvalidArgumentError("--paths takes plain and fast");
+        for (int b : batches) {
+          if (path == "plain" && b > absl::GetFlag(FLAGS_plain_max_batch)) continue;
+          points.push_back({c, path, precision, b});
+        }
+      }
+    }
+  }
+  tools::ProgressBar bar("bench", static_cast<int64_t>(points.size()));
+  nlohmann::json rows = nlohmann::json::array();
+  for (size_t i = 0; i < points.size(); ++i) {
+    const Point& pt = points[i];
+    bar.Update(static_cast<int64_t>(i), absl::StrCat(pt.config, " ", pt.path, " ", pt.precision, " b", pt.batch));
+    LIDARCAST_ASSIGN_OR_RETURN(LoadedModel model, GetModel(pt.config));
+    const NetworkConfig net = model.metadata.network;
+    EngineOptions options;
+    options.device = absl::GetFlag(FLAGS_device);
+    options.threads = absl::GetFlag(FLAGS_threads);
+    options.fast_path = pt.path == "fast";
+    options.precision = pt.precision;
+    LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<Engine> engine, Engine::FromModel(std::move(model), options));
+    torch::manual_seed(2);
+    const torch::Tensor input = torch::rand({pt.batch, net.past_frames, net.height, net.width}) * 50 + 1;
+    const double ms = MedianMs(*engine, input);
+    const double gflops = 2.0 * static_cast<double>(net.Macs()) * pt.batch / (ms * 1e-3) / 1e9;
+    rows.push_back({{"config", pt.config}, {"height", net.height}, {"width", net.width},
+                    {"path", pt.path}, {"precision", pt.precision}, {"batch", pt.batch},
+                    {"ms_per_forward", ms}, {"predictions_per_s", pt.batch * 1000.0 / ms},
+                    {"gflop_per_s", gflops}, {"gmac_per_window", net.Macs() / 1e9},
+                    {"device", engine->device()}});
+  }
+  bar.Finish();
+  std::printf("%-8s %-10s %-6s %-5s %6s %12s %14s %10s\n", "config", "size", "path", "prec",
+              "batch", "ms/forward", "predictions/s", "GFLOP/s");
+  for (const auto& r : rows) {
+    std::printf("%-8s %4dx%-5d %-6s %-5s %6d %12.1f %14.2f %10.1f\n",
+                r["config"].get<std::string>().c_str(), r["height"].get<int>(), r["width"].get<int>(),
+                r["path"].get<std::string>().c_str(), r["precision"].get<std::string>().c_str(),
+                r["batch"].get<int>(), r["ms_per_forward"].get<double>(),
+                r["predictions_per_s"].get<double>(), r["gflop_per_s"].get<double>());
+  }
+  const nlohmann::json out = {{"benchmark", "engine"},
+                              {"threads", torch::get_num_threads()},
+                              {"repeats", absl::GetFlag(FLAGS_repeats)},
+                              {"results", rows}};
+  return tools::WriteJsonFile(absl::GetFlag(FLAGS_json_out), out);
+}
+
+}  // namespace
+}  // namespace lidarcast
+
+int main(int argc, char** argv) {
+  const std::vector<std::string> args = lidarcast::tools::InitTool(
+      argc, argv,
+      "Benchmarks of the inference engine.\n"
+      "  lidarcast-bench engine [--configs default,small] [--batches 1,2,4,8] [--paths plain,fast]\n"
+      "                         [--precisions fp32,bf16] [--device cpu]\n"
+      "Prints ms per forward (median), predictions per second and GFLOP/s, and writes JSON.");
+  return lidarcast::tools::ExitWith(lidarcast::Run(args));
+}
