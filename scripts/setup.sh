@@ -14,6 +14,7 @@ PACKAGES=(
   libembree-dev           # ray casting in the LiDAR simulator (Embree 3)
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy   # the reference-projection check (tests/reference)
+  python3-torch           # tools/convert_checkpoint.py and the reference-model import test
 )
 
 missing=()

@@ -36,4 +36,8 @@ if(LIDARCAST_PYTHON AND LIDARCAST_BUILD_TOOLS)
                    --project $<TARGET_FILE:lidarcast-project>
                    --shared ${PROJECT_SOURCE_DIR}/../shared/data/kitti_object_velodyne)
   set_tests_properties(reference_projection PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  add_test(NAME reference_tcnet_import
+           COMMAND ${LIDARCAST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/reference/check_tcnet_import.py
+                   --model_tool $<TARGET_FILE:lidarcast-model>)
+  set_tests_properties(reference_tcnet_import PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
