@@ -19,6 +19,11 @@ echo "== A simulated scan into a 64 x 2048 range image and back"
 "$BIN/lidarcast-project" --input "$OUT/sim/sequences/00/velodyne/000000.bin" --out_dir "$OUT/sim_project"
 echo
 
+echo "== The network on this machine: one forward of the default 64 x 2048 TCNet (random weights)"
+"$BIN/lidarcast-bench" engine --configs default --batches 1 --paths fast --repeats 1 \
+  --json_out "$OUT/engine_bench.json"
+echo
+
 KITTI=../shared/data/kitti_object_velodyne
 if [ -d "$KITTI" ]; then
   echo "== Real KITTI frames (HDL-64E, cropped to the camera view) into 64 x 2048 range images"

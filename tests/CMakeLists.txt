@@ -41,3 +41,9 @@ if(LIDARCAST_PYTHON AND LIDARCAST_BUILD_TOOLS)
                    --model_tool $<TARGET_FILE:lidarcast-model>)
   set_tests_properties(reference_tcnet_import PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
+
+if(LIDARCAST_BUILD_TOOLS)
+  add_test(NAME model_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/model_cli_test.sh
+                                  ${PROJECT_BINARY_DIR}/tools)
+  set_tests_properties(model_cli PROPERTIES TIMEOUT 300)
+endif()

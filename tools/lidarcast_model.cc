@@ -32,6 +32,7 @@ ABSL_FLAG(std::string, device, "cpu", "predict: cpu or cuda[:N]");
 ABSL_FLAG(std::string, precision, "fp32", "predict: fp32, bf16, fp16 (CUDA)");
 ABSL_FLAG(int, horizon, 0, "predict: frames to predict (0: the model's F; more roll out)");
 ABSL_FLAG(std::string, json_out, "", "info: also write the description as JSON here");
+ABSL_FLAG(uint64_t, seed, 0, "init: seed of the random weights");
 
 namespace lidarcast {
 namespace {
@@ -186,12 +187,39 @@ absl::Status Predict(const std::vector<std::string>& args) {
   return absl::OkStatus();
 }
 
+// A model with random weights: for trying the tools, the engine and the server before training.
+absl::Status Init() {
+  if (absl::GetFlag(FLAGS_out).empty()) {
+    return absl::InvalidArgumentError("usage: lidarcast-model init --network small --out MODEL");
+  }
+  ModelMetadata m;
+  LIDARCAST_ASSIGN_OR_RETURN(m.network, NetworkFromFlag());
+  LIDARCAST_ASSIGN_OR_RETURN(m.sensor, tools::SensorFromFlags());
+  if (m.sensor.height != m.network.height || m.sensor.width != m.network.width) {
+    m.sensor.height = m.network.height;
+    m.sensor.width = m.network.width;
+    m.sensor.name += absl::StrFormat("-%dx%d", m.network.height, m.network.width);
+  }
+  m.provenance.data = "none: random weights, untrained";
+  m.provenance.code_version = LIDARCAST_VERSION;
+  torch::manual_seed(absl::GetFlag(FLAGS_seed));
+  TCNet net(m.network);
+  net->eval();
+  LIDARCAST_RETURN_IF_ERROR(SaveModel(absl::GetFlag(FLAGS_out), m, net));
+  std::printf("wrote %s: UNTRAINED (random weights), %lld parameters, %dx%d\n",
+              absl::GetFlag(FLAGS_out).c_str(), static_cast<long long>(m.network.ParameterCount()),
+              m.network.height, m.network.width);
+  return absl::OkStatus();
+}
+
 absl::Status Run(const std::vector<std::string>& args) {
   if (args.empty()) return absl::InvalidArgumentError("usage: lidarcast-model info|import|predict (see --help)");
   if (args[0] == "info") return Info(args);
   if (args[0] == "import") return Import();
   if (args[0] == "predict") return Predict(args);
-  return absl::InvalidArgumentError(absl::StrCat("unknown command '", args[0], "': info, import or predict"));
+  if (args[0] == "init") return Init();
+  return absl::InvalidArgumentError(
+      absl::StrCat("unknown command '", args[0], "': info, import, predict or init"));
 }
 
 }  // namespace
@@ -205,6 +233,7 @@ int main(int argc, char** argv) {
       "  lidarcast-model import --state_dict SD.pt --network default|small|net.json --out MODEL\n"
       "      (reference checkpoints first through tools/convert_checkpoint.py)\n"
       "  lidarcast-model predict MODEL --input WINDOW.npy|SCAN_FOLDER --out PRED.npy [--ply_dir D]\n"
-      "      WINDOW: (P, H, W) float32 ranges, -1 invalid; PRED: (2, F, H, W) ranges, mask probabilities");
+      "      WINDOW: (P, H, W) float32 ranges, -1 invalid; PRED: (2, F, H, W) ranges, mask probabilities\n"
+      "  lidarcast-model init --network default|small --out MODEL   (random weights, untrained)");
   return lidarcast::tools::ExitWith(lidarcast::Run(args));
 }

@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# lidarcast-model from the command line: init a small untrained model, simulate a short drive
+# at its image size, predict from a folder of scans and from an .npy, write PLY clouds, and
+# refuse bad input with an error instead of a crash.
+set -euo pipefail
+BIN=$1
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+"$BIN/lidarcast-model" init --network small --out "$T/m.lcm" --seed 3
+"$BIN/lidarcast-model" info "$T/m.lcm" --json_out "$T/info.json" | grep -q "parameters   70818"
+grep -q '"past_frames": 5' "$T/info.json"
+"$BIN/lidarcast-sim" --out "$T/sim" --frames 6 --sensor hdl64e --sensor_height 16 --sensor_width 128 >/dev/null 2>&1
+"$BIN/lidarcast-model" predict "$T/m.lcm" --input "$T/sim/sequences/00/velodyne" --out "$T/p.npy" \
+  --ply_dir "$T/ply" --horizon 7 | grep -q "(2, 7, 16, 128)"
+test "$(ls "$T/ply" | wc -l)" -eq 7
+head -c 200 "$T/ply/future_01.ply" | grep -q "format binary_little_endian"
+# The prediction's first P frames as a window: an .npy input of the same shape.
+PY=python3
+[ -x /usr/bin/python3 ] && PY=/usr/bin/python3
+if ! "$PY" -c "import numpy" 2>/dev/null; then echo "(NumPy missing: .npy input not checked)"; else
+"$PY" - "$T" <<'PY'
+import sys, numpy as np
+t = sys.argv[1]
+p = np.load(t + "/p.npy")
+assert p.shape == (2, 7, 16, 128) and np.all(p[1] >= 0) and np.all(p[1] <= 1)
+np.save(t + "/w.npy", p[0, :5].astype(np.float32))
+PY
+fi
+if [ -f "$T/w.npy" ]; then "$BIN/lidarcast-model" predict "$T/m.lcm" --input "$T/w.npy" --out "$T/q.npy" >/dev/null; fi
+# Bad input: clear errors, exit codes 1 or 2, never a signal.
+set +e
+"$BIN/lidarcast-model" predict "$T/m.lcm" --input "$T/info.json" --out "$T/x.npy" 2>"$T/err"; rc=$?
+set -e
+test $rc -eq 1 -o $rc -eq 2 && grep -q "error" "$T/err"
+set +e
+"$BIN/lidarcast-model" info "$T/info.json" 2>"$T/err"; rc=$?
+set -e
+test $rc -eq 1 -o $rc -eq 2
+echo "model CLI ok"
