@@ -1,0 +1,103 @@
+#include "lidarcast/trainer.h"
+
+#include <gtest/gtest.h>
+
+#include "lidarcast/model_file.h"
+#include "lidarcast/sim/sequence_simulation.h"
+#include "test_paths.h"
+
+namespace lidarcast {
+namespace {
+
+class TrainerTest : public testing::TempDirTest {
+ protected:
+  void SetUp() override {
+    TempDirTest::SetUp();
+    sim::SimulationConfig s;
+    s.town = *sim::TownPreset("town");
+    s.sensor = *SensorPreset("hdl64e");
+    s.sensor.name = "small";
+    s.sensor.height = 16;
+    s.sensor.width = 128;
+    s.lidar = sim::DefaultLidarModel(s.sensor);
+    s.frames = 14;
+    s.warmup_s = 1.0;
+    for (const char* id : {"00", "01"}) {
+      s.seed = id[1];
+      ASSERT_TRUE(sim::SimulateSequence(s, dir() / "data" / "sequences" / id).ok());
+    }
+    config_.dataset = dir() / "data";
+    config_.train_sequences = {"00"};
+    config_.val_sequences = {"01"};
+    config_.network = SmallNetworkConfig();
+    config_.sensor = s.sensor;
+    config_.out_dir = dir() / "run";
+    config_.batch_size = 2;
+    config_.accumulation = 1;
+    config_.epochs = 2;
+    config_.learning_rate = 3e-3;
+  }
+  TrainConfig config_;
+};
+
+TEST_F(TrainerTest, TrainsWritesModelsAndLogsAndResumes) {
+  absl::StatusOr<TrainResult> first = Train(config_, {});
+  ASSERT_TRUE(first.ok()) << first.status();
+  ASSERT_EQ(first->epochs.size(), 2u);
+  EXPECT_LT(first->epochs[1].train_loss, first->epochs[0].train_loss);
+  for (const char* f : {"best.lcm", "last.lcm", "checkpoint.lcm", "optimizer.pt", "log.csv", "log.json"}) {
+    EXPECT_TRUE(std::filesystem::exists(config_.out_dir / f)) << f;
+  }
+  absl::StatusOr<LoadedModel> best = LoadModel(config_.out_dir / "best.lcm");
+  ASSERT_TRUE(best.ok()) << best.status();
+  EXPECT_EQ(best->metadata.provenance.losses, "range 1, mask 1, chamfer 0");
+
+  TrainConfig more = config_;
+  more.epochs = 3;
+  more.resume = true;
+  absl::StatusOr<TrainResult> resumed = Train(more, {});
+  ASSERT_TRUE(resumed.ok()) << resumed.status();
+  ASSERT_EQ(resumed->epochs.size(), 3u);
+  EXPECT_EQ(resumed->epochs[0].train_loss, first->epochs[0].train_loss);
+  EXPECT_EQ(resumed->epochs[2].epoch, 3);
+}
+
+TEST_F(TrainerTest, InterruptCheckpointsMidEpoch) {
+  std::atomic<bool> stop{false};
+  int batches = 0;
+  absl::StatusOr<TrainResult> r = Train(config_, [&](const TrainProgress& p) {
+    if (std::string(p.phase) == "train" && ++batches == 2) stop = true;
+  }, &stop);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_TRUE(r->interrupted);
+  EXPECT_TRUE(r->epochs.empty());
+  TrainConfig again = config_;
+  again.resume = true;
+  int resumed_batches = 0;
+  int64_t first_batch = -1;
+  absl::StatusOr<TrainResult> rest = Train(again, [&](const TrainProgress& p) {
+    if (std::string(p.phase) == "train" && p.epoch == 1) {
+      if (first_batch < 0) first_batch = p.batch;
+      ++resumed_batches;
+    }
+  });
+  ASSERT_TRUE(rest.ok()) << rest.status();
+  EXPECT_EQ(first_batch, 3);  // continues after the two batches done before the interrupt
+  EXPECT_EQ(rest->epochs.size(), 2u);
+}
+
+TEST_F(TrainerTest, RefusesMismatchedSetups) {
+  TrainConfig bad = config_;
+  bad.sensor.width = 256;
+  EXPECT_FALSE(Train(bad, {}).ok());
+  bad = config_;
+  bad.resume = true;
+  bad.out_dir = dir() / "empty";
+  EXPECT_EQ(Train(bad, {}).status().code(), absl::StatusCode::kNotFound);
+  bad = config_;
+  bad.train_sequences = {"07"};
+  EXPECT_FALSE(Train(bad, {}).ok());
+}
+
+}  // namespace
+}  // namespace lidarcast

@@ -1,0 +1,130 @@
+// lidarcast-train: self-supervised training of TCNet on KITTI-layout sequences.
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include <torch/torch.h>
+
+#include "absl/flags/flag.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "common/progress_bar.h"
+#include "common/sensor_flags.h"
+#include "common/tool_main.h"
+#include "lidarcast/kitti_sequence.h"
+#include "lidarcast/status_macros.h"
+#include "lidarcast/trainer.h"
+
+ABSL_FLAG(std::string, dataset, "", "Dataset root holding sequences/NN (required)");
+ABSL_FLAG(std::string, train, "00-05", "Training sequences");
+ABSL_FLAG(std::string, val, "06-07", "Validation sequences");
+ABSL_FLAG(std::string, out, "train-out", "Folder for checkpoint, best.lcm, last.lcm, log.csv, log.json");
+ABSL_FLAG(std::string, network, "default", "default, small, or a JSON file of NetworkConfig");
+ABSL_FLAG(std::string, init, "", "Start from this model file (fine-tuning)");
+ABSL_FLAG(int, epochs, 50, "Epochs");
+ABSL_FLAG(int, batch, 4, "Samples per batch");
+ABSL_FLAG(int, accumulate, 4, "Batches per optimiser step (4 x 4 = 16 samples)");
+ABSL_FLAG(double, lr, 1e-3, "Adam learning rate");
+ABSL_FLAG(double, lr_decay, 0.99, "Learning-rate factor per epoch");
+ABSL_FLAG(double, w_range, 1.0, "Range loss weight");
+ABSL_FLAG(double, w_mask, 1.0, "Mask loss weight");
+ABSL_FLAG(double, w_chamfer, 0.0, "Chamfer loss weight (0: pre-training, 1: fine-tuning)");
+ABSL_FLAG(int, max_batches, 0, "Batches per epoch at most (0: all)");
+ABSL_FLAG(int, max_val_batches, 0, "Validation batches at most (0: all)");
+ABSL_FLAG(bool, resume, false, "Continue from <out>/checkpoint.*");
+ABSL_FLAG(uint64_t, seed, 0, "Seed of the initial weights and the shuffling");
+ABSL_FLAG(int, threads, 0, "CPU threads (0: all cores)");
+
+namespace lidarcast {
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+void OnSignal(int) { g_stop = true; }
+
+absl::StatusOr<NetworkConfig> NetworkFromFlag() {
+  const std::string name = absl::GetFlag(FLAGS_network);
+  if (name == "default") return DefaultNetworkConfig();
+  if (name == "small") return SmallNetworkConfig();
+  std::ifstream in(name);
+  if (!in) return absl::NotFoundError(absl::StrCat("--network '", name, "' is not default, small or a JSON file"));
+  std::stringstream text;
+  text << in.rdbuf();
+  return NetworkConfigFromJson(text.str());
+}
+
+absl::Status Run() {
+  TrainConfig c;
+  c.dataset = absl::GetFlag(FLAGS_dataset);
+  if (c.dataset.empty()) return absl::InvalidArgumentError("--dataset is required (see --help)");
+  LIDARCAST_ASSIGN_OR_RETURN(c.train_sequences, ParseSequenceList(absl::GetFlag(FLAGS_train)));
+  LIDARCAST_ASSIGN_OR_RETURN(c.val_sequences, ParseSequenceList(absl::GetFlag(FLAGS_val)));
+  LIDARCAST_ASSIGN_OR_RETURN(c.network, NetworkFromFlag());
+  LIDARCAST_ASSIGN_OR_RETURN(c.sensor, tools::SensorFromFlags());
+  if (c.sensor.height != c.network.height || c.sensor.width != c.network.width) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "the sensor gives %dx%d range images, the network takes %dx%d: set --sensor_height/--sensor_width",
+        c.sensor.height, c.sensor.width, c.network.height, c.network.width));
+  }
+  c.network.min_range_m = static_cast<float>(c.sensor.min_range_m);
+  c.network.max_range_m = static_cast<float>(c.sensor.max_range_m);
+  c.out_dir = absl::GetFlag(FLAGS_out);
+  c.init_model = absl::GetFlag(FLAGS_init);
+  c.epochs = absl::GetFlag(FLAGS_epochs);
+  c.batch_size = absl::GetFlag(FLAGS_batch);
+  c.accumulation = absl::GetFlag(FLAGS_accumulate);
+  c.learning_rate = absl::GetFlag(FLAGS_lr);
+  c.lr_decay = absl::GetFlag(FLAGS_lr_decay);
+  c.range_weight = absl::GetFlag(FLAGS_w_range);
+  c.mask_weight = absl::GetFlag(FLAGS_w_mask);
+  c.chamfer_weight = absl::GetFlag(FLAGS_w_chamfer);
+  c.max_batches_per_epoch = absl::GetFlag(FLAGS_max_batches);
+  c.max_val_batches = absl::GetFlag(FLAGS_max_val_batches);
+  c.resume = absl::GetFlag(FLAGS_resume);
+  c.seed = absl::GetFlag(FLAGS_seed);
+  c.data_note = absl::StrCat(c.dataset.string(), " train ", absl::GetFlag(FLAGS_train), " val ",
+                             absl::GetFlag(FLAGS_val));
+  if (absl::GetFlag(FLAGS_threads) > 0) torch::set_num_threads(absl::GetFlag(FLAGS_threads));
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+
+  std::unique_ptr<tools::ProgressBar> bar;
+  std::string phase;
+  int epoch = -1;
+  LIDARCAST_ASSIGN_OR_RETURN(
+      TrainResult result, Train(c, [&](const TrainProgress& p) {
+        if (p.phase != phase || p.epoch != epoch) {
+          if (bar) bar->Finish();
+          phase = p.phase;
+          epoch = p.epoch;
+          bar = std::make_unique<tools::ProgressBar>(
+              p.epoch > 0 ? absl::StrCat(phase, " epoch ", p.epoch) : std::string("load"), p.batches);
+        }
+        bar->Update(p.batch, p.phase == std::string("load") ? "" : absl::StrFormat("loss %.4f", p.running_loss));
+      }, &g_stop));
+  if (bar) bar->Finish();
+  std::printf("%6s %10s %11s %11s %11s %11s %9s\n", "epoch", "lr", "train_loss", "val_loss",
+              "val_range", "val_mask", "seconds");
+  for (const EpochLog& e : result.epochs) {
+    std::printf("%6d %10.2e %11.4f %11.4f %11.4f %11.4f %9.1f\n", e.epoch, e.learning_rate,
+                e.train_loss, e.val_loss, e.val_range, e.val_mask, e.seconds);
+  }
+  std::printf("%s: best validation loss %.4f; logs in %s/log.csv and log.json\n",
+              result.interrupted ? "interrupted, checkpoint written (--resume continues)" : "done",
+              result.best_val_loss, c.out_dir.c_str());
+  return absl::OkStatus();
+}
+
+}  // namespace
+}  // namespace lidarcast
+
+int main(int argc, char** argv) {
+  lidarcast::tools::InitTool(
+      argc, argv,
+      "Self-supervised training of TCNet (range L1 + mask BCE, optionally Chamfer).\n"
+      "  lidarcast-train --dataset DIR [--train 00-05 --val 06-07] [--network default|small|net.json]\n"
+      "                  [--out DIR] [--epochs 50] [--w_chamfer 0] [--resume]\n"
+      "Checkpoints after every epoch and on Ctrl-C; --resume continues. Writes best.lcm, last.lcm, log.csv, log.json.");
+  return lidarcast::tools::ExitWith(lidarcast::Run());
+}
