@@ -8,7 +8,9 @@ target_precompile_headers(lidarcast_core_torch PRIVATE <torch/torch.h>)
 
 add_library(lidarcast_core
   $<TARGET_OBJECTS:lidarcast_core_torch>
+  src/baselines.cc
   src/chamfer.cc
+  src/ego_motion.cc
   src/file_util.cc
   src/kitti_io.cc
   src/kitti_sequence.cc

@@ -1,11 +1,11 @@
 // lidarcast-bench engine: forward-pass speed of the plain LibTorch module against the fast path,
 // per batch size and precision, as JSON and a table.
+#include <torch/torch.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-
 #include <nlohmann/json.hpp>
-#include <torch/torch.h>
 
 #include "absl/flags/flag.h"
 #include "absl/strings/numbers.h"
@@ -14,11 +14,16 @@
 #include "common/json_output.h"
 #include "common/progress_bar.h"
 #include "common/tool_main.h"
+#include "lidarcast/chamfer.h"
 #include "lidarcast/engine.h"
+#include "lidarcast/kitti_sequence.h"
+#include "lidarcast/range_projector.h"
 #include "lidarcast/status_macros.h"
+#include "lidarcast/window_dataset.h"
 
 ABSL_FLAG(std::string, model, "", "Model file to time (default: random weights, see --configs)");
-ABSL_FLAG(std::string, configs, "default,small", "Architectures with random weights: default, small");
+ABSL_FLAG(std::string, configs, "default,small",
+          "Architectures with random weights: default, small");
 ABSL_FLAG(std::string, batches, "1,2,4,8", "Batch sizes");
 ABSL_FLAG(std::string, paths, "plain,fast", "plain (the LibTorch module) and/or fast (FastTCNet)");
 ABSL_FLAG(std::string, precisions, "fp32", "fp32, bf16, fp16 (CUDA)");
@@ -28,6 +33,9 @@ ABSL_FLAG(int, plain_max_batch, 8, "Largest batch timed on the plain path (it is
 ABSL_FLAG(std::string, device, "cpu", "cpu or cuda[:N]");
 ABSL_FLAG(int, threads, 0, "CPU threads (0: all cores)");
 ABSL_FLAG(std::string, json_out, "engine_bench.json", "Where the JSON goes");
+ABSL_FLAG(std::string, dataset, "", "precision: dataset root holding sequences/");
+ABSL_FLAG(std::string, sequences, "", "precision: sequences to evaluate on");
+ABSL_FLAG(int, samples, 50, "precision: windows to evaluate (evenly spread)");
 
 namespace lidarcast {
 namespace {
@@ -37,7 +45,8 @@ absl::StatusOr<std::vector<int>> IntList(const std::string& text) {
   for (absl::string_view part : absl::StrSplit(text, ',', absl::SkipEmpty())) {
     int v = 0;
     if (!absl::SimpleAtoi(part, &v) || v < 1 || v > 256) {
-      return absl::InvalidArgumentError(absl::StrCat("'", part, "' is not a batch size in [1, 256]"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("'", part, "' is not a batch size in [1, 256]"));
     }
     out.push_back(v);
   }
@@ -75,21 +84,117 @@ double MedianMs(const Engine& engine, const torch::Tensor& input) {
     const auto start = std::chrono::steady_clock::now();
     absl::StatusOr<EnginePrediction> p = engine.Predict(input);
     if (p.ok() && p->range.is_cuda()) torch::cuda::synchronize();
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                     .count());
   }
   std::sort(ms.begin(), ms.end());
   return ms[ms.size() / 2];
 }
 
+// Chamfer distance per step of each precision's predictions against the true future, on
+// windows of a dataset: what reduced precision costs in accuracy.
+absl::Status Precision() {
+  const std::string model_path = absl::GetFlag(FLAGS_model);
+  if (model_path.empty() || absl::GetFlag(FLAGS_dataset).empty() ||
+      absl::GetFlag(FLAGS_sequences).empty()) {
+    return absl::InvalidArgumentError(
+        "usage: lidarcast-bench precision --model M --dataset D --sequences S");
+  }
+  LIDARCAST_ASSIGN_OR_RETURN(ModelMetadata meta, ReadModelMetadata(model_path));
+  LIDARCAST_ASSIGN_OR_RETURN(std::vector<std::string> ids,
+                             ParseSequenceList(absl::GetFlag(FLAGS_sequences)));
+  LIDARCAST_ASSIGN_OR_RETURN(
+      WindowDataset data,
+      WindowDataset::Load(absl::GetFlag(FLAGS_dataset), ids, meta.sensor, meta.network.past_frames,
+                          meta.network.future_frames()));
+  LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(meta.sensor));
+  const std::vector<std::string> precisions =
+      absl::StrSplit(absl::GetFlag(FLAGS_precisions), ',', absl::SkipEmpty());
+  std::vector<std::unique_ptr<Engine>> engines;
+  for (const std::string& p : precisions) {
+    EngineOptions o;
+    o.device = absl::GetFlag(FLAGS_device);
+    o.precision = p;
+    LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<Engine> e, Engine::Load(model_path, o));
+    engines.push_back(std::move(e));
+  }
+  const int64_t n = std::min<int64_t>(data.size(), std::max(1, absl::GetFlag(FLAGS_samples)));
+  const int frames = meta.network.future_frames();
+  const int64_t pixels = static_cast<int64_t>(meta.network.height) * meta.network.width;
+  std::vector<std::vector<double>> sums(engines.size(), std::vector<double>(frames, 0.0));
+  std::vector<int64_t> counts(frames, 0);
+  ReprojectionOptions ro;
+  ro.mask_threshold = meta.network.mask_threshold;
+  tools::ProgressBar bar("precision", n);
+  for (int64_t k = 0; k < n; ++k) {
+    const WindowSample s = data.Get(k * data.size() / n);
+    std::vector<EnginePrediction> preds;
+    for (const auto& e : engines) {
+      LIDARCAST_ASSIGN_OR_RETURN(EnginePrediction p, e->Predict(s.past.unsqueeze(0)));
+      preds.push_back(std::move(p));
+    }
+    for (int f = 0; f < frames; ++f) {
+      const torch::Tensor gt = s.future[f].contiguous();
+      const PointCloud truth =
+          projector.Reproject(absl::MakeConstSpan(gt.data_ptr<float>(), pixels));
+      std::vector<double> d;
+      for (const EnginePrediction& p : preds) {
+        const torch::Tensor r = p.range[0][f].cpu().contiguous();
+        const torch::Tensor m = p.mask_prob[0][f].cpu().contiguous();
+        const PointCloud cloud =
+            projector.Reproject(absl::MakeConstSpan(r.data_ptr<float>(), pixels),
+                                absl::MakeConstSpan(m.data_ptr<float>(), pixels), ro);
+        absl::StatusOr<ChamferResult> c = ChamferDistance(cloud.points, truth.points);
+        if (!c.ok()) break;
+        d.push_back(c->distance);
+      }
+      if (d.size() != preds.size()) continue;  // an empty cloud: the step is skipped for all
+      for (size_t e = 0; e < d.size(); ++e) sums[e][f] += d[e];
+      ++counts[f];
+    }
+    bar.Update(k + 1);
+  }
+  bar.Finish();
+  nlohmann::json rows = nlohmann::json::array();
+  std::printf("%-6s", "step");
+  for (const auto& p : precisions) std::printf(" %14s", (p + " CD m^2").c_str());
+  std::printf(" %16s\n", "rel. to first");
+  for (int f = 0; f < frames; ++f) {
+    std::printf("%-6d", f + 1);
+    nlohmann::json row = {{"step", f + 1}, {"samples", counts[f]}};
+    for (size_t e = 0; e < engines.size(); ++e) {
+      const double mean = counts[f] ? sums[e][f] / counts[f] : 0.0;
+      row[precisions[e]] = mean;
+      std::printf(" %14.5f", mean);
+    }
+    const double base = counts[f] ? sums[0][f] / counts[f] : 0.0;
+    const double last = counts[f] ? sums.back()[f] / counts[f] : 0.0;
+    row["relative_difference_last_vs_first"] = base > 0 ? (last - base) / base : 0.0;
+    std::printf(" %+15.3f%%\n", base > 0 ? 100.0 * (last - base) / base : 0.0);
+    rows.push_back(row);
+  }
+  const nlohmann::json out = {{"benchmark", "precision"},
+                              {"model", model_path},
+                              {"sequences", absl::GetFlag(FLAGS_sequences)},
+                              {"windows", n},
+                              {"steps", rows}};
+  return tools::WriteJsonFile(absl::GetFlag(FLAGS_json_out), out);
+}
+
 absl::Status Run(const std::vector<std::string>& args) {
+  if (!args.empty() && args[0] == "precision") return Precision();
   if (args.empty() || args[0] != "engine") {
-    return absl::InvalidArgumentError("usage: lidarcast-bench engine [flags] (see --help)");
+    return absl::InvalidArgumentError(
+        "usage: lidarcast-bench engine|precision [flags] (see --help)");
   }
   LIDARCAST_ASSIGN_OR_RETURN(std::vector<int> batches, IntList(absl::GetFlag(FLAGS_batches)));
-  std::vector<std::string> configs = absl::StrSplit(absl::GetFlag(FLAGS_configs), ',', absl::SkipEmpty());
+  std::vector<std::string> configs =
+      absl::StrSplit(absl::GetFlag(FLAGS_configs), ',', absl::SkipEmpty());
   if (!absl::GetFlag(FLAGS_model).empty()) configs = {"model"};
-  const std::vector<std::string> paths = absl::StrSplit(absl::GetFlag(FLAGS_paths), ',', absl::SkipEmpty());
-  const std::vector<std::string> precisions = absl::StrSplit(absl::GetFlag(FLAGS_precisions), ',', absl::SkipEmpty());
+  const std::vector<std::string> paths =
+      absl::StrSplit(absl::GetFlag(FLAGS_paths), ',', absl::SkipEmpty());
+  const std::vector<std::string> precisions =
+      absl::StrSplit(absl::GetFlag(FLAGS_precisions), ',', absl::SkipEmpty());
   struct Point {
     std::string config, path, precision;
     int batch;
@@ -98,7 +203,8 @@ absl::Status Run(const std::vector<std::string>& args) {
   for (const auto& c : configs) {
     for (const auto& precision : precisions) {
       for (const auto& path : paths) {
-        if (path != "plain" && path != "fast") return absl::InvalidArgumentError("--paths takes plain and fast");
+        if (path != "plain" && path != "fast")
+          return absl::InvalidArgumentError("--paths takes plain and fast");
         for (int b : batches) {
           if (path == "plain" && b > absl::GetFlag(FLAGS_plain_max_batch)) continue;
           points.push_back({c, path, precision, b});
@@ -110,7 +216,8 @@ absl::Status Run(const std::vector<std::string>& args) {
   nlohmann::json rows = nlohmann::json::array();
   for (size_t i = 0; i < points.size(); ++i) {
     const Point& pt = points[i];
-    bar.Update(static_cast<int64_t>(i), absl::StrCat(pt.config, " ", pt.path, " ", pt.precision, " b", pt.batch));
+    bar.Update(static_cast<int64_t>(i),
+               absl::StrCat(pt.config, " ", pt.path, " ", pt.precision, " b", pt.batch));
     LIDARCAST_ASSIGN_OR_RETURN(LoadedModel model, GetModel(pt.config));
     const NetworkConfig net = model.metadata.network;
     EngineOptions options;
@@ -118,15 +225,23 @@ absl::Status Run(const std::vector<std::string>& args) {
     options.threads = absl::GetFlag(FLAGS_threads);
     options.fast_path = pt.path == "fast";
     options.precision = pt.precision;
-    LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<Engine> engine, Engine::FromModel(std::move(model), options));
+    LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<Engine> engine,
+                               Engine::FromModel(std::move(model), options));
     torch::manual_seed(2);
-    const torch::Tensor input = torch::rand({pt.batch, net.past_frames, net.height, net.width}) * 50 + 1;
+    const torch::Tensor input =
+        torch::rand({pt.batch, net.past_frames, net.height, net.width}) * 50 + 1;
     const double ms = MedianMs(*engine, input);
     const double gflops = 2.0 * static_cast<double>(net.Macs()) * pt.batch / (ms * 1e-3) / 1e9;
-    rows.push_back({{"config", pt.config}, {"height", net.height}, {"width", net.width},
-                    {"path", pt.path}, {"precision", pt.precision}, {"batch", pt.batch},
-                    {"ms_per_forward", ms}, {"predictions_per_s", pt.batch * 1000.0 / ms},
-                    {"gflop_per_s", gflops}, {"gmac_per_window", net.Macs() / 1e9},
+    rows.push_back({{"config", pt.config},
+                    {"height", net.height},
+                    {"width", net.width},
+                    {"path", pt.path},
+                    {"precision", pt.precision},
+                    {"batch", pt.batch},
+                    {"ms_per_forward", ms},
+                    {"predictions_per_s", pt.batch * 1000.0 / ms},
+                    {"gflop_per_s", gflops},
+                    {"gmac_per_window", net.Macs() / 1e9},
                     {"device", engine->device()}});
   }
   bar.Finish();
@@ -134,10 +249,11 @@ absl::Status Run(const std::vector<std::string>& args) {
               "batch", "ms/forward", "predictions/s", "GFLOP/s");
   for (const auto& r : rows) {
     std::printf("%-8s %4dx%-5d %-6s %-5s %6d %12.1f %14.2f %10.1f\n",
-                r["config"].get<std::string>().c_str(), r["height"].get<int>(), r["width"].get<int>(),
-                r["path"].get<std::string>().c_str(), r["precision"].get<std::string>().c_str(),
-                r["batch"].get<int>(), r["ms_per_forward"].get<double>(),
-                r["predictions_per_s"].get<double>(), r["gflop_per_s"].get<double>());
+                r["config"].get<std::string>().c_str(), r["height"].get<int>(),
+                r["width"].get<int>(), r["path"].get<std::string>().c_str(),
+                r["precision"].get<std::string>().c_str(), r["batch"].get<int>(),
+                r["ms_per_forward"].get<double>(), r["predictions_per_s"].get<double>(),
+                r["gflop_per_s"].get<double>());
   }
   const nlohmann::json out = {{"benchmark", "engine"},
                               {"threads", torch::get_num_threads()},
@@ -153,8 +269,11 @@ int main(int argc, char** argv) {
   const std::vector<std::string> args = lidarcast::tools::InitTool(
       argc, argv,
       "Benchmarks of the inference engine.\n"
-      "  lidarcast-bench engine [--configs default,small] [--batches 1,2,4,8] [--paths plain,fast]\n"
+      "  lidarcast-bench engine [--configs default,small] [--batches 1,2,4,8] [--paths "
+      "plain,fast]\n"
       "                         [--precisions fp32,bf16] [--device cpu]\n"
-      "Prints ms per forward (median), predictions per second and GFLOP/s, and writes JSON.");
+      "Prints ms per forward (median), predictions per second and GFLOP/s, and writes JSON.\n"
+      "  lidarcast-bench precision --model M --dataset D --sequences S [--precisions fp32,bf16]\n"
+      "Chamfer distance per step of each precision's predictions against the true future.");
   return lidarcast::tools::ExitWith(lidarcast::Run(args));
 }

@@ -53,6 +53,20 @@ Neighbor PointKdTree::Nearest(const Eigen::Vector3f& query) const {
   return result;
 }
 
+std::vector<Neighbor> PointKdTree::Knn(const Eigen::Vector3f& query, int k) const {
+  const size_t n = std::min<size_t>(static_cast<size_t>(std::max(0, k)), size());
+  std::vector<uint32_t> index(n);
+  std::vector<double> distance(n);
+  std::vector<Neighbor> out;
+  if (n == 0) return out;
+  nanoflann::KNNResultSet<double, uint32_t> set(n);
+  set.init(index.data(), distance.data());
+  impl_->tree.findNeighbors(set, query.data(), nanoflann::SearchParams());
+  for (size_t i = 0; i < set.size(); ++i)
+    out.push_back({static_cast<int32_t>(index[i]), distance[i]});
+  return out;
+}
+
 std::vector<Neighbor> PointKdTree::NearestAll(const std::vector<Eigen::Vector3f>& queries,
                                               int threads) const {
   std::vector<Neighbor> out(queries.size());

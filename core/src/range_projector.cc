@@ -154,11 +154,15 @@ int RangeProjector::ExactCol(const Eigen::Vector3f& p) const {
   return ClampFloor(col, config_.width);
 }
 
-int RangeProjector::ExactRow(const Eigen::Vector3f& p, float depth) const {
+float RangeProjector::ExactRowCoordinate(const Eigen::Vector3f& p, float depth) const {
   const float pitch = static_cast<float>(std::asin(double{p.z() / depth}));
   float row = 1.0f - (pitch + abs_fov_down_f_) / fov_f_;
   row *= static_cast<float>(config_.height);
-  return ClampFloor(row, config_.height);
+  return row;
+}
+
+int RangeProjector::ExactRow(const Eigen::Vector3f& p, float depth) const {
+  return ClampFloor(ExactRowCoordinate(p, depth), config_.height);
 }
 
 PixelCoord RangeProjector::PixelOf(const Eigen::Vector3f& p) const {
@@ -184,8 +188,7 @@ void RangeProjector::ProjectInto(const PointCloud& cloud, RangeImage* image,
   local.input_points = static_cast<int64_t>(cloud.size());
   const int64_t n = local.input_points;
   for (int64_t begin = 0; begin < n; begin += kChunk) {
-    ProjectChunk(cloud, begin, std::min<int64_t>(n, begin + kChunk), options.filter_range,
-                 keys.data(), &local);
+    ProjectChunk(cloud, begin, std::min<int64_t>(n, begin + kChunk), options, keys.data(), &local);
   }
   image->height = config_.height;
   image->width = config_.width;
@@ -201,12 +204,15 @@ void RangeProjector::ProjectInto(const PointCloud& cloud, RangeImage* image,
                    image->range.data() + out, image->index.data() + out);
   }
   if (options.with_attributes) FillAttributes(cloud, image);
-  local.occluded = n - local.dropped_invalid - local.dropped_range - local.pixels_filled;
+  local.occluded =
+      n - local.dropped_invalid - local.dropped_range - local.dropped_fov - local.pixels_filled;
   if (stats != nullptr) *stats = local;
 }
 
 void RangeProjector::ProjectChunk(const PointCloud& cloud, int64_t begin, int64_t end,
-                                  bool filter_range, uint64_t* keys, ProjectionStats* stats) const {
+                                  const ProjectionOptions& options, uint64_t* keys,
+                                  ProjectionStats* stats) const {
+  const bool filter_range = options.filter_range;
   float xs[kChunk];
   float ys[kChunk];
   float zs[kChunk];
@@ -246,7 +252,12 @@ void RangeProjector::ProjectChunk(const PointCloud& cloud, int64_t begin, int64_
         ++stats->dropped_range;
         continue;
       }
-      px = ExactRow(pts[j], d) * stride + ExactCol(pts[j]);
+      const float row = ExactRowCoordinate(pts[j], d);
+      if (options.drop_outside_fov && !(row >= 0.0f && row < static_cast<float>(config_.height))) {
+        ++stats->dropped_fov;
+        continue;
+      }
+      px = ClampFloor(row, config_.height) * stride + ExactCol(pts[j]);
     }
     const uint64_t key =
         (static_cast<uint64_t>(FloatToBits(d)) << 32) | static_cast<uint64_t>(begin + j);

@@ -144,6 +144,18 @@ TEST(RangeProjector, PointsOutsideTheVerticalFieldLandInTheFirstOrLastRow) {
   EXPECT_EQ(image.valid_count(), 3);
 }
 
+TEST(RangeProjector, PointsOutsideTheFieldCanBeDroppedInstead) {
+  const RangeProjector p = Hdl64();
+  PointCloud cloud;
+  cloud.points = {{10.0f, 3.0f, 8.0f}, {10.0f, 0.0f, -9.0f}, {10.0f, 0.0f, -1.0f}};
+  ProjectionOptions options;
+  options.drop_outside_fov = true;
+  ProjectionStats stats;
+  EXPECT_EQ(p.Project(cloud, options, &stats).valid_count(), 1);
+  EXPECT_EQ(stats.dropped_fov, 2);
+  EXPECT_EQ(stats.occluded, 0);
+}
+
 TEST(RangeProjector, ColumnsFollowTheReferenceYaw) {
   const RangeProjector p = Hdl64();
   // yaw = -atan2(y, x): straight ahead is the middle column, left (+y) lies left of it.

@@ -25,6 +25,8 @@ class PointKdTree {
   size_t size() const;
   // The closest point to query; index -1 when the tree is empty.
   Neighbor Nearest(const Eigen::Vector3f& query) const;
+  // The k closest points, nearest first (fewer when the tree holds fewer).
+  std::vector<Neighbor> Knn(const Eigen::Vector3f& query, int k) const;
   // Nearest() for every query, on up to `threads` threads (0: all cores).
   std::vector<Neighbor> NearestAll(const std::vector<Eigen::Vector3f>& queries,
                                    int threads = 0) const;

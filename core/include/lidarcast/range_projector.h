@@ -27,12 +27,16 @@ struct ProjectionOptions {
   bool with_attributes = true;  // fill xyz and intensity per pixel (range and index always)
   bool filter_range =
       false;  // drop points outside [min_range, max_range]; the reference keeps them
+  // Drop points above or below the vertical field of view instead of clamping them into the
+  // first or last row as the reference does (for rendering moved clouds, e.g. the baselines).
+  bool drop_outside_fov = false;
 };
 
 struct ProjectionStats {
   int64_t input_points = 0;
   int64_t dropped_invalid = 0;  // non-finite or at the origin
   int64_t dropped_range = 0;    // outside the sensor's range interval (filter_range only)
+  int64_t dropped_fov = 0;      // outside the vertical field of view (drop_outside_fov only)
   int64_t occluded = 0;         // lost a pixel to a closer point
   int64_t pixels_filled = 0;
 };
@@ -77,8 +81,9 @@ class RangeProjector {
 
  private:
   explicit RangeProjector(const SensorConfig& config);
-  void ProjectChunk(const PointCloud& cloud, int64_t begin, int64_t end, bool filter_range,
-                    uint64_t* keys, ProjectionStats* stats) const;
+  void ProjectChunk(const PointCloud& cloud, int64_t begin, int64_t end,
+                    const ProjectionOptions& options, uint64_t* keys, ProjectionStats* stats) const;
+  float ExactRowCoordinate(const Eigen::Vector3f& p, float depth) const;
   static void FillAttributes(const PointCloud& cloud, RangeImage* image);
   int ExactCol(const Eigen::Vector3f& p) const;
   int ExactRow(const Eigen::Vector3f& p, float depth) const;
