@@ -9,7 +9,7 @@ trap 'rm -rf "$T"' EXIT
 "$BIN/lidarcast-model" init --network small --out "$T/m.lcm" --seed 3
 "$BIN/lidarcast-model" info "$T/m.lcm" --json_out "$T/info.json" | grep -q "parameters   70818"
 grep -q '"past_frames": 5' "$T/info.json"
-"$BIN/lidarcast-sim" --out "$T/sim" --frames 6 --sensor hdl64e --sensor_height 16 --sensor_width 128 >/dev/null 2>&1
+"$BIN/lidarcast-sim" --out "$T/sim" --frames 11 --sensor hdl64e --sensor_height 16 --sensor_width 128 >/dev/null 2>&1
 "$BIN/lidarcast-model" predict "$T/m.lcm" --input "$T/sim/sequences/00/velodyne" --out "$T/p.npy" \
   --ply_dir "$T/ply" --horizon 7 | grep -q "(2, 7, 16, 128)"
 test "$(ls "$T/ply" | wc -l)" -eq 7
@@ -36,4 +36,12 @@ set +e
 "$BIN/lidarcast-model" info "$T/info.json" 2>"$T/err"; rc=$?
 set -e
 test $rc -eq 1 -o $rc -eq 2
+# The evaluation: the model and the three baselines on the simulated drive, table, JSON, pictures.
+"$BIN/lidarcast-eval" --model "$T/m.lcm" --dataset "$T/sim" --sequences 00 --samples 2 \
+  --out_dir "$T/eval" >/dev/null 2>&1
+for f in table.md eval.json boxplot_chamfer.png bev_tcnet.png strip_ray_tracing.png; do
+  test -s "$T/eval/$f"
+done
+grep -q "| constant_velocity |" "$T/eval/table.md"
+grep -q '"method": "tcnet"' "$T/eval/eval.json"
 echo "model CLI ok"

@@ -1,0 +1,304 @@
+// lidarcast-eval: the paper's evaluation (Table 1) for a model and the three baselines on a test
+// split: Chamfer distance per prediction step, full-scale and sampled, range and mask losses,
+// box plots, bird's-eye views and range-image strips.
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <nlohmann/json.hpp>
+
+#include "absl/flags/flag.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "common/json_output.h"
+#include "common/progress_bar.h"
+#include "common/sensor_flags.h"
+#include "common/tool_main.h"
+#include "lidarcast/baselines.h"
+#include "lidarcast/chamfer.h"
+#include "lidarcast/engine.h"
+#include "lidarcast/kitti_sequence.h"
+#include "lidarcast/render.h"
+#include "lidarcast/status_macros.h"
+
+ABSL_FLAG(std::string, model, "", "Model file (without one: the baselines only, with --sensor)");
+ABSL_FLAG(std::string, dataset, "", "Dataset root holding sequences/ (required)");
+ABSL_FLAG(std::string, sequences, "08-10", "Test sequences");
+ABSL_FLAG(int, samples, 200, "Windows at most, spread evenly over the split");
+ABSL_FLAG(int, future, 5, "Prediction steps for the baselines when there is no model");
+ABSL_FLAG(bool, sampled, true,
+          "Also the Chamfer distance on clouds sampled to 32,768 and 65,536 points");
+ABSL_FLAG(bool, icp, false, "Baselines estimate the motion by ICP even where poses exist");
+ABSL_FLAG(std::string, out_dir, "eval-out", "Table (Markdown), JSON and pictures");
+
+namespace lidarcast {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Frames {
+  KittiSequence seq;
+  std::vector<std::vector<float>> ranges;
+  std::vector<Pose> poses;  // LiDAR poses, or empty
+};
+
+struct Stats {
+  std::vector<std::vector<double>> full;  // [step][sample]
+  std::vector<double> sampled32, sampled65;
+  std::vector<double> range_loss, mask_loss;
+};
+
+double Mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? 0 : s / v.size();
+}
+double StdDev(const std::vector<double>& v) {
+  const double m = Mean(v);
+  double s = 0;
+  for (double x : v) s += (x - m) * (x - m);
+  return v.size() < 2 ? 0 : std::sqrt(s / (v.size() - 1));
+}
+
+RgbImage BoxPlot(const std::vector<std::string>& methods, const std::map<std::string, Stats>& stats,
+                 int steps) {
+  const Rgb colors[] = {{30, 80, 230}, {220, 30, 30}, {30, 160, 60}, {200, 140, 0}};
+  const int w = 160 * steps + 60, h = 420, top = 20, bottom = 380;
+  RgbImage img(w, h, Rgb{255, 255, 255});
+  double ymax = 1e-9;
+  for (const auto& [name, s] : stats)
+    for (const auto& v : s.full)
+      for (double x : v) ymax = std::max(ymax, x);
+  auto y = [&](double v) {
+    return static_cast<int>(bottom - (bottom - top) * std::min(1.0, v / ymax));
+  };
+  auto vline = [&](int x, int y0, int y1, Rgb c) {
+    for (int yy = std::min(y0, y1); yy <= std::max(y0, y1); ++yy)
+      if (x >= 0 && x < w && yy >= 0 && yy < h) img.at(x, yy) = c;
+  };
+  auto hline = [&](int x0, int x1, int yy, Rgb c) {
+    for (int x = x0; x <= x1; ++x)
+      if (x >= 0 && x < w && yy >= 0 && yy < h) img.at(x, yy) = c;
+  };
+  hline(40, w - 10, bottom, Rgb{0, 0, 0});
+  vline(40, top, bottom, Rgb{0, 0, 0});
+  for (int f = 0; f < steps; ++f) {
+    for (size_t m = 0; m < methods.size(); ++m) {
+      std::vector<double> v = stats.at(methods[m]).full[f];
+      if (v.empty()) continue;
+      std::sort(v.begin(), v.end());
+      auto q = [&](double p) { return v[static_cast<size_t>(p * (v.size() - 1))]; };
+      const int x0 = 50 + f * 160 + static_cast<int>(m) * 36, x1 = x0 + 26, xc = (x0 + x1) / 2;
+      const Rgb c = colors[m % 4];
+      vline(xc, y(v.front()), y(q(0.25)), c);
+      vline(xc, y(q(0.75)), y(v.back()), c);
+      hline(x0 + 8, x1 - 8, y(v.front()), c);
+      hline(x0 + 8, x1 - 8, y(v.back()), c);
+      for (int yy = y(q(0.75)); yy <= y(q(0.25)); ++yy) {
+        vline(x0, yy, yy, c);
+        vline(x1, yy, yy, c);
+      }
+      hline(x0, x1, y(q(0.25)), c);
+      hline(x0, x1, y(q(0.75)), c);
+      hline(x0, x1, y(q(0.5)), Rgb{255, 140, 0});
+    }
+  }
+  return img;
+}
+
+absl::Status Run() {
+  const fs::path dataset = absl::GetFlag(FLAGS_dataset);
+  if (dataset.empty()) return absl::InvalidArgumentError("--dataset is required (see --help)");
+  std::unique_ptr<Engine> engine;
+  SensorConfig sensor;
+  int past = 5, future = absl::GetFlag(FLAGS_future);
+  if (!absl::GetFlag(FLAGS_model).empty()) {
+    LIDARCAST_ASSIGN_OR_RETURN(engine, Engine::Load(absl::GetFlag(FLAGS_model)));
+    sensor = engine->metadata().sensor;
+    past = engine->past_frames();
+    future = engine->future_frames();
+  } else {
+    LIDARCAST_ASSIGN_OR_RETURN(sensor, tools::SensorFromFlags());
+  }
+  LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(sensor));
+  LIDARCAST_ASSIGN_OR_RETURN(std::vector<std::string> ids,
+                             ParseSequenceList(absl::GetFlag(FLAGS_sequences)));
+  std::vector<Frames> data;
+  std::vector<std::pair<size_t, int>> windows;
+  for (const std::string& id : ids) {
+    LIDARCAST_ASSIGN_OR_RETURN(KittiSequence seq, KittiSequence::Open(dataset, id));
+    Frames fr{std::move(seq), {}, {}};
+    for (int f = 0; f < fr.seq.num_frames(); ++f) {
+      LIDARCAST_ASSIGN_OR_RETURN(PointCloud c, fr.seq.Scan(f));
+      fr.ranges.push_back(projector.Project(c, {false}).range);
+    }
+    if (fr.seq.has_poses() && !absl::GetFlag(FLAGS_icp)) {
+      fr.poses =
+          fr.seq.has_calib() ? CameraPosesToLidar(fr.seq.poses(), fr.seq.calib()) : fr.seq.poses();
+    }
+    for (int t = 0; t + past + future <= fr.seq.num_frames(); ++t)
+      windows.emplace_back(data.size(), t);
+    data.push_back(std::move(fr));
+  }
+  if (windows.empty()) return absl::InvalidArgumentError("the split has no complete window");
+  const int64_t n = std::min<int64_t>(windows.size(), std::max(1, absl::GetFlag(FLAGS_samples)));
+
+  std::vector<std::unique_ptr<Predictor>> baselines;
+  for (BaselineKind k :
+       {BaselineKind::kIdentity, BaselineKind::kConstantVelocity, BaselineKind::kRayTracing}) {
+    baselines.push_back(std::make_unique<BaselinePredictor>(k, projector, future));
+  }
+  std::vector<std::string> methods;
+  if (engine) methods.push_back("tcnet");
+  for (const auto& b : baselines) methods.push_back(b->name());
+  std::map<std::string, Stats> stats;
+  for (const auto& m : methods) stats[m].full.assign(future, {});
+  const fs::path out = absl::GetFlag(FLAGS_out_dir);
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  const int64_t pixels = static_cast<int64_t>(sensor.height) * sensor.width;
+  tools::ProgressBar bar("eval", n);
+  const auto start = std::chrono::steady_clock::now();
+  for (int64_t k = 0; k < n; ++k) {
+    const auto [q, t] = windows[k * windows.size() / n];
+    const Frames& fr = data[q];
+    PredictorInput in;
+    in.past_ranges.assign(fr.ranges.begin() + t, fr.ranges.begin() + t + past);
+    if (!fr.poses.empty()) in.past_poses.assign(fr.poses.begin() + t, fr.poses.begin() + t + past);
+    std::map<std::string, PredictorOutput> outputs;
+    for (const auto& b : baselines) {
+      LIDARCAST_ASSIGN_OR_RETURN(outputs[b->name()], b->Predict(in));
+    }
+    if (engine) {
+      torch::Tensor x = torch::empty({1, past, sensor.height, sensor.width});
+      for (int p = 0; p < past; ++p)
+        std::memcpy(x[0][p].data_ptr<float>(), in.past_ranges[p].data(), pixels * sizeof(float));
+      LIDARCAST_ASSIGN_OR_RETURN(EnginePrediction y, engine->Predict(x));
+      PredictorOutput o;
+      torch::Tensor gt = torch::empty({1, future, sensor.height, sensor.width});
+      for (int f = 0; f < future; ++f) {
+        const torch::Tensor r = y.range[0][f].cpu().contiguous(),
+                            m = y.mask_prob[0][f].cpu().contiguous();
+        o.ranges.emplace_back(r.data_ptr<float>(), r.data_ptr<float>() + pixels);
+        o.mask_prob.emplace_back(m.data_ptr<float>(), m.data_ptr<float>() + pixels);
+        std::memcpy(gt[0][f].data_ptr<float>(), fr.ranges[t + past + f].data(),
+                    pixels * sizeof(float));
+      }
+      const torch::Tensor logits = torch::logit(y.mask_prob.cpu().clamp(1e-6, 1 - 1e-6));
+      stats["tcnet"].range_loss.push_back(
+          torch::where(gt > 0, (y.range.cpu() - gt).abs(), torch::zeros_like(gt))
+              .mean()
+              .item<double>());
+      stats["tcnet"].mask_loss.push_back(
+          torch::binary_cross_entropy_with_logits(logits, (gt > 0).to(torch::kFloat))
+              .item<double>());
+      outputs["tcnet"] = std::move(o);
+    }
+    for (const auto& m : methods) {
+      const PredictorOutput& o = outputs[m];
+      for (int f = 0; f < future; ++f) {
+        ReprojectionOptions ro;
+        ro.mask_threshold = engine ? engine->metadata().network.mask_threshold : 0.5f;
+        const PointCloud pred = projector.Reproject(o.ranges[f], o.mask_prob[f], ro);
+        const PointCloud truth = projector.Reproject(fr.ranges[t + past + f]);
+        if (k == 0 && f == future - 1) {
+          LIDARCAST_RETURN_IF_ERROR(
+              WritePng(out / ("bev_" + m + ".png"), RenderBirdsEye(truth, &pred)));
+          RangeRenderOptions rr;
+          rr.max_range = static_cast<float>(sensor.max_range_m);
+          std::vector<float> masked(pixels);
+          for (int64_t i = 0; i < pixels; ++i)
+            masked[i] = o.mask_prob[f][i] >= ro.mask_threshold ? o.ranges[f][i] : -1.0f;
+          std::vector<float> gt_mask(pixels), pred_mask(pixels);
+          for (int64_t i = 0; i < pixels; ++i) {
+            gt_mask[i] = fr.ranges[t + past + f][i] > 0 ? rr.max_range : 0.1f;
+            pred_mask[i] = o.mask_prob[f][i] >= ro.mask_threshold ? rr.max_range : 0.1f;
+          }
+          // Strip: true range, masked prediction, predicted range, true mask, predicted mask.
+          std::vector<float> strip;
+          for (const std::vector<float>* img : std::initializer_list<const std::vector<float>*>{
+                   &fr.ranges[t + past + f], &masked, &o.ranges[f], &gt_mask, &pred_mask})
+            strip.insert(strip.end(), img->begin(), img->end());
+          LIDARCAST_RETURN_IF_ERROR(
+              WritePng(out / ("strip_" + m + ".png"),
+                       RenderRangeImage(strip, 5 * sensor.height, sensor.width, rr)));
+        }
+        absl::StatusOr<ChamferResult> c = ChamferDistance(pred.points, truth.points);
+        if (!c.ok()) continue;
+        stats[m].full[f].push_back(c->distance);
+        if (absl::GetFlag(FLAGS_sampled)) {
+          stats[m].sampled32.push_back(
+              SampledChamferDistance(pred.points, truth.points, 32768, k)->distance);
+          stats[m].sampled65.push_back(
+              SampledChamferDistance(pred.points, truth.points, 65536, k)->distance);
+        }
+      }
+    }
+    bar.Update(k + 1);
+  }
+  bar.Finish();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  LIDARCAST_RETURN_IF_ERROR(WritePng(out / "boxplot_chamfer.png", BoxPlot(methods, stats, future)));
+
+  std::string md =
+      absl::StrFormat("Chamfer distance [m^2], %lld windows of %s, full-scale clouds\n\n| method |",
+                      static_cast<long long>(n), absl::GetFlag(FLAGS_sequences));
+  for (int f = 0; f < future; ++f) absl::StrAppendFormat(&md, " step %d |", f + 1);
+  md += " mean (std) | sampled 32,768 | sampled 65,536 |\n|---|";
+  for (int f = 0; f < future + 3; ++f) md += "---|";
+  md += "\n";
+  nlohmann::json rows = nlohmann::json::array();
+  for (const auto& m : methods) {
+    const Stats& s = stats[m];
+    std::vector<double> all;
+    nlohmann::json steps = nlohmann::json::array();
+    absl::StrAppend(&md, "| ", m, " |");
+    for (int f = 0; f < future; ++f) {
+      all.insert(all.end(), s.full[f].begin(), s.full[f].end());
+      absl::StrAppendFormat(&md, " %.3f |", Mean(s.full[f]));
+      steps.push_back({{"step", f + 1},
+                       {"mean", Mean(s.full[f])},
+                       {"std", StdDev(s.full[f])},
+                       {"samples", s.full[f].size()}});
+    }
+    absl::StrAppendFormat(&md, " %.3f (%.3f) | %.3f | %.3f |\n", Mean(all), StdDev(all),
+                          Mean(s.sampled32), Mean(s.sampled65));
+    nlohmann::json row = {{"method", m},
+                          {"steps", steps},
+                          {"mean", Mean(all)},
+                          {"std", StdDev(all)},
+                          {"sampled_32768_mean", Mean(s.sampled32)},
+                          {"sampled_65536_mean", Mean(s.sampled65)}};
+    if (m == "tcnet") row["range_loss"] = Mean(s.range_loss), row["mask_loss"] = Mean(s.mask_loss);
+    rows.push_back(row);
+  }
+  if (engine)
+    absl::StrAppendFormat(&md, "\nTCNet: L_R %.4f, L_mask %.4f\n", Mean(stats["tcnet"].range_loss),
+                          Mean(stats["tcnet"].mask_loss));
+  absl::StrAppendFormat(&md, "\n%.3f s per window, all methods and steps\n", seconds / n);
+  std::printf("%s", md.c_str());
+  std::FILE* f = std::fopen((out / "table.md").c_str(), "w");
+  if (f != nullptr) std::fputs(md.c_str(), f), std::fclose(f);
+  return tools::WriteJsonFile(out / "eval.json", {{"model", absl::GetFlag(FLAGS_model)},
+                                                  {"sequences", absl::GetFlag(FLAGS_sequences)},
+                                                  {"windows", n},
+                                                  {"seconds_per_window", seconds / n},
+                                                  {"methods", rows}});
+}
+
+}  // namespace
+}  // namespace lidarcast
+
+int main(int argc, char** argv) {
+  lidarcast::tools::InitTool(
+      argc, argv,
+      "The paper's evaluation on a test split: TCNet and the identity, constant-velocity and\n"
+      "ray-tracing baselines, Chamfer distance per step (full-scale and sampled), L_R, L_mask.\n"
+      "  lidarcast-eval --model M --dataset D [--sequences 08-10] [--samples 200] [--out_dir DIR]\n"
+      "Writes table.md (Table 1 layout), eval.json, boxplot_chamfer.png, bev_*.png, strip_*.png.");
+  return lidarcast::tools::ExitWith(lidarcast::Run());
+}
