@@ -44,7 +44,7 @@ if(LIDARCAST_PYTHON AND LIDARCAST_BUILD_TOOLS)
 endif()
 
 if(LIDARCAST_BUILD_TOOLS)
-  add_test(NAME model_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/model_cli_test.sh
+  add_test(NAME tools_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/tools_cli_test.sh
                                   ${PROJECT_BINARY_DIR}/tools)
-  set_tests_properties(model_cli PROPERTIES TIMEOUT 300)
+  set_tests_properties(tools_cli PROPERTIES TIMEOUT 300)
 endif()

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# lidarcast-model from the command line: init a small untrained model, simulate a short drive
+# The tools from the command line. lidarcast-model: init a small untrained model, simulate a short drive
 # at its image size, predict from a folder of scans and from an .npy, write PLY clouds, and
 # refuse bad input with an error instead of a crash.
 set -euo pipefail
@@ -44,4 +44,14 @@ for f in table.md eval.json boxplot_chamfer.png bev_tcnet.png strip_ray_tracing.
 done
 grep -q "| constant_velocity |" "$T/eval/table.md"
 grep -q '"method": "tcnet"' "$T/eval/eval.json"
-echo "model CLI ok"
+# lidarcast-preprocess: the reference's processed layout, one .npy per frame and kind.
+"$BIN/lidarcast-preprocess" --dataset "$T/sim" --sensor hdl64e --sensor_height 16 \
+  --sensor_width 128 >/dev/null 2>&1
+for kind in range xyz intensity; do
+  test "$(ls "$T/sim/sequences/00/processed/$kind" | wc -l)" -eq 11
+done
+# float32 (16, 128) after a 128-byte header; xyz (16, 128, 3)
+test "$(stat -c %s "$T/sim/sequences/00/processed/range/000004.npy")" -eq $((128 + 16 * 128 * 4))
+test "$(stat -c %s "$T/sim/sequences/00/processed/xyz/000004.npy")" -eq $((128 + 16 * 128 * 12))
+grep -q '"frames": 11' "$T/sim/sequences/preprocess_summary.json"
+echo "tools CLI ok"
