@@ -1,5 +1,6 @@
 add_library(lidarcast_tool_common STATIC
   common/json_output.cc
+  common/network_flags.cc
   common/progress_bar.cc
   common/sensor_flags.cc
   common/tool_main.cc

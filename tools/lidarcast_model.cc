@@ -1,17 +1,18 @@
 // lidarcast-model: inspect model files, import models trained with the reference
 // implementation, and predict from a window without the server.
+#include <torch/torch.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
-#include <torch/torch.h>
+#include <sstream>
 
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "common/json_output.h"
+#include "common/network_flags.h"
 #include "common/sensor_flags.h"
 #include "common/tool_main.h"
 #include "lidarcast/engine.h"
@@ -21,12 +22,15 @@
 #include "lidarcast/range_projector.h"
 #include "lidarcast/status_macros.h"
 
-ABSL_FLAG(std::string, state_dict, "", "import: a plain PyTorch state dict (tools/convert_checkpoint.py)");
-ABSL_FLAG(std::string, network, "default", "import: default, small, or a JSON file of NetworkConfig");
+ABSL_FLAG(std::string, state_dict, "",
+          "import: a plain PyTorch state dict (tools/convert_checkpoint.py)");
+ABSL_FLAG(std::string, network, "default",
+          "import: default, small, or a JSON file of NetworkConfig");
 ABSL_FLAG(std::string, out, "", "import: the model file to write; predict: the .npy to write");
 ABSL_FLAG(std::string, data, "", "import: provenance, what the model was trained on");
 ABSL_FLAG(int, epochs, 0, "import: provenance, epochs trained");
-ABSL_FLAG(std::string, input, "", "predict: (P, H, W) .npy of ranges (-1 invalid) or a folder of P .bin scans");
+ABSL_FLAG(std::string, input, "",
+          "predict: (P, H, W) .npy of ranges (-1 invalid) or a folder of P .bin scans");
 ABSL_FLAG(std::string, ply_dir, "", "predict: also write the masked predicted clouds as PLY here");
 ABSL_FLAG(std::string, device, "cpu", "predict: cpu or cuda[:N]");
 ABSL_FLAG(std::string, precision, "fp32", "predict: fp32, bf16, fp16 (CUDA)");
@@ -60,9 +64,9 @@ absl::Status Info(const std::vector<std::string>& args) {
   const nlohmann::json d = Describe(m);
   std::printf("model        %s\n", args[1].c_str());
   std::printf("network      P=%d F=%d %dx%d channels %s skips %s norm %s circular %s\n",
-              m.network.past_frames, m.network.future_frames(), m.network.height,
-              m.network.width, d["network"]["channels"].dump().c_str(),
-              d["network"]["skip_channels"].dump().c_str(), std::string(NormKindName(m.network.norm)).c_str(),
+              m.network.past_frames, m.network.future_frames(), m.network.height, m.network.width,
+              d["network"]["channels"].dump().c_str(), d["network"]["skip_channels"].dump().c_str(),
+              std::string(NormKindName(m.network.norm)).c_str(),
               m.network.circular_padding ? "yes" : "no");
   std::printf("parameters   %lld\n", static_cast<long long>(m.network.ParameterCount()));
   std::printf("compute      %.2f GMAC per window\n", m.network.Macs() / 1e9);
@@ -79,35 +83,21 @@ absl::Status Info(const std::vector<std::string>& args) {
   return absl::OkStatus();
 }
 
-absl::StatusOr<NetworkConfig> NetworkFromFlag() {
-  const std::string name = absl::GetFlag(FLAGS_network);
-  if (name == "default") return DefaultNetworkConfig();
-  if (name == "small") return SmallNetworkConfig();
-  std::ifstream in(name);
-  if (!in) return absl::NotFoundError(absl::StrCat("--network '", name, "' is not default, small or a readable JSON file"));
-  std::stringstream text;
-  text << in.rdbuf();
-  return NetworkConfigFromJson(text.str());
-}
-
 absl::Status Import() {
   if (absl::GetFlag(FLAGS_state_dict).empty() || absl::GetFlag(FLAGS_out).empty()) {
-    return absl::InvalidArgumentError("usage: lidarcast-model import --state_dict FILE --out MODEL [--network ...]");
+    return absl::InvalidArgumentError(
+        "usage: lidarcast-model import --state_dict FILE --out MODEL [--network ...]");
   }
   ModelMetadata m;
-  LIDARCAST_ASSIGN_OR_RETURN(m.network, NetworkFromFlag());
-  LIDARCAST_ASSIGN_OR_RETURN(m.sensor, tools::SensorFromFlags());
-  if (m.sensor.height != m.network.height || m.sensor.width != m.network.width) {
-    // The sensor's geometry with the network's image size, e.g. the small test configuration.
-    m.sensor.height = m.network.height;
-    m.sensor.width = m.network.width;
-    m.sensor.name += absl::StrFormat("-%dx%d", m.network.height, m.network.width);
-  }
+  LIDARCAST_ASSIGN_OR_RETURN(m.network, tools::NetworkByName(absl::GetFlag(FLAGS_network)));
+  LIDARCAST_ASSIGN_OR_RETURN(SensorConfig sensor, tools::SensorFromFlags());
+  m.sensor = tools::SensorForNetwork(sensor, m.network);
   m.provenance.data = absl::GetFlag(FLAGS_data);
   m.provenance.epochs = absl::GetFlag(FLAGS_epochs);
   m.provenance.code_version = LIDARCAST_VERSION;
   m.provenance.notes = absl::StrCat("imported from ", absl::GetFlag(FLAGS_state_dict));
-  LIDARCAST_ASSIGN_OR_RETURN(StateDict weights, ReadTorchStateDict(absl::GetFlag(FLAGS_state_dict)));
+  LIDARCAST_ASSIGN_OR_RETURN(StateDict weights,
+                             ReadTorchStateDict(absl::GetFlag(FLAGS_state_dict)));
   TCNet net(m.network);
   LIDARCAST_RETURN_IF_ERROR(SetStateDict(net, weights));
   LIDARCAST_RETURN_IF_ERROR(SaveModel(absl::GetFlag(FLAGS_out), m, net));
@@ -127,15 +117,16 @@ absl::StatusOr<torch::Tensor> ReadWindow(const fs::path& input, const ModelMetad
     }
     std::sort(scans.begin(), scans.end());
     if (static_cast<int>(scans.size()) < c.past_frames) {
-      return absl::InvalidArgumentError(absl::StrCat(input.string(), ": ", scans.size(),
-                                                     " .bin scans, the model needs ", c.past_frames));
+      return absl::InvalidArgumentError(absl::StrCat(
+          input.string(), ": ", scans.size(), " .bin scans, the model needs ", c.past_frames));
     }
     LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(m.sensor));
     torch::Tensor window = torch::empty({c.past_frames, c.height, c.width});
     for (int t = 0; t < c.past_frames; ++t) {
       LIDARCAST_ASSIGN_OR_RETURN(PointCloud cloud, ReadKittiScan(scans[t]));
       const RangeImage image = projector.Project(cloud, {false});
-      std::memcpy(window[t].data_ptr<float>(), image.range.data(), image.range.size() * sizeof(float));
+      std::memcpy(window[t].data_ptr<float>(), image.range.data(),
+                  image.range.size() * sizeof(float));
     }
     return window;
   }
@@ -143,14 +134,16 @@ absl::StatusOr<torch::Tensor> ReadWindow(const fs::path& input, const ModelMetad
   const std::vector<int64_t> want = {c.past_frames, c.height, c.width};
   if (array.dtype != NpyDtype::kFloat32 || array.shape != want) {
     return absl::InvalidArgumentError(absl::StrFormat("%s: expected float32 of shape (%d, %d, %d)",
-                                                      input.string(), c.past_frames, c.height, c.width));
+                                                      input.string(), c.past_frames, c.height,
+                                                      c.width));
   }
   return torch::from_blob(array.f32.data(), want, torch::kFloat).clone();
 }
 
 absl::Status Predict(const std::vector<std::string>& args) {
   if (args.size() != 2 || absl::GetFlag(FLAGS_input).empty() || absl::GetFlag(FLAGS_out).empty()) {
-    return absl::InvalidArgumentError("usage: lidarcast-model predict MODEL --input WINDOW --out PRED.npy");
+    return absl::InvalidArgumentError(
+        "usage: lidarcast-model predict MODEL --input WINDOW --out PRED.npy");
   }
   EngineOptions options;
   options.device = absl::GetFlag(FLAGS_device);
@@ -163,7 +156,8 @@ absl::Status Predict(const std::vector<std::string>& args) {
   LIDARCAST_ASSIGN_OR_RETURN(EnginePrediction p, engine->Predict(window.unsqueeze(0), po));
   const torch::Tensor out = torch::stack({p.range[0], p.mask_prob[0]}).to(torch::kCPU).contiguous();
   const int64_t frames = out.size(1);
-  LIDARCAST_RETURN_IF_ERROR(WriteNpy(absl::GetFlag(FLAGS_out), {2, frames, m.network.height, m.network.width},
+  LIDARCAST_RETURN_IF_ERROR(WriteNpy(absl::GetFlag(FLAGS_out),
+                                     {2, frames, m.network.height, m.network.width},
                                      absl::MakeConstSpan(out.data_ptr<float>(), out.numel())));
   if (!absl::GetFlag(FLAGS_ply_dir).empty()) {
     const fs::path dir = absl::GetFlag(FLAGS_ply_dir);
@@ -176,9 +170,10 @@ absl::Status Predict(const std::vector<std::string>& args) {
     for (int64_t f = 0; f < frames; ++f) {
       const float* r = out.data_ptr<float>() + f * pixels;
       const float* mask = out.data_ptr<float>() + (frames + f) * pixels;
-      LIDARCAST_RETURN_IF_ERROR(WritePly(dir / absl::StrFormat("future_%02d.ply", f + 1),
-                                         projector.Reproject(absl::MakeConstSpan(r, pixels),
-                                                             absl::MakeConstSpan(mask, pixels), ro)));
+      LIDARCAST_RETURN_IF_ERROR(
+          WritePly(dir / absl::StrFormat("future_%02d.ply", f + 1),
+                   projector.Reproject(absl::MakeConstSpan(r, pixels),
+                                       absl::MakeConstSpan(mask, pixels), ro)));
     }
   }
   std::printf("wrote %s: (2, %lld, %d, %d) predicted ranges and mask probabilities\n",
@@ -193,13 +188,9 @@ absl::Status Init() {
     return absl::InvalidArgumentError("usage: lidarcast-model init --network small --out MODEL");
   }
   ModelMetadata m;
-  LIDARCAST_ASSIGN_OR_RETURN(m.network, NetworkFromFlag());
-  LIDARCAST_ASSIGN_OR_RETURN(m.sensor, tools::SensorFromFlags());
-  if (m.sensor.height != m.network.height || m.sensor.width != m.network.width) {
-    m.sensor.height = m.network.height;
-    m.sensor.width = m.network.width;
-    m.sensor.name += absl::StrFormat("-%dx%d", m.network.height, m.network.width);
-  }
+  LIDARCAST_ASSIGN_OR_RETURN(m.network, tools::NetworkByName(absl::GetFlag(FLAGS_network)));
+  LIDARCAST_ASSIGN_OR_RETURN(SensorConfig sensor, tools::SensorFromFlags());
+  m.sensor = tools::SensorForNetwork(sensor, m.network);
   m.provenance.data = "none: random weights, untrained";
   m.provenance.code_version = LIDARCAST_VERSION;
   torch::manual_seed(absl::GetFlag(FLAGS_seed));
@@ -213,7 +204,8 @@ absl::Status Init() {
 }
 
 absl::Status Run(const std::vector<std::string>& args) {
-  if (args.empty()) return absl::InvalidArgumentError("usage: lidarcast-model info|import|predict (see --help)");
+  if (args.empty())
+    return absl::InvalidArgumentError("usage: lidarcast-model info|import|predict (see --help)");
   if (args[0] == "info") return Info(args);
   if (args[0] == "import") return Import();
   if (args[0] == "predict") return Predict(args);
@@ -232,8 +224,10 @@ int main(int argc, char** argv) {
       "  lidarcast-model info MODEL\n"
       "  lidarcast-model import --state_dict SD.pt --network default|small|net.json --out MODEL\n"
       "      (reference checkpoints first through tools/convert_checkpoint.py)\n"
-      "  lidarcast-model predict MODEL --input WINDOW.npy|SCAN_FOLDER --out PRED.npy [--ply_dir D]\n"
-      "      WINDOW: (P, H, W) float32 ranges, -1 invalid; PRED: (2, F, H, W) ranges, mask probabilities\n"
+      "  lidarcast-model predict MODEL --input WINDOW.npy|SCAN_FOLDER --out PRED.npy [--ply_dir "
+      "D]\n"
+      "      WINDOW: (P, H, W) float32 ranges, -1 invalid; PRED: (2, F, H, W) ranges, mask "
+      "probabilities\n"
       "  lidarcast-model init --network default|small --out MODEL   (random weights, untrained)");
   return lidarcast::tools::ExitWith(lidarcast::Run(args));
 }

@@ -1,14 +1,15 @@
 // lidarcast-train: self-supervised training of TCNet on KITTI-layout sequences.
+#include <torch/torch.h>
+
 #include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
 
-#include <torch/torch.h>
-
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "common/network_flags.h"
 #include "common/progress_bar.h"
 #include "common/sensor_flags.h"
 #include "common/tool_main.h"
@@ -19,7 +20,8 @@
 ABSL_FLAG(std::string, dataset, "", "Dataset root holding sequences/NN (required)");
 ABSL_FLAG(std::string, train, "00-05", "Training sequences");
 ABSL_FLAG(std::string, val, "06-07", "Validation sequences");
-ABSL_FLAG(std::string, out, "train-out", "Folder for checkpoint, best.lcm, last.lcm, log.csv, log.json");
+ABSL_FLAG(std::string, out, "train-out",
+          "Folder for checkpoint, best.lcm, last.lcm, log.csv, log.json");
 ABSL_FLAG(std::string, network, "default", "default, small, or a JSON file of NetworkConfig");
 ABSL_FLAG(std::string, init, "", "Start from this model file (fine-tuning)");
 ABSL_FLAG(int, epochs, 50, "Epochs");
@@ -43,29 +45,19 @@ std::atomic<bool> g_stop{false};
 
 void OnSignal(int) { g_stop = true; }
 
-absl::StatusOr<NetworkConfig> NetworkFromFlag() {
-  const std::string name = absl::GetFlag(FLAGS_network);
-  if (name == "default") return DefaultNetworkConfig();
-  if (name == "small") return SmallNetworkConfig();
-  std::ifstream in(name);
-  if (!in) return absl::NotFoundError(absl::StrCat("--network '", name, "' is not default, small or a JSON file"));
-  std::stringstream text;
-  text << in.rdbuf();
-  return NetworkConfigFromJson(text.str());
-}
-
 absl::Status Run() {
   TrainConfig c;
   c.dataset = absl::GetFlag(FLAGS_dataset);
   if (c.dataset.empty()) return absl::InvalidArgumentError("--dataset is required (see --help)");
   LIDARCAST_ASSIGN_OR_RETURN(c.train_sequences, ParseSequenceList(absl::GetFlag(FLAGS_train)));
   LIDARCAST_ASSIGN_OR_RETURN(c.val_sequences, ParseSequenceList(absl::GetFlag(FLAGS_val)));
-  LIDARCAST_ASSIGN_OR_RETURN(c.network, NetworkFromFlag());
+  LIDARCAST_ASSIGN_OR_RETURN(c.network, tools::NetworkByName(absl::GetFlag(FLAGS_network)));
   LIDARCAST_ASSIGN_OR_RETURN(c.sensor, tools::SensorFromFlags());
   if (c.sensor.height != c.network.height || c.sensor.width != c.network.width) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "the sensor gives %dx%d range images, the network takes %dx%d: set --sensor_height/--sensor_width",
-        c.sensor.height, c.sensor.width, c.network.height, c.network.width));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("the sensor gives %dx%d range images, the network takes %dx%d: set "
+                        "--sensor_height/--sensor_width",
+                        c.sensor.height, c.sensor.width, c.network.height, c.network.width));
   }
   c.network.min_range_m = static_cast<float>(c.sensor.min_range_m);
   c.network.max_range_m = static_cast<float>(c.sensor.max_range_m);
@@ -93,16 +85,23 @@ absl::Status Run() {
   std::string phase;
   int epoch = -1;
   LIDARCAST_ASSIGN_OR_RETURN(
-      TrainResult result, Train(c, [&](const TrainProgress& p) {
-        if (p.phase != phase || p.epoch != epoch) {
-          if (bar) bar->Finish();
-          phase = p.phase;
-          epoch = p.epoch;
-          bar = std::make_unique<tools::ProgressBar>(
-              p.epoch > 0 ? absl::StrCat(phase, " epoch ", p.epoch) : std::string("load"), p.batches);
-        }
-        bar->Update(p.batch, p.phase == std::string("load") ? "" : absl::StrFormat("loss %.4f", p.running_loss));
-      }, &g_stop));
+      TrainResult result,
+      Train(
+          c,
+          [&](const TrainProgress& p) {
+            if (p.phase != phase || p.epoch != epoch) {
+              if (bar) bar->Finish();
+              phase = p.phase;
+              epoch = p.epoch;
+              bar = std::make_unique<tools::ProgressBar>(
+                  p.epoch > 0 ? absl::StrCat(phase, " epoch ", p.epoch) : std::string("load"),
+                  p.batches);
+            }
+            bar->Update(p.batch, p.phase == std::string("load")
+                                     ? ""
+                                     : absl::StrFormat("loss %.4f", p.running_loss));
+          },
+          &g_stop));
   if (bar) bar->Finish();
   std::printf("%6s %10s %11s %11s %11s %11s %9s\n", "epoch", "lr", "train_loss", "val_loss",
               "val_range", "val_mask", "seconds");
@@ -123,8 +122,10 @@ int main(int argc, char** argv) {
   lidarcast::tools::InitTool(
       argc, argv,
       "Self-supervised training of TCNet (range L1 + mask BCE, optionally Chamfer).\n"
-      "  lidarcast-train --dataset DIR [--train 00-05 --val 06-07] [--network default|small|net.json]\n"
+      "  lidarcast-train --dataset DIR [--train 00-05 --val 06-07] [--network "
+      "default|small|net.json]\n"
       "                  [--out DIR] [--epochs 50] [--w_chamfer 0] [--resume]\n"
-      "Checkpoints after every epoch and on Ctrl-C; --resume continues. Writes best.lcm, last.lcm, log.csv, log.json.");
+      "Checkpoints after every epoch and on Ctrl-C; --resume continues. Writes best.lcm, last.lcm, "
+      "log.csv, log.json.");
   return lidarcast::tools::ExitWith(lidarcast::Run());
 }
