@@ -1,8 +1,8 @@
 #include "lidarcast/engine.h"
 
-#include <optional>
-
 #include <torch/torch.h>
+
+#include <optional>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
@@ -18,7 +18,8 @@ absl::StatusOr<torch::Device> ParseDevice(const std::string& name) {
   try {
     torch::Device device(name);
     if (device.is_cuda() && !torch::cuda::is_available()) {
-      return absl::FailedPreconditionError(absl::StrCat("device '", name, "': this LibTorch has no CUDA or no GPU is visible"));
+      return absl::FailedPreconditionError(
+          absl::StrCat("device '", name, "': this LibTorch has no CUDA or no GPU is visible"));
     }
     if (!device.is_cpu() && !device.is_cuda()) {
       return absl::InvalidArgumentError(absl::StrCat("device '", name, "' is not cpu or cuda[:N]"));
@@ -33,10 +34,12 @@ absl::StatusOr<torch::Dtype> ParsePrecision(const std::string& name, const torch
   if (name == "fp32") return torch::kFloat32;
   if (name == "bf16") return torch::kBFloat16;
   if (name == "fp16") {
-    if (!device.is_cuda()) return absl::InvalidArgumentError("fp16 is offered on CUDA; use bf16 on the CPU");
+    if (!device.is_cuda())
+      return absl::InvalidArgumentError("fp16 is offered on CUDA; use bf16 on the CPU");
     return torch::kHalf;
   }
-  return absl::InvalidArgumentError(absl::StrCat("precision '", name, "' is not fp32, bf16 or fp16"));
+  return absl::InvalidArgumentError(
+      absl::StrCat("precision '", name, "' is not fp32, bf16 or fp16"));
 }
 
 }  // namespace
@@ -121,11 +124,13 @@ absl::StatusOr<EnginePrediction> Engine::Predict(const at::Tensor& past_in,
   if (past.dim() == 4 && channels == 1) past = past.unsqueeze(1);
   const std::vector<int64_t> want = {channels, c.past_frames, c.height, c.width};
   if (past.dim() != 5 || past.size(0) < 1 || past.sizes().slice(1).vec() != want) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "input must be (B, ", absl::StrJoin(want, ", "), ")", channels == 1 ? " or (B, P, H, W)" : "",
-        ", got (", absl::StrJoin(past_in.sizes(), ", "), ")"));
+    return absl::InvalidArgumentError(absl::StrCat("input must be (B, ", absl::StrJoin(want, ", "),
+                                                   ")", channels == 1 ? " or (B, P, H, W)" : "",
+                                                   ", got (", absl::StrJoin(past_in.sizes(), ", "),
+                                                   ")"));
   }
-  if (past.scalar_type() != torch::kFloat32) return absl::InvalidArgumentError("input must be float32");
+  if (past.scalar_type() != torch::kFloat32)
+    return absl::InvalidArgumentError("input must be float32");
   const int horizon = options.horizon > 0 ? options.horizon : c.future_frames();
   if (horizon > 100) return absl::InvalidArgumentError("horizon must be at most 100 frames");
   EnginePrediction out;
@@ -147,8 +152,10 @@ absl::StatusOr<EnginePrediction> Engine::Predict(const at::Tensor& past_in,
       }
       const torch::Tensor fed = torch::where(prob >= impl_->mask_threshold, y.range,
                                              torch::full({}, -1.0f, y.range.options()));
-      window = torch::cat({window.squeeze(1), fed}, 1).narrow(1, -c.past_frames, c.past_frames)
-                   .unsqueeze(1).contiguous();
+      window = torch::cat({window.squeeze(1), fed}, 1)
+                   .narrow(1, -c.past_frames, c.past_frames)
+                   .unsqueeze(1)
+                   .contiguous();
     }
     out.range = torch::cat(ranges, 1).narrow(1, 0, horizon);
     out.mask_prob = torch::cat(masks, 1).narrow(1, 0, horizon);

@@ -8,13 +8,13 @@ namespace {
 constexpr double kLeakySlope = 0.01;
 
 // Per-output-channel scale and shift of an eval-mode batch norm (identity without one).
-std::pair<torch::Tensor, torch::Tensor> BatchNormAffine(const Normalization& norm, int64_t channels) {
+std::pair<torch::Tensor, torch::Tensor> BatchNormAffine(const Normalization& norm,
+                                                        int64_t channels) {
   if (norm.is_empty() || norm->kind != NormKind::kBatch) {
     return {torch::ones({channels}), torch::zeros({channels})};
   }
   const auto& bn = norm->batch;
-  const torch::Tensor scale =
-      bn->weight / torch::sqrt(bn->running_var + bn->options.eps());
+  const torch::Tensor scale = bn->weight / torch::sqrt(bn->running_var + bn->options.eps());
   return {scale, bn->bias - bn->running_mean * scale};
 }
 
@@ -32,8 +32,9 @@ absl::StatusOr<FastTCNet::Conv> FastTCNet::FromConv(CustomConv3dImpl& conv,
   Conv out;
   const torch::Tensor w = conv.conv->weight.detach().to(torch::kCPU, torch::kFloat);
   const int64_t co = w.size(0);
-  torch::Tensor bias = conv.conv->bias.defined() ? conv.conv->bias.detach().to(torch::kCPU, torch::kFloat)
-                                                 : torch::zeros({co});
+  torch::Tensor bias = conv.conv->bias.defined()
+                           ? conv.conv->bias.detach().to(torch::kCPU, torch::kFloat)
+                           : torch::zeros({co});
   auto [scale, shift] = BatchNormAffine(norm, co);
   out.weight = (w * scale.view({-1, 1, 1, 1, 1})).to(device, options.dtype).contiguous();
   out.bias = (bias * scale + shift).to(device, options.dtype);
@@ -80,7 +81,8 @@ absl::StatusOr<FastTCNet::Conv> FastTCNet::FromTransposed(torch::nn::ConvTranspo
 
 absl::StatusOr<FastTCNet> FastTCNet::Build(TCNet& net, const torch::Device& device,
                                            const FastOptions& options) {
-  if (net->is_training()) return absl::FailedPreconditionError("FastTCNet needs the net in eval mode");
+  if (net->is_training())
+    return absl::FailedPreconditionError("FastTCNet needs the net in eval mode");
   if (options.dtype == torch::kHalf && !device.is_cuda()) {
     return absl::InvalidArgumentError("fp16 is offered on CUDA only; use bf16 on the CPU");
   }

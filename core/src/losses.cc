@@ -29,7 +29,8 @@ torch::Tensor RangeLoss(const torch::Tensor& pred_range, const torch::Tensor& gt
 }
 
 torch::Tensor MaskLoss(const torch::Tensor& mask_logits, const torch::Tensor& gt_range) {
-  return torch::binary_cross_entropy_with_logits(mask_logits, (gt_range > 0).to(mask_logits.dtype()));
+  return torch::binary_cross_entropy_with_logits(mask_logits,
+                                                 (gt_range > 0).to(mask_logits.dtype()));
 }
 
 torch::Tensor ChamferLoss(const torch::Tensor& pred_range, const torch::Tensor& mask_logits,

@@ -13,15 +13,14 @@ namespace {
 constexpr char kFormat[] = "lidarcast-model";
 
 std::string MetadataJson(const ModelMetadata& m) {
-  nlohmann::json j = {
-      {"network", nlohmann::json::parse(NetworkConfigToJson(m.network))},
-      {"sensor", nlohmann::json::parse(SensorConfigToJson(m.sensor))},
-      {"provenance",
-       {{"data", m.provenance.data},
-        {"epochs", m.provenance.epochs},
-        {"losses", m.provenance.losses},
-        {"code_version", m.provenance.code_version},
-        {"notes", m.provenance.notes}}}};
+  nlohmann::json j = {{"network", nlohmann::json::parse(NetworkConfigToJson(m.network))},
+                      {"sensor", nlohmann::json::parse(SensorConfigToJson(m.sensor))},
+                      {"provenance",
+                       {{"data", m.provenance.data},
+                        {"epochs", m.provenance.epochs},
+                        {"losses", m.provenance.losses},
+                        {"code_version", m.provenance.code_version},
+                        {"notes", m.provenance.notes}}}};
   return j.dump();
 }
 
@@ -32,10 +31,12 @@ absl::StatusOr<ModelMetadata> ParseMetadata(const std::string& text, const std::
   }
   ModelMetadata m;
   absl::StatusOr<NetworkConfig> network = NetworkConfigFromJson(j["network"].dump());
-  if (!network.ok()) return absl::InvalidArgumentError(absl::StrCat(where, ": ", network.status().message()));
+  if (!network.ok())
+    return absl::InvalidArgumentError(absl::StrCat(where, ": ", network.status().message()));
   m.network = *network;
   absl::StatusOr<SensorConfig> sensor = SensorConfigFromJson(j["sensor"].dump());
-  if (!sensor.ok()) return absl::InvalidArgumentError(absl::StrCat(where, ": ", sensor.status().message()));
+  if (!sensor.ok())
+    return absl::InvalidArgumentError(absl::StrCat(where, ": ", sensor.status().message()));
   m.sensor = *sensor;
   const nlohmann::json p = j.value("provenance", nlohmann::json::object());
   m.provenance.data = p.value("data", "");
@@ -64,7 +65,8 @@ absl::StatusOr<c10::Dict<c10::IValue, c10::IValue>> ModelDict(const std::filesys
   absl::StatusOr<c10::IValue> value = Unpickle(path);
   if (!value.ok()) return value.status();
   const std::string where = path.string();
-  if (!value->isGenericDict()) return absl::InvalidArgumentError(absl::StrCat(where, ": not a lidarcast model file"));
+  if (!value->isGenericDict())
+    return absl::InvalidArgumentError(absl::StrCat(where, ": not a lidarcast model file"));
   c10::Dict<c10::IValue, c10::IValue> dict = value->toGenericDict();
   if (!dict.contains("format") || !dict.at("format").isString() ||
       dict.at("format").toStringRef() != kFormat) {
@@ -76,7 +78,8 @@ absl::StatusOr<c10::Dict<c10::IValue, c10::IValue>> ModelDict(const std::filesys
   if (version != kModelFormatVersion) {
     return absl::FailedPreconditionError(absl::StrCat(
         where, ": written in model format version ", version, "; this lidarcast reads version ",
-        kModelFormatVersion, version > kModelFormatVersion ? " (the file is newer: upgrade lidarcast)" : ""));
+        kModelFormatVersion,
+        version > kModelFormatVersion ? " (the file is newer: upgrade lidarcast)" : ""));
   }
   if (!dict.contains("metadata") || !dict.at("metadata").isString() ||
       !dict.contains("state_dict") || !dict.at("state_dict").isGenericDict()) {
@@ -105,10 +108,10 @@ absl::Status CheckConsistent(const ModelMetadata& m) {
   if (absl::Status s = m.network.Validate(); !s.ok()) return s;
   if (absl::Status s = m.sensor.Validate(); !s.ok()) return s;
   if (m.network.height != m.sensor.height || m.network.width != m.sensor.width) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "the network expects ", m.network.height, " x ", m.network.width,
-        " range images but the sensor '", m.sensor.name, "' gives ", m.sensor.height, " x ",
-        m.sensor.width));
+    return absl::InvalidArgumentError(
+        absl::StrCat("the network expects ", m.network.height, " x ", m.network.width,
+                     " range images but the sensor '", m.sensor.name, "' gives ", m.sensor.height,
+                     " x ", m.sensor.width));
   }
   return absl::OkStatus();
 }
@@ -141,9 +144,12 @@ absl::Status SetStateDict(TCNet& net, const StateDict& dict) {
       return absl::StrCat(absl::StrJoin(head, ", "), v.size() > 4 ? ", ..." : "");
     };
     std::string why = "the weights do not fit this architecture:";
-    if (!missing.empty()) absl::StrAppend(&why, " missing ", missing.size(), " (", first(missing), ");");
-    if (!unexpected.empty()) absl::StrAppend(&why, " unexpected ", unexpected.size(), " (", first(unexpected), ");");
-    if (!mismatched.empty()) absl::StrAppend(&why, " wrong shape ", mismatched.size(), " (", first(mismatched), ")");
+    if (!missing.empty())
+      absl::StrAppend(&why, " missing ", missing.size(), " (", first(missing), ");");
+    if (!unexpected.empty())
+      absl::StrAppend(&why, " unexpected ", unexpected.size(), " (", first(unexpected), ");");
+    if (!mismatched.empty())
+      absl::StrAppend(&why, " wrong shape ", mismatched.size(), " (", first(mismatched), ")");
     return absl::InvalidArgumentError(why);
   }
   torch::NoGradGuard no_grad;
@@ -158,7 +164,8 @@ absl::Status SaveModel(const std::filesystem::path& path, const ModelMetadata& m
     return absl::InvalidArgumentError("the metadata's network config is not the network's");
   }
   c10::Dict<std::string, torch::Tensor> weights;
-  for (const auto& [name, tensor] : GetStateDict(net)) weights.insert(name, tensor.detach().cpu().contiguous());
+  for (const auto& [name, tensor] : GetStateDict(net))
+    weights.insert(name, tensor.detach().cpu().contiguous());
   c10::impl::GenericDict file(c10::StringType::get(), c10::AnyType::get());
   file.insert("format", kFormat);
   file.insert("format_version", static_cast<int64_t>(kModelFormatVersion));
@@ -183,7 +190,8 @@ absl::StatusOr<LoadedModel> LoadModel(const std::filesystem::path& path) {
   absl::StatusOr<c10::Dict<c10::IValue, c10::IValue>> dict = ModelDict(path);
   if (!dict.ok()) return dict.status();
   LoadedModel model;
-  absl::StatusOr<ModelMetadata> metadata = ParseMetadata(dict->at("metadata").toStringRef(), path.string());
+  absl::StatusOr<ModelMetadata> metadata =
+      ParseMetadata(dict->at("metadata").toStringRef(), path.string());
   if (!metadata.ok()) return metadata.status();
   model.metadata = *metadata;
   if (absl::Status s = CheckConsistent(model.metadata); !s.ok()) {

@@ -1,7 +1,6 @@
 #include "lidarcast/network_config.h"
 
 #include <algorithm>
-
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
@@ -64,7 +63,8 @@ absl::Status NetworkConfig::Validate() const {
   if (norm == NormKind::kGroup) {
     for (int c : channels) {
       if (norm_groups < 1 || c % norm_groups != 0) {
-        return Bad(absl::StrCat("group norm: ", norm_groups, " groups do not divide ", c, " channels"));
+        return Bad(
+            absl::StrCat("group norm: ", norm_groups, " groups do not divide ", c, " channels"));
       }
     }
   }
@@ -74,7 +74,8 @@ absl::Status NetworkConfig::Validate() const {
   if (!(max_range_m > min_range_m && min_range_m >= 0.0f)) {
     return Bad("the predicted range interval needs 0 <= min_range_m < max_range_m");
   }
-  if (!(mask_threshold > 0.0f && mask_threshold < 1.0f)) return Bad("mask_threshold must be in (0, 1)");
+  if (!(mask_threshold > 0.0f && mask_threshold < 1.0f))
+    return Bad("mask_threshold must be in (0, 1)");
   return absl::OkStatus();
 }
 
@@ -96,7 +97,8 @@ int64_t NetworkConfig::ParameterCount() const {
 int64_t NetworkConfig::Macs() const {
   const int64_t k_spatial = static_cast<int64_t>(stride_h) * stride_w;
   int64_t t = past_frames, h = height, w = width;
-  int64_t macs = ConvMacs(t * h * w * channels[0], static_cast<int64_t>(input_channels().size()), 1);
+  int64_t macs =
+      ConvMacs(t * h * w * channels[0], static_cast<int64_t>(input_channels().size()), 1);
   std::vector<std::array<int64_t, 3>> sizes;  // (t, h, w) at the input of each stage
   for (int s = 0; s < stages(); ++s) {
     const int64_t ci = channels[s], co = channels[s + 1];
@@ -118,10 +120,14 @@ int64_t NetworkConfig::Macs() const {
 
 absl::string_view NormKindName(NormKind kind) {
   switch (kind) {
-    case NormKind::kBatch: return "batch";
-    case NormKind::kGroup: return "group";
-    case NormKind::kInstance: return "instance";
-    case NormKind::kNone: return "none";
+    case NormKind::kBatch:
+      return "batch";
+    case NormKind::kGroup:
+      return "group";
+    case NormKind::kInstance:
+      return "instance";
+    case NormKind::kNone:
+      return "none";
   }
   return "batch";
 }

@@ -52,7 +52,8 @@ NormalizationImpl::NormalizationImpl(NormKind k, int64_t channels, int64_t group
       break;
     case NormKind::kInstance:
       instance = register_module(
-          "norm", torch::nn::InstanceNorm3d(torch::nn::InstanceNorm3dOptions(channels).affine(true)));
+          "norm",
+          torch::nn::InstanceNorm3d(torch::nn::InstanceNorm3dOptions(channels).affine(true)));
       break;
     case NormKind::kNone:
       break;
@@ -61,10 +62,14 @@ NormalizationImpl::NormalizationImpl(NormKind k, int64_t channels, int64_t group
 
 torch::Tensor NormalizationImpl::forward(const torch::Tensor& x) {
   switch (kind) {
-    case NormKind::kBatch: return batch->forward(x);
-    case NormKind::kGroup: return group->forward(x);
-    case NormKind::kInstance: return instance->forward(x);
-    case NormKind::kNone: return x;
+    case NormKind::kBatch:
+      return batch->forward(x);
+    case NormKind::kGroup:
+      return group->forward(x);
+    case NormKind::kInstance:
+      return instance->forward(x);
+    case NormKind::kNone:
+      return x;
   }
   return x;
 }
@@ -73,12 +78,12 @@ DownBlockImpl::DownBlockImpl(const NetworkConfig& c, int stage) : skip(c.has_ski
   const int64_t in = c.channels[stage];
   const int64_t out = c.channels[stage + 1];
   const int64_t t = c.temporal_kernels[stage];
-  conv0 = register_module("conv0", MakeConv(in, in, {3, 3, 3}, {1, 1, 1}, {1, 1, 1}, false,
-                                                c.circular_padding));
+  conv0 = register_module(
+      "conv0", MakeConv(in, in, {3, 3, 3}, {1, 1, 1}, {1, 1, 1}, false, c.circular_padding));
   norm0 = register_module("norm0", Normalization(c.norm, in, c.norm_groups));
-  conv1 = register_module("conv1", MakeConv(in, out, {t, c.stride_h, c.stride_w},
-                                                {1, c.stride_h, c.stride_w}, {0, 0, 0}, false,
-                                                c.circular_padding));
+  conv1 = register_module(
+      "conv1", MakeConv(in, out, {t, c.stride_h, c.stride_w}, {1, c.stride_h, c.stride_w},
+                        {0, 0, 0}, false, c.circular_padding));
   norm1 = register_module("norm1", Normalization(c.norm, out, c.norm_groups));
 }
 
@@ -92,18 +97,18 @@ UpBlockImpl::UpBlockImpl(const NetworkConfig& c, int stage) : skip(c.has_skip(st
   const int64_t out = c.channels[stage];
   const int64_t t = c.temporal_kernels[stage];
   if (skip) {
-    conv_skip = register_module("conv_skip", MakeConv(2 * in, in, {3, 3, 3}, {1, 1, 1},
-                                                          {1, 1, 1}, false, c.circular_padding));
+    conv_skip = register_module("conv_skip", MakeConv(2 * in, in, {3, 3, 3}, {1, 1, 1}, {1, 1, 1},
+                                                      false, c.circular_padding));
     norm_skip = register_module("norm_skip", Normalization(c.norm, in, c.norm_groups));
   }
-  conv0 = register_module(
-      "conv0", torch::nn::ConvTranspose3d(
-                   torch::nn::ConvTranspose3dOptions(in, in, {t, c.stride_h, c.stride_w})
-                       .stride({1, c.stride_h, c.stride_w})
-                       .bias(false)));
+  conv0 =
+      register_module("conv0", torch::nn::ConvTranspose3d(torch::nn::ConvTranspose3dOptions(
+                                                              in, in, {t, c.stride_h, c.stride_w})
+                                                              .stride({1, c.stride_h, c.stride_w})
+                                                              .bias(false)));
   norm0 = register_module("norm0", Normalization(c.norm, in, c.norm_groups));
-  conv1 = register_module("conv1", MakeConv(in, out, {3, 3, 3}, {1, 1, 1}, {1, 1, 1}, false,
-                                                c.circular_padding));
+  conv1 = register_module(
+      "conv1", MakeConv(in, out, {3, 3, 3}, {1, 1, 1}, {1, 1, 1}, false, c.circular_padding));
   norm1 = register_module("norm1", Normalization(c.norm, out, c.norm_groups));
 }
 
@@ -116,16 +121,14 @@ torch::Tensor UpBlockImpl::forward(const torch::Tensor& x, const torch::Tensor& 
 
 TCNetImpl::TCNetImpl(const NetworkConfig& c) : config_(c) {
   const int64_t inputs = static_cast<int64_t>(c.input_channels().size());
-  input_layer = register_module("input_layer", MakeConv(inputs, c.channels[0], {1, 1, 1},
-                                                            {1, 1, 1}, {0, 0, 0}, true,
-                                                            c.circular_padding));
+  input_layer = register_module("input_layer", MakeConv(inputs, c.channels[0], {1, 1, 1}, {1, 1, 1},
+                                                        {0, 0, 0}, true, c.circular_padding));
   DownLayers = register_module("DownLayers", torch::nn::ModuleList());
   for (int s = 0; s < c.stages(); ++s) DownLayers->push_back(DownBlock(c, s));
   UpLayers = register_module("UpLayers", torch::nn::ModuleList());
   for (int s = c.stages() - 1; s >= 0; --s) UpLayers->push_back(UpBlock(c, s));
-  output_layer = register_module("output_layer", MakeConv(c.channels[0], 2, {1, 1, 1},
-                                                              {1, 1, 1}, {0, 0, 0}, true,
-                                                              c.circular_padding));
+  output_layer = register_module("output_layer", MakeConv(c.channels[0], 2, {1, 1, 1}, {1, 1, 1},
+                                                          {0, 0, 0}, true, c.circular_padding));
   mean = register_buffer("mean", torch::tensor(std::vector<float>(c.mean.begin(), c.mean.end())));
   std = register_buffer("std", torch::tensor(std::vector<float>(c.std.begin(), c.std.end())));
 }

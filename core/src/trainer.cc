@@ -1,12 +1,12 @@
 #include "lidarcast/trainer.h"
 
+#include <torch/torch.h>
+
 #include <chrono>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <numeric>
 #include <random>
-
-#include <nlohmann/json.hpp>
-#include <torch/torch.h>
 
 #include "absl/strings/str_cat.h"
 #include "lidarcast/losses.h"
@@ -48,17 +48,19 @@ std::vector<int64_t> Shuffled(int64_t n, uint64_t seed) {
 }
 
 struct Checkpoint {
-  int epoch = 0;        // next epoch to run
-  int64_t batch = 0;    // next batch within it
+  int epoch = 0;      // next epoch to run
+  int64_t batch = 0;  // next batch within it
   double best_val = 1e30;
   std::vector<EpochLog> log;
 };
 
 nlohmann::json LogJson(const EpochLog& e) {
-  return {{"epoch", e.epoch}, {"lr", e.learning_rate}, {"train_loss", e.train_loss},
-          {"train_range", e.train_range}, {"train_mask", e.train_mask},
-          {"train_chamfer", e.train_chamfer}, {"val_loss", e.val_loss}, {"val_range", e.val_range},
-          {"val_mask", e.val_mask}, {"val_chamfer", e.val_chamfer}, {"seconds", e.seconds}};
+  return {{"epoch", e.epoch},           {"lr", e.learning_rate},
+          {"train_loss", e.train_loss}, {"train_range", e.train_range},
+          {"train_mask", e.train_mask}, {"train_chamfer", e.train_chamfer},
+          {"val_loss", e.val_loss},     {"val_range", e.val_range},
+          {"val_mask", e.val_mask},     {"val_chamfer", e.val_chamfer},
+          {"seconds", e.seconds}};
 }
 
 EpochLog LogFromJson(const nlohmann::json& j) {
@@ -111,7 +113,9 @@ absl::Status SaveCheckpoint(const fs::path& dir, const Checkpoint& ck, TCNet& ne
   } catch (const c10::Error& e) {
     return absl::InternalError(absl::StrCat("saving the optimiser: ", e.what_without_backtrace()));
   }
-  nlohmann::json j = {{"epoch", ck.epoch}, {"batch", ck.batch}, {"best_val", ck.best_val},
+  nlohmann::json j = {{"epoch", ck.epoch},
+                      {"batch", ck.batch},
+                      {"best_val", ck.best_val},
                       {"log", nlohmann::json::array()}};
   for (const EpochLog& e : ck.log) j["log"].push_back(LogJson(e));
   std::ofstream(dir / "checkpoint.json") << j.dump(2) << "\n";
@@ -121,7 +125,9 @@ absl::Status SaveCheckpoint(const fs::path& dir, const Checkpoint& ck, TCNet& ne
 absl::StatusOr<Checkpoint> LoadCheckpoint(const fs::path& dir, TCNet& net,
                                           torch::optim::Adam& optimizer) {
   std::ifstream in(dir / "checkpoint.json");
-  if (!in) return absl::NotFoundError(absl::StrCat((dir / "checkpoint.json").string(), ": nothing to resume"));
+  if (!in)
+    return absl::NotFoundError(
+        absl::StrCat((dir / "checkpoint.json").string(), ": nothing to resume"));
   const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
   if (j.is_discarded()) return absl::DataLossError((dir / "checkpoint.json").string());
   LIDARCAST_ASSIGN_OR_RETURN(LoadedModel model, LoadModel(dir / "checkpoint.lcm"));
@@ -181,8 +187,9 @@ absl::StatusOr<TrainResult> Train(const TrainConfig& c,
                                           ", chamfer ", c.chamfer_weight);
   TrainResult result;
   const int64_t batches_total = (train.size() + c.batch_size - 1) / c.batch_size;
-  const int64_t batches = c.max_batches_per_epoch > 0 ? std::min<int64_t>(batches_total, c.max_batches_per_epoch)
-                                                      : batches_total;
+  const int64_t batches = c.max_batches_per_epoch > 0
+                              ? std::min<int64_t>(batches_total, c.max_batches_per_epoch)
+                              : batches_total;
   for (int epoch = ck.epoch; epoch < c.epochs; ++epoch) {
     const auto start = std::chrono::steady_clock::now();
     const double lr = c.learning_rate * std::pow(c.lr_decay, epoch);
@@ -195,8 +202,9 @@ absl::StatusOr<TrainResult> Train(const TrainConfig& c,
     int64_t counted = 0;
     optimizer.zero_grad();
     for (int64_t b = ck.batch; b < batches; ++b) {
-      std::vector<int64_t> idx(order.begin() + b * c.batch_size,
-                               order.begin() + std::min<int64_t>(train.size(), (b + 1) * c.batch_size));
+      std::vector<int64_t> idx(
+          order.begin() + b * c.batch_size,
+          order.begin() + std::min<int64_t>(train.size(), (b + 1) * c.batch_size));
       auto [x, y] = train.Batch(idx);
       const Losses l = ComputeLosses(net, x, y, directions, c, c.chamfer_weight > 0);
       (l.total / c.accumulation).backward();
@@ -237,10 +245,13 @@ absl::StatusOr<TrainResult> Train(const TrainConfig& c,
       double vs = 0, vr = 0, vm = 0, vc = 0;
       for (int64_t b = 0; b < vb; ++b) {
         std::vector<int64_t> idx;
-        for (int64_t i = b * c.batch_size; i < std::min<int64_t>(val.size(), (b + 1) * c.batch_size); ++i) idx.push_back(i);
+        for (int64_t i = b * c.batch_size;
+             i < std::min<int64_t>(val.size(), (b + 1) * c.batch_size); ++i)
+          idx.push_back(i);
         auto [x, y] = val.Batch(idx);
         const Losses l = ComputeLosses(net, x, y, directions, c, true);
-        vs += l.total.item<double>(), vr += l.range.item<double>(), vm += l.mask.item<double>(), vc += l.chamfer.item<double>();
+        vs += l.total.item<double>(), vr += l.range.item<double>(), vm += l.mask.item<double>(),
+            vc += l.chamfer.item<double>();
         if (progress) progress({epoch + 1, b + 1, vb, vs / (b + 1), "val"});
       }
       log.val_loss = vs / std::max<int64_t>(1, vb);
@@ -251,10 +262,12 @@ absl::StatusOr<TrainResult> Train(const TrainConfig& c,
     log.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     ck.log.push_back(log);
     ck.epoch = epoch + 1;
-    LIDARCAST_RETURN_IF_ERROR(SaveModel(c.out_dir / "last.lcm", Metadata(c, epoch + 1, losses), net));
+    LIDARCAST_RETURN_IF_ERROR(
+        SaveModel(c.out_dir / "last.lcm", Metadata(c, epoch + 1, losses), net));
     if (log.val_loss < ck.best_val) {
       ck.best_val = log.val_loss;
-      LIDARCAST_RETURN_IF_ERROR(SaveModel(c.out_dir / "best.lcm", Metadata(c, epoch + 1, losses), net));
+      LIDARCAST_RETURN_IF_ERROR(
+          SaveModel(c.out_dir / "best.lcm", Metadata(c, epoch + 1, losses), net));
     }
     LIDARCAST_RETURN_IF_ERROR(SaveCheckpoint(c.out_dir, ck, net, optimizer, c));
   }

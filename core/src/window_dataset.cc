@@ -37,15 +37,17 @@ absl::StatusOr<WindowDataset> WindowDataset::Load(const std::filesystem::path& r
       absl::StatusOr<PointCloud> cloud = seqs[q].Scan(f);
       if (!cloud.ok()) return cloud.status();
       projector->ProjectInto(*cloud, &image, options);
-      frames[f].copy_(torch::from_blob(image.range.data(), {sensor.height, sensor.width}, torch::kFloat));
+      frames[f].copy_(
+          torch::from_blob(image.range.data(), {sensor.height, sensor.width}, torch::kFloat));
       if (progress) progress(++done, total);
     }
-    for (int64_t t = 0; t + past + future <= n; ++t) data.index_.emplace_back(static_cast<int>(q), t);
+    for (int64_t t = 0; t + past + future <= n; ++t)
+      data.index_.emplace_back(static_cast<int>(q), t);
     data.frames_.push_back(frames);
   }
   if (data.index_.empty()) {
-    return absl::InvalidArgumentError(absl::StrCat("no sequence has the ", past + future,
-                                                   " frames one window needs"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("no sequence has the ", past + future, " frames one window needs"));
   }
   return data;
 }
@@ -56,7 +58,8 @@ WindowSample WindowDataset::Get(int64_t i) const {
   return {w.narrow(0, 0, past_), w.narrow(0, past_, future_)};
 }
 
-std::pair<torch::Tensor, torch::Tensor> WindowDataset::Batch(const std::vector<int64_t>& indices) const {
+std::pair<torch::Tensor, torch::Tensor> WindowDataset::Batch(
+    const std::vector<int64_t>& indices) const {
   std::vector<torch::Tensor> past, future;
   for (int64_t i : indices) {
     WindowSample s = Get(i);

@@ -1,8 +1,8 @@
 #include "lidarcast/engine.h"
 
-#include <thread>
-
 #include <gtest/gtest.h>
+
+#include <thread>
 
 #include "lidarcast/caching_cpu_allocator.h"
 #include "lidarcast/fast_tcnet.h"
@@ -27,7 +27,8 @@ TEST(FastTCNet, EqualsThePlainForward) {
       const torch::Tensor x = net->Standardize(testing::RandomWindow(2, c, 5));
       const torch::Tensor plain = net->Logits(x);
       for (bool onednn : {true, false}) {
-        absl::StatusOr<FastTCNet> fast = FastTCNet::Build(net, torch::kCPU, {onednn, torch::kFloat});
+        absl::StatusOr<FastTCNet> fast =
+            FastTCNet::Build(net, torch::kCPU, {onednn, torch::kFloat});
         ASSERT_TRUE(fast.ok()) << fast.status();
         EXPECT_LT(MaxRelative(fast->Logits(x), plain), 1e-4)
             << NormKindName(norm) << " circular " << circular << " onednn " << onednn;
@@ -103,9 +104,9 @@ TEST_F(EngineTest, HorizonCutsOrRollsOut) {
 TEST_F(EngineTest, RejectsBadInputAndOptions) {
   auto engine = Engine::FromModel(Model(), {});
   ASSERT_TRUE(engine.ok());
-  EXPECT_FALSE((*engine)->Predict(torch::zeros({1, 4, 16, 128})).ok());   // P = 4
-  EXPECT_FALSE((*engine)->Predict(torch::zeros({1, 5, 16, 64})).ok());    // W = 64
-  EXPECT_FALSE((*engine)->Predict(torch::zeros({0, 5, 16, 128})).ok());   // empty batch
+  EXPECT_FALSE((*engine)->Predict(torch::zeros({1, 4, 16, 128})).ok());  // P = 4
+  EXPECT_FALSE((*engine)->Predict(torch::zeros({1, 5, 16, 64})).ok());   // W = 64
+  EXPECT_FALSE((*engine)->Predict(torch::zeros({0, 5, 16, 128})).ok());  // empty batch
   EXPECT_FALSE((*engine)->Predict(torch::zeros({1, 5, 16, 128}, torch::kDouble)).ok());
   EXPECT_FALSE((*engine)->Predict(torch::Tensor()).ok());
   EXPECT_FALSE((*engine)->Predict(torch::zeros({1, 5, 16, 128}), {1000, false}).ok());

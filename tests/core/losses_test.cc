@@ -31,8 +31,9 @@ TEST(Losses, ChamferLossEqualsTheExactDistanceAndHasGradients) {
   const torch::Tensor dirs = PixelDirectionTensor(projector, PixelAnchor::kCenter);
   torch::manual_seed(1);
   torch::Tensor pred = (torch::rand({1, 2, 16, 128}) * 30 + 2).requires_grad_(true);
-  const torch::Tensor logits = torch::where(torch::rand({1, 2, 16, 128}) < 0.7, torch::full({1, 2, 16, 128}, 3.0),
-                                            torch::full({1, 2, 16, 128}, -3.0));
+  const torch::Tensor logits =
+      torch::where(torch::rand({1, 2, 16, 128}) < 0.7, torch::full({1, 2, 16, 128}, 3.0),
+                   torch::full({1, 2, 16, 128}, -3.0));
   torch::Tensor gt = torch::rand({1, 2, 16, 128}) * 30 + 2;
   gt = torch::where(torch::rand_like(gt) < 0.2, torch::full_like(gt, -1.0), gt);
   const torch::Tensor loss = ChamferLoss(pred, logits, gt, dirs);

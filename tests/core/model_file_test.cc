@@ -1,8 +1,8 @@
 #include "lidarcast/model_file.h"
 
-#include <fstream>
-
 #include <gtest/gtest.h>
+
+#include <fstream>
 
 #include "model_test_util.h"
 #include "test_paths.h"

@@ -16,8 +16,10 @@ inline void RandomizeNet(TCNet& net, uint64_t seed) {
   }
   for (auto& item : net->named_buffers()) {
     const std::string& name = item.key();
-    if (name.find("running_mean") != std::string::npos) item.value().copy_(torch::randn_like(item.value()) * 0.1);
-    if (name.find("running_var") != std::string::npos) item.value().copy_(torch::rand_like(item.value()) + 0.5);
+    if (name.find("running_mean") != std::string::npos)
+      item.value().copy_(torch::randn_like(item.value()) * 0.1);
+    if (name.find("running_var") != std::string::npos)
+      item.value().copy_(torch::rand_like(item.value()) + 0.5);
   }
   net->eval();
 }

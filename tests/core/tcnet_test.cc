@@ -126,10 +126,9 @@ TEST(TCNet, InvalidPixelsEnterAsZeroAfterStandardisation) {
 
 TEST(CustomConv3d, CircularPaddingWrapsTheWidthOnly) {
   for (bool circular : {true, false}) {
-    CustomConv3d conv(std::make_shared<CustomConv3dImpl>(1, 1, std::array<int64_t, 3>{3, 3, 3},
-                                                         std::array<int64_t, 3>{1, 1, 1},
-                                                         std::array<int64_t, 3>{1, 1, 1}, false,
-                                                         circular));
+    CustomConv3d conv(std::make_shared<CustomConv3dImpl>(
+        1, 1, std::array<int64_t, 3>{3, 3, 3}, std::array<int64_t, 3>{1, 1, 1},
+        std::array<int64_t, 3>{1, 1, 1}, false, circular));
     torch::NoGradGuard no_grad;
     conv->conv->weight.fill_(1.0);
     torch::Tensor x = torch::zeros({1, 1, 3, 4, 16});

@@ -45,7 +45,8 @@ TEST_F(TrainerTest, TrainsWritesModelsAndLogsAndResumes) {
   ASSERT_TRUE(first.ok()) << first.status();
   ASSERT_EQ(first->epochs.size(), 2u);
   EXPECT_LT(first->epochs[1].train_loss, first->epochs[0].train_loss);
-  for (const char* f : {"best.lcm", "last.lcm", "checkpoint.lcm", "optimizer.pt", "log.csv", "log.json"}) {
+  for (const char* f :
+       {"best.lcm", "last.lcm", "checkpoint.lcm", "optimizer.pt", "log.csv", "log.json"}) {
     EXPECT_TRUE(std::filesystem::exists(config_.out_dir / f)) << f;
   }
   absl::StatusOr<LoadedModel> best = LoadModel(config_.out_dir / "best.lcm");
@@ -65,9 +66,12 @@ TEST_F(TrainerTest, TrainsWritesModelsAndLogsAndResumes) {
 TEST_F(TrainerTest, InterruptCheckpointsMidEpoch) {
   std::atomic<bool> stop{false};
   int batches = 0;
-  absl::StatusOr<TrainResult> r = Train(config_, [&](const TrainProgress& p) {
-    if (std::string(p.phase) == "train" && ++batches == 2) stop = true;
-  }, &stop);
+  absl::StatusOr<TrainResult> r = Train(
+      config_,
+      [&](const TrainProgress& p) {
+        if (std::string(p.phase) == "train" && ++batches == 2) stop = true;
+      },
+      &stop);
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_TRUE(r->interrupted);
   EXPECT_TRUE(r->epochs.empty());

@@ -2,11 +2,11 @@
 // inference mode on batches of windows. Predict may be called from several threads at once.
 #pragma once
 
+#include <ATen/core/Tensor.h>
+
 #include <filesystem>
 #include <memory>
 #include <string>
-
-#include <ATen/core/Tensor.h>
 
 #include "absl/status/statusor.h"
 #include "lidarcast/model_file.h"
@@ -14,9 +14,9 @@
 namespace lidarcast {
 
 struct EngineOptions {
-  std::string device = "cpu";     // "cpu", "cuda" or "cuda:N"
-  int threads = 0;                // intra-op CPU threads (process-wide in LibTorch); 0: all cores
-  bool fast_path = true;          // FastTCNet (folded batch norm, oneDNN) instead of the plain module
+  std::string device = "cpu";  // "cpu", "cuda" or "cuda:N"
+  int threads = 0;             // intra-op CPU threads (process-wide in LibTorch); 0: all cores
+  bool fast_path = true;       // FastTCNet (folded batch norm, oneDNN) instead of the plain module
   std::string precision = "fp32";  // "fp32", "bf16" (CPU with AVX-512 BF16, CUDA), "fp16" (CUDA)
   // Install the process-wide caching CPU allocator (caching_cpu_allocator.h) on a CPU engine.
   bool cache_cpu_memory = true;

@@ -5,10 +5,10 @@
 // forward to float rounding. Stateless while running: safe for concurrent callers.
 #pragma once
 
+#include <torch/torch.h>
+
 #include <array>
 #include <vector>
-
-#include <torch/torch.h>
 
 #include "absl/status/statusor.h"
 #include "lidarcast/tcnet.h"
@@ -16,7 +16,7 @@
 namespace lidarcast {
 
 struct FastOptions {
-  bool use_onednn = true;               // CPU only; CUDA uses cuDNN through at::conv3d
+  bool use_onednn = true;                // CPU only; CUDA uses cuDNN through at::conv3d
   torch::Dtype dtype = torch::kFloat32;  // kBFloat16 (CPU with AVX-512 BF16, CUDA) or kHalf (CUDA)
 };
 
@@ -42,9 +42,9 @@ class FastTCNet {
     bool activation = true;
   };
   struct Stage {
-    Conv first;       // encoder: conv0; decoder: conv_skip (when skip)
-    Conv second;      // encoder: conv1; decoder: the transposed conv0
-    Conv third;       // decoder: conv1
+    Conv first;   // encoder: conv0; decoder: conv_skip (when skip)
+    Conv second;  // encoder: conv1; decoder: the transposed conv0
+    Conv third;   // decoder: conv1
     bool skip = false;
     bool has_first = true;
   };

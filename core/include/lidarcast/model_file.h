@@ -20,7 +20,7 @@ namespace lidarcast {
 inline constexpr int kModelFormatVersion = 1;
 
 struct Provenance {
-  std::string data;          // what it was trained on
+  std::string data;  // what it was trained on
   int epochs = 0;
   std::string losses;        // e.g. "range 1.0, mask 1.0, chamfer 0.0"
   std::string code_version;  // lidarcast version that wrote the file

@@ -16,7 +16,13 @@ namespace lidarcast {
 enum class NormKind { kBatch, kGroup, kInstance, kNone };
 
 // Indices into NetworkConfig::mean / std, as in the reference (range, x, y, z, intensity).
-enum InputChannel { kRangeChannel = 0, kXChannel = 1, kYChannel = 2, kZChannel = 3, kIntensityChannel = 4 };
+enum InputChannel {
+  kRangeChannel = 0,
+  kXChannel = 1,
+  kYChannel = 2,
+  kZChannel = 3,
+  kIntensityChannel = 4
+};
 
 struct NetworkConfig {
   int past_frames = 5;  // P

@@ -2,9 +2,9 @@
 // state dicts move between the two (REFERENCE.md lists the names).
 #pragma once
 
-#include <array>
-
 #include <torch/torch.h>
+
+#include <array>
 
 #include "lidarcast/network_config.h"
 

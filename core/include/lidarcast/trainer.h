@@ -15,7 +15,7 @@
 namespace lidarcast {
 
 struct TrainConfig {
-  std::filesystem::path dataset;     // holds sequences/
+  std::filesystem::path dataset;  // holds sequences/
   std::vector<std::string> train_sequences;
   std::vector<std::string> val_sequences;
   NetworkConfig network;
@@ -24,17 +24,17 @@ struct TrainConfig {
   std::filesystem::path init_model;  // fine-tune from this model file (optional)
   int epochs = 50;
   int batch_size = 4;
-  int accumulation = 4;              // batches per optimiser step (16 samples by default)
+  int accumulation = 4;  // batches per optimiser step (16 samples by default)
   double learning_rate = 1e-3;
-  double lr_decay = 0.99;            // per epoch
+  double lr_decay = 0.99;  // per epoch
   double range_weight = 1.0;
   double mask_weight = 1.0;
-  double chamfer_weight = 0.0;       // 0 for pre-training, 1 for fine-tuning
-  int max_batches_per_epoch = 0;     // 0: the whole split
-  int max_val_batches = 0;           // 0: the whole split
+  double chamfer_weight = 0.0;    // 0 for pre-training, 1 for fine-tuning
+  int max_batches_per_epoch = 0;  // 0: the whole split
+  int max_val_batches = 0;        // 0: the whole split
   bool resume = false;
   uint64_t seed = 0;
-  std::string data_note;             // provenance: what the data is
+  std::string data_note;  // provenance: what the data is
 };
 
 struct EpochLog {

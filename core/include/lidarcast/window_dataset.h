@@ -2,12 +2,12 @@
 // one frame apart, projected once and kept in memory.
 #pragma once
 
+#include <torch/torch.h>
+
 #include <filesystem>
 #include <functional>
 #include <string>
 #include <vector>
-
-#include <torch/torch.h>
 
 #include "absl/status/statusor.h"
 #include "lidarcast/sensor_config.h"
@@ -23,10 +23,10 @@ class WindowDataset {
  public:
   // Projects every scan of the listed sequences (dataset_root/sequences/NN) with `sensor`;
   // progress(done, total) is called while it does.
-  static absl::StatusOr<WindowDataset> Load(
-      const std::filesystem::path& dataset_root, const std::vector<std::string>& sequences,
-      const SensorConfig& sensor, int past, int future,
-      const std::function<void(int, int)>& progress = {});
+  static absl::StatusOr<WindowDataset> Load(const std::filesystem::path& dataset_root,
+                                            const std::vector<std::string>& sequences,
+                                            const SensorConfig& sensor, int past, int future,
+                                            const std::function<void(int, int)>& progress = {});
 
   int64_t size() const { return static_cast<int64_t>(index_.size()); }
   WindowSample Get(int64_t i) const;
@@ -36,8 +36,8 @@ class WindowDataset {
  private:
   int past_ = 0;
   int future_ = 0;
-  std::vector<torch::Tensor> frames_;                 // per sequence: (N, H, W) float16
-  std::vector<std::pair<int, int64_t>> index_;        // (sequence, first frame of the window)
+  std::vector<torch::Tensor> frames_;           // per sequence: (N, H, W) float16
+  std::vector<std::pair<int, int64_t>> index_;  // (sequence, first frame of the window)
 };
 
 }  // namespace lidarcast
