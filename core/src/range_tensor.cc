@@ -58,7 +58,8 @@ absl::StatusOr<at::Tensor> ProjectBatch(const RangeProjector& projector,
 at::Tensor PixelDirectionTensor(const RangeProjector& projector, PixelAnchor anchor) {
   const std::vector<Eigen::Vector3f>& dirs = projector.PixelDirections(anchor);
   at::Tensor out = at::empty({projector.height(), projector.width(), 3}, at::kFloat);
-  std::memcpy(out.data_ptr<float>(), dirs.data(), dirs.size() * sizeof(Eigen::Vector3f));
+  std::memcpy(out.data_ptr<float>(), static_cast<const void*>(dirs.data()),
+              dirs.size() * 3 * sizeof(float));
   return out;
 }
 
