@@ -12,6 +12,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "common/json_output.h"
+#include "common/network_flags.h"
 #include "common/progress_bar.h"
 #include "common/tool_main.h"
 #include "lidarcast/chamfer.h"
@@ -62,10 +63,7 @@ absl::StatusOr<LoadedModel> RandomModel(const std::string& name) {
   } else {
     return absl::InvalidArgumentError(absl::StrCat("config '", name, "' is not default or small"));
   }
-  m.metadata.sensor = *SensorPreset("hdl64e");
-  m.metadata.sensor.name = name;
-  m.metadata.sensor.height = m.metadata.network.height;
-  m.metadata.sensor.width = m.metadata.network.width;
+  m.metadata.sensor = tools::SensorForNetwork(*SensorPreset("hdl64e"), m.metadata.network);
   torch::manual_seed(1);
   m.net = TCNet(m.metadata.network);
   m.net->eval();

@@ -21,6 +21,7 @@
 #include "lidarcast/chamfer.h"
 #include "lidarcast/engine.h"
 #include "lidarcast/kitti_sequence.h"
+#include "lidarcast/losses.h"
 #include "lidarcast/render.h"
 #include "lidarcast/status_macros.h"
 
@@ -187,14 +188,8 @@ absl::Status Run() {
         std::memcpy(gt[0][f].data_ptr<float>(), fr.ranges[t + past + f].data(),
                     pixels * sizeof(float));
       }
-      const torch::Tensor logits = torch::logit(y.mask_prob.cpu().clamp(1e-6, 1 - 1e-6));
-      stats["tcnet"].range_loss.push_back(
-          torch::where(gt > 0, (y.range.cpu() - gt).abs(), torch::zeros_like(gt))
-              .mean()
-              .item<double>());
-      stats["tcnet"].mask_loss.push_back(
-          torch::binary_cross_entropy_with_logits(logits, (gt > 0).to(torch::kFloat))
-              .item<double>());
+      stats["tcnet"].range_loss.push_back(RangeLoss(y.range.cpu(), gt).item<double>());
+      stats["tcnet"].mask_loss.push_back(MaskLoss(y.mask_logits.cpu(), gt).item<double>());
       outputs["tcnet"] = std::move(o);
     }
     for (const auto& m : methods) {

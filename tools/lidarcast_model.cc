@@ -44,18 +44,12 @@ namespace {
 namespace fs = std::filesystem;
 
 nlohmann::json Describe(const ModelMetadata& m) {
-  return {{"network", nlohmann::json::parse(NetworkConfigToJson(m.network))},
-          {"sensor", nlohmann::json::parse(SensorConfigToJson(m.sensor))},
-          {"parameters", m.network.ParameterCount()},
-          {"gmac_per_window", m.network.Macs() / 1e9},
-          {"past_frames", m.network.past_frames},
-          {"future_frames", m.network.future_frames()},
-          {"provenance",
-           {{"data", m.provenance.data},
-            {"epochs", m.provenance.epochs},
-            {"losses", m.provenance.losses},
-            {"code_version", m.provenance.code_version},
-            {"notes", m.provenance.notes}}}};
+  nlohmann::json d = nlohmann::json::parse(ModelMetadataToJson(m));
+  d["parameters"] = m.network.ParameterCount();
+  d["gmac_per_window"] = m.network.Macs() / 1e9;
+  d["past_frames"] = m.network.past_frames;
+  d["future_frames"] = m.network.future_frames();
+  return d;
 }
 
 absl::Status Info(const std::vector<std::string>& args) {

@@ -137,13 +137,14 @@ absl::StatusOr<EnginePrediction> Engine::Predict(const at::Tensor& past_in,
   try {
     torch::InferenceMode guard;
     torch::Tensor window = past.to(impl_->device);
-    std::vector<torch::Tensor> ranges, masks;
+    std::vector<torch::Tensor> ranges, masks, logits;
     int produced = 0;
     while (produced < horizon) {
       const TCNetOutput y = impl_->Forward(window);
       const torch::Tensor prob = torch::sigmoid(y.mask_logits);
       ranges.push_back(y.range);
       masks.push_back(prob);
+      logits.push_back(y.mask_logits);
       produced += static_cast<int>(y.range.size(1));
       if (produced >= horizon) break;
       // Auto-regression (range-only models): the predicted frames, masked, become the newest past.
@@ -159,6 +160,7 @@ absl::StatusOr<EnginePrediction> Engine::Predict(const at::Tensor& past_in,
     }
     out.range = torch::cat(ranges, 1).narrow(1, 0, horizon);
     out.mask_prob = torch::cat(masks, 1).narrow(1, 0, horizon);
+    out.mask_logits = torch::cat(logits, 1).narrow(1, 0, horizon);
     if (options.reproject) out.points = out.range.unsqueeze(-1) * impl_->directions;
   } catch (const c10::Error& e) {
     return absl::InternalError(absl::StrCat("inference failed: ", e.what_without_backtrace()));

@@ -52,7 +52,6 @@ absl::StatusOr<FastTCNet::Conv> FastTCNet::FromConv(CustomConv3dImpl& conv,
 
 absl::StatusOr<FastTCNet::Conv> FastTCNet::FromTransposed(torch::nn::ConvTranspose3dImpl& conv,
                                                           const Normalization& norm,
-                                                          const NetworkConfig& c,
                                                           const torch::Device& device,
                                                           const FastOptions& options) {
   torch::NoGradGuard no_grad;
@@ -75,7 +74,6 @@ absl::StatusOr<FastTCNet::Conv> FastTCNet::FromTransposed(torch::nn::ConvTranspo
     out.norm = norm;
     out.norm->to(device, options.dtype);
   }
-  (void)c;
   return out;
 }
 
@@ -89,7 +87,6 @@ absl::StatusOr<FastTCNet> FastTCNet::Build(TCNet& net, const torch::Device& devi
   FastTCNet fast;
   fast.options_ = options;
   fast.onednn_ = options.use_onednn && device.is_cpu() && at::hasMKLDNN();
-  const NetworkConfig& c = net->config();
   auto conv = [&](CustomConv3d& layer, const Normalization& norm, bool act) {
     return FromConv(*layer, norm, act, device, options);
   };
@@ -117,7 +114,7 @@ absl::StatusOr<FastTCNet> FastTCNet::Build(TCNet& net, const torch::Device& devi
       if (!a.ok()) return a.status();
       stage.first = *a;
     }
-    absl::StatusOr<Conv> b = FromTransposed(*block->conv0, block->norm0, c, device, options);
+    absl::StatusOr<Conv> b = FromTransposed(*block->conv0, block->norm0, device, options);
     absl::StatusOr<Conv> d = conv(block->conv1, block->norm1, true);
     if (!b.ok() || !d.ok()) return b.ok() ? d.status() : b.status();
     stage.second = *b;

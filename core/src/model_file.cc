@@ -12,7 +12,9 @@ namespace {
 
 constexpr char kFormat[] = "lidarcast-model";
 
-std::string MetadataJson(const ModelMetadata& m) {
+}  // namespace
+
+std::string ModelMetadataToJson(const ModelMetadata& m) {
   nlohmann::json j = {{"network", nlohmann::json::parse(NetworkConfigToJson(m.network))},
                       {"sensor", nlohmann::json::parse(SensorConfigToJson(m.sensor))},
                       {"provenance",
@@ -23,6 +25,8 @@ std::string MetadataJson(const ModelMetadata& m) {
                         {"notes", m.provenance.notes}}}};
   return j.dump();
 }
+
+namespace {
 
 absl::StatusOr<ModelMetadata> ParseMetadata(const std::string& text, const std::string& where) {
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
@@ -169,7 +173,7 @@ absl::Status SaveModel(const std::filesystem::path& path, const ModelMetadata& m
   c10::impl::GenericDict file(c10::StringType::get(), c10::AnyType::get());
   file.insert("format", kFormat);
   file.insert("format_version", static_cast<int64_t>(kModelFormatVersion));
-  file.insert("metadata", MetadataJson(metadata));
+  file.insert("metadata", ModelMetadataToJson(metadata));
   file.insert("state_dict", weights);
   std::vector<char> bytes;
   try {

@@ -83,6 +83,7 @@ TEST_F(EngineTest, FastAndPlainEnginesAgree) {
   EXPECT_EQ(b->range.sizes(), (std::vector<int64_t>{3, 5, 16, 128}));
   EXPECT_LT(MaxRelative(b->range, a->range), 1e-4);
   EXPECT_LT((b->mask_prob - a->mask_prob).abs().max().item<float>(), 1e-4);
+  EXPECT_TRUE(torch::allclose(torch::sigmoid(b->mask_logits), b->mask_prob));
   ASSERT_EQ(b->points.sizes(), (std::vector<int64_t>{3, 5, 16, 128, 3}));
   EXPECT_TRUE(torch::allclose(b->points.norm(2, -1), b->range, 1e-4, 1e-4));
 }

@@ -30,9 +30,10 @@ struct PredictOptions {
 };
 
 struct EnginePrediction {
-  at::Tensor range;      // (B, F', H, W) metres
-  at::Tensor mask_prob;  // (B, F', H, W) probability that the pixel holds a point
-  at::Tensor points;     // (B, F', H, W, 3) when reproject; use with mask_prob >= threshold
+  at::Tensor range;        // (B, F', H, W) metres
+  at::Tensor mask_prob;    // (B, F', H, W) probability that the pixel holds a point
+  at::Tensor mask_logits;  // (B, F', H, W), the network's raw mask output
+  at::Tensor points;       // (B, F', H, W, 3) when reproject; use with mask_prob >= threshold
 };
 
 class Engine {

@@ -54,8 +54,7 @@ class FastTCNet {
                                        bool activation, const torch::Device& device,
                                        const FastOptions& options);
   static absl::StatusOr<Conv> FromTransposed(torch::nn::ConvTranspose3dImpl& conv,
-                                             const Normalization& norm, const NetworkConfig& c,
-                                             const torch::Device& device,
+                                             const Normalization& norm, const torch::Device& device,
                                              const FastOptions& options);
 
   FastOptions options_;

@@ -44,6 +44,8 @@ absl::Status SaveModel(const std::filesystem::path& path, const ModelMetadata& m
                        TCNet& net);
 absl::StatusOr<LoadedModel> LoadModel(const std::filesystem::path& path);
 absl::StatusOr<ModelMetadata> ReadModelMetadata(const std::filesystem::path& path);
+// The metadata as stored in a model file: {"network": ..., "sensor": ..., "provenance": ...}.
+std::string ModelMetadataToJson(const ModelMetadata& metadata);
 
 // All parameters and buffers of net.
 StateDict GetStateDict(TCNet& net);
