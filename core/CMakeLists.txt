@@ -1,32 +1,45 @@
 # lidarcast_core: geometry, I/O, Chamfer and (with later issues) the network and engine.
 # Needs LibTorch, Eigen, Abseil and header-only libraries only.
 # Sources that include LibTorch headers compile with one shared precompiled header.
-add_library(lidarcast_core_torch OBJECT src/caching_cpu_allocator.cc src/engine.cc src/fast_tcnet.cc src/model_file.cc
+add_library(lidarcast_core_torch OBJECT src/caching_cpu_allocator.cc src/engine.cc src/engine_predictor.cc src/fast_tcnet.cc src/model_file.cc
                                         src/losses.cc src/range_tensor.cc src/tcnet.cc
                                         src/trainer.cc src/window_dataset.cc)
 target_precompile_headers(lidarcast_core_torch PRIVATE <torch/torch.h>)
 
-add_library(lidarcast_core
-  $<TARGET_OBJECTS:lidarcast_core_torch>
-  src/baselines.cc
+# lidarcast_geometry: sensor geometry, projection, KITTI-layout I/O, the wire format and Chamfer
+# distance without LibTorch, for the client library as much as for the core.
+add_library(lidarcast_geometry
   src/chamfer.cc
-  src/ego_motion.cc
   src/file_util.cc
   src/kitti_io.cc
   src/kitti_sequence.cc
-  src/network_config.cc
   src/npy.cc
   src/ply.cc
   src/point_kd_tree.cc
   src/range_image.cc
   src/range_projector.cc
   src/sensor_config.cc
+  src/wire_format.cc
+)
+add_library(lidarcast::geometry ALIAS lidarcast_geometry)
+target_include_directories(lidarcast_geometry PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                           PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${NANOFLANN_INCLUDE_DIR})
+target_link_libraries(lidarcast_geometry
+  PUBLIC Eigen3::Eigen absl::status absl::statusor absl::strings absl::span
+  PRIVATE nlohmann_json::nlohmann_json lidarcast_warnings Threads::Threads)
+
+add_library(lidarcast_core
+  $<TARGET_OBJECTS:lidarcast_core_torch>
+  src/baselines.cc
+  src/ego_motion.cc
+  src/network_config.cc
 )
 add_library(lidarcast::core ALIAS lidarcast_core)
 target_include_directories(lidarcast_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                           PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${NANOFLANN_INCLUDE_DIR})
 target_link_libraries(lidarcast_core
-  PUBLIC ${TORCH_LIBRARIES} Eigen3::Eigen absl::status absl::statusor absl::strings absl::span
+  PUBLIC lidarcast_geometry ${TORCH_LIBRARIES} Eigen3::Eigen absl::status absl::statusor
+         absl::strings absl::span
   PRIVATE nlohmann_json::nlohmann_json lidarcast_warnings Threads::Threads)
 if(LIDARCAST_WITH_CUDA)
   target_compile_definitions(lidarcast_core PUBLIC LIDARCAST_WITH_CUDA=1)

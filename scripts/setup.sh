@@ -12,6 +12,8 @@ PACKAGES=(
   libnanoflann-dev        # KD-tree for exact Chamfer distance and ICP
   libpng-dev              # PNG pictures of range images and clouds
   libembree-dev           # ray casting in the LiDAR simulator (Embree 3)
+  libgrpc++-dev protobuf-compiler protobuf-compiler-grpc  # the service API (gRPC 1.51)
+  prometheus-cpp-dev      # the server's /metrics endpoint
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy   # the reference-projection check (tests/reference)
   python3-torch           # tools/convert_checkpoint.py and the reference-model import test

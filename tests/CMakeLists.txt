@@ -48,3 +48,22 @@ if(LIDARCAST_BUILD_TOOLS)
                                   ${PROJECT_BINARY_DIR}/tools)
   set_tests_properties(tools_cli PROPERTIES TIMEOUT 300)
 endif()
+
+if(LIDARCAST_BUILD_SERVER)
+  add_executable(lidarcast_server_tests
+    server/batcher_test.cc
+    server/server_process_test.cc
+    server/service_test.cc
+    server/session_store_test.cc
+    server/stream_test.cc
+    server/test_server.cc
+  )
+  target_include_directories(lidarcast_server_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/core)
+  target_link_libraries(lidarcast_server_tests PRIVATE lidarcast_server_lib lidarcast_test_support
+                        lidarcast_proto GTest::gtest GTest::gtest_main lidarcast_warnings)
+  target_compile_definitions(lidarcast_server_tests PRIVATE
+                             LIDARCAST_SERVER_BINARY="$<TARGET_FILE:lidarcast-server>"
+                             LIDARCAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(lidarcast_server_tests lidarcast-server)
+  gtest_discover_tests(lidarcast_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endif()

@@ -9,6 +9,7 @@
 #include <random>
 
 #include "absl/strings/str_cat.h"
+#include "lidarcast/caching_cpu_allocator.h"
 #include "lidarcast/losses.h"
 #include "lidarcast/model_file.h"
 #include "lidarcast/range_projector.h"
@@ -172,6 +173,9 @@ absl::StatusOr<TrainResult> Train(const TrainConfig& c,
   LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(c.sensor));
   const torch::Tensor directions = PixelDirectionTensor(projector, PixelAnchor::kCenter);
 
+  // Training allocates the same large activation and gradient tensors every step; caching them
+  // avoids faulting fresh pages in each time (as in the engine).
+  InstallCachingCpuAllocator();
   torch::manual_seed(c.seed);
   TCNet net(c.network);
   if (!c.init_model.empty()) {

@@ -1,0 +1,168 @@
+#include "prediction_service.h"
+
+#include "absl/strings/str_cat.h"
+#include "grpc_status.h"
+#include "stream_session.h"
+#include "structured_log.h"
+
+namespace lidarcast::server {
+namespace {
+
+ScanMeta MetaOf(const v1::Scan& scan) {
+  return {scan.sensor_id(), scan.sequence(), scan.timestamp_us()};
+}
+
+}  // namespace
+
+void PredictionService::Finish(grpc::ServerUnaryReactor* reactor, const char* rpc,
+                               Clock::time_point start, const absl::Status& status) {
+  state_->metrics().RecordRequest(rpc, StatusCodeName(status.code()),
+                                  std::chrono::duration<double>(Clock::now() - start).count());
+  reactor->Finish(ToGrpcStatus(status));
+}
+
+grpc::ServerBidiReactor<v1::StreamPredictRequest, v1::StreamPredictResponse>*
+PredictionService::StreamPredict(grpc::CallbackServerContext* context) {
+  return new StreamSession(state_, context);
+}
+
+grpc::ServerUnaryReactor* PredictionService::GetModelInfo(grpc::CallbackServerContext* context,
+                                                          const v1::GetModelInfoRequest*,
+                                                          v1::ModelInfo* response) {
+  const Clock::time_point start = Clock::now();
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  state_->FillModelInfo(response);
+  Finish(reactor, "GetModelInfo", start, absl::OkStatus());
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* PredictionService::CloseSession(grpc::CallbackServerContext* context,
+                                                          const v1::CloseSessionRequest* request,
+                                                          v1::CloseSessionResponse* response) {
+  const Clock::time_point start = Clock::now();
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  absl::Status status = ValidateSensorId(request->sensor_id());
+  if (status.ok()) {
+    std::shared_ptr<SensorSession> session = state_->sessions().Remove(request->sensor_id());
+    if (session == nullptr) {
+      status = absl::NotFoundError(
+          absl::StrCat("there is no session for sensor '", request->sensor_id(), "'"));
+    } else {
+      response->set_scans_accepted(session->scans_accepted());
+      state_->SessionsChanged();
+      LogEvent(LogLevel::kInfo, "session_closed", {{"sensor_id", request->sensor_id()}});
+    }
+  }
+  Finish(reactor, "CloseSession", start, status);
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* PredictionService::PredictNext(grpc::CallbackServerContext* context,
+                                                         const v1::PredictNextRequest* request,
+                                                         v1::PredictNextResponse* response) {
+  const Clock::time_point start = Clock::now();
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  absl::Status status = StartPredictNext(context, request, response, reactor, start);
+  if (!status.ok()) Finish(reactor, "PredictNext", start, status);
+  return reactor;
+}
+
+// Returns OK when the call finishes later (from the batcher) or has already finished.
+absl::Status PredictionService::StartPredictNext(grpc::CallbackServerContext* context,
+                                                 const v1::PredictNextRequest* request,
+                                                 v1::PredictNextResponse* response,
+                                                 grpc::ServerUnaryReactor* reactor,
+                                                 Clock::time_point start) {
+  absl::StatusOr<SessionSettings> settings = state_->ResolveSettings(request->options());
+  if (!settings.ok()) return settings.status();
+  absl::StatusOr<DecodedScan> scan = state_->Decode(request->scan());
+  if (!scan.ok()) return scan.status();
+  const std::string& id = request->scan().sensor_id();
+  bool created = false;
+  absl::StatusOr<std::shared_ptr<SensorSession>> session =
+      state_->sessions().GetOrCreate(id, [&] {
+        created = true;
+        return state_->NewSession(id, *settings);
+      });
+  if (!session.ok()) return session.status();
+  if (created) {
+    state_->SessionsChanged();
+    LogEvent(LogLevel::kInfo, "session_opened",
+             {{"sensor_id", id}, {"predictor", settings->predictor}, {"rpc", "PredictNext"}});
+  }
+  PredictorInput window;
+  absl::StatusOr<int> needed =
+      (*session)->Accept(request->scan().sequence(), scan->ranges, scan->pose, &window);
+  if (!needed.ok()) return needed.status();
+  if (*needed > 0) {
+    response->mutable_warming_up()->set_sequence(request->scan().sequence());
+    response->mutable_warming_up()->set_scans_needed(*needed);
+    Finish(reactor, "PredictNext", start, absl::OkStatus());
+    return absl::OkStatus();
+  }
+  absl::StatusOr<std::shared_ptr<WorkItem>> item = state_->SubmitWindow(
+      std::move(window), (*session)->settings(), MetaOf(request->scan()), start,
+      SteadyDeadline(context->deadline()), [context] { return context->IsCancelled(); },
+      [this, reactor, response, start](absl::StatusOr<v1::Prediction> p) {
+        if (p.ok()) *response->mutable_prediction() = std::move(*p);
+        Finish(reactor, "PredictNext", start, p.status());
+      });
+  return item.status();
+}
+
+absl::StatusOr<PredictorInput> PredictionService::DecodeWindow(const v1::PredictRequest& request,
+                                                               ScanMeta* last) {
+  const int past = state_->past_frames();
+  if (request.scans_size() != past) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("Predict takes a window of exactly ", past, " scans, not ", request.scans_size()));
+  }
+  PredictorInput window;
+  for (int i = 0; i < past; ++i) {
+    const v1::Scan& scan = request.scans(i);
+    if (i > 0 && scan.sensor_id() != request.scans(0).sensor_id()) {
+      return absl::InvalidArgumentError("all scans of a window must come from one sensor");
+    }
+    if (i > 0 && scan.sequence() <= request.scans(i - 1).sequence()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("scan ", i, " of the window does not have a higher sequence number than "
+                       "the scan before it"));
+    }
+    absl::StatusOr<DecodedScan> decoded = state_->Decode(scan);
+    if (!decoded.ok()) {
+      return absl::Status(decoded.status().code(),
+                          absl::StrCat("scan ", i, ": ", decoded.status().message()));
+    }
+    window.past_ranges.push_back(std::move(decoded->ranges));
+    if (decoded->pose) window.past_poses.push_back(*decoded->pose);
+  }
+  if (static_cast<int>(window.past_poses.size()) != past) window.past_poses.clear();
+  *last = MetaOf(request.scans(past - 1));
+  return window;
+}
+
+grpc::ServerUnaryReactor* PredictionService::Predict(grpc::CallbackServerContext* context,
+                                                     const v1::PredictRequest* request,
+                                                     v1::PredictResponse* response) {
+  const Clock::time_point start = Clock::now();
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  absl::StatusOr<SessionSettings> settings = state_->ResolveSettings(request->options());
+  ScanMeta meta;
+  absl::StatusOr<PredictorInput> window =
+      settings.ok() ? DecodeWindow(*request, &meta) : settings.status();
+  if (!window.ok()) {
+    Finish(reactor, "Predict", start, window.status());
+    return reactor;
+  }
+  absl::StatusOr<std::shared_ptr<WorkItem>> item = state_->SubmitWindow(
+      std::move(*window), *settings, meta, start, SteadyDeadline(context->deadline()),
+      [context] { return context->IsCancelled(); },
+      [this, reactor, response, start](absl::StatusOr<v1::Prediction> p) {
+        if (p.ok()) *response->mutable_prediction() = std::move(*p);
+        Finish(reactor, "Predict", start, p.status());
+      });
+  if (!item.ok()) Finish(reactor, "Predict", start, item.status());
+  return reactor;
+}
+
+}  // namespace lidarcast::server

@@ -1,0 +1,211 @@
+// lidarcast-server: the gRPC prediction service. See README.md ("The server").
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <prometheus/exposer.h>
+#include <signal.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "absl/flags/flag.h"
+#include "absl/flags/parse.h"
+#include "absl/flags/usage.h"
+#include "absl/strings/str_cat.h"
+#include "lidarcast/engine.h"
+#include "lidarcast/model_file.h"
+#include "prediction_service.h"
+#include "structured_log.h"
+
+ABSL_FLAG(std::string, address, "0.0.0.0:50051", "gRPC listen address");
+ABSL_FLAG(int, metrics_port, 9464, "Port of the Prometheus /metrics endpoint (0: off)");
+ABSL_FLAG(std::string, metrics_address, "0.0.0.0", "Address of the /metrics endpoint");
+ABSL_FLAG(std::string, model, "models/tcnet-town-64x512.lcm", "Model file to serve");
+ABSL_FLAG(bool, baselines_only, false, "Serve only the baselines (no network; --model still "
+          "gives the sensor geometry and P, F)");
+ABSL_FLAG(std::string, device, "cpu", "Engine device: cpu, cuda or cuda:N");
+ABSL_FLAG(std::string, precision, "fp32", "fp32, bf16 (CPU with AVX-512 BF16, CUDA) or fp16 (CUDA)");
+ABSL_FLAG(int, threads, 0, "Intra-op CPU threads of the engine (0: all cores)");
+ABSL_FLAG(int, engines, 1, "Engine workers taking batches from the queue at once");
+ABSL_FLAG(int, max_batch_size, 8, "Windows per engine call at most");
+ABSL_FLAG(int, max_queue_delay_us, 2000, "How long a window waits for others to join its batch");
+ABSL_FLAG(int, max_queue_size, 64, "Windows queued at most; more are refused (RESOURCE_EXHAUSTED)");
+ABSL_FLAG(int, max_sessions, 1024, "Sensor sessions held at most");
+ABSL_FLAG(int, session_idle_timeout_s, 300, "PredictNext sessions idle this long are closed");
+ABSL_FLAG(int, stream_scan_timeout_ms, 1000,
+          "A stream scan not computed within this time gets DEADLINE_EXCEEDED (0: never)");
+ABSL_FLAG(int, max_points_per_scan, 500000, "Points per scan at most");
+ABSL_FLAG(int, max_message_bytes, 32 << 20, "Largest gRPC message received or sent");
+ABSL_FLAG(std::string, tls_cert, "", "PEM server certificate chain (TLS when set)");
+ABSL_FLAG(std::string, tls_key, "", "PEM private key of --tls_cert");
+ABSL_FLAG(std::string, tls_client_ca, "",
+          "PEM CA bundle; when set, clients must present a certificate it signed (mTLS)");
+ABSL_FLAG(double, drain_grace_s, 10, "On SIGTERM/SIGINT: seconds in-flight calls get to finish");
+ABSL_FLAG(std::string, log_level, "info", "debug, info, warning or error");
+
+namespace lidarcast::server {
+namespace {
+
+absl::StatusOr<std::string> ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return absl::NotFoundError(absl::StrCat("cannot read ", path));
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials() {
+  const std::string cert = absl::GetFlag(FLAGS_tls_cert), key = absl::GetFlag(FLAGS_tls_key),
+                    ca = absl::GetFlag(FLAGS_tls_client_ca);
+  if (cert.empty() && key.empty() && ca.empty()) return grpc::InsecureServerCredentials();
+  if (cert.empty() || key.empty()) {
+    return absl::InvalidArgumentError("TLS needs both --tls_cert and --tls_key");
+  }
+  grpc::SslServerCredentialsOptions options(
+      ca.empty() ? GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE
+                 : GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY);
+  absl::StatusOr<std::string> cert_pem = ReadFile(cert), key_pem = ReadFile(key);
+  if (!cert_pem.ok()) return cert_pem.status();
+  if (!key_pem.ok()) return key_pem.status();
+  options.pem_key_cert_pairs.push_back({*key_pem, *cert_pem});
+  if (!ca.empty()) {
+    absl::StatusOr<std::string> ca_pem = ReadFile(ca);
+    if (!ca_pem.ok()) return ca_pem.status();
+    options.pem_root_certs = *ca_pem;
+  }
+  return grpc::SslServerCredentials(options);
+}
+
+ServiceOptions OptionsFromFlags() {
+  ServiceOptions o;
+  o.model_path = absl::GetFlag(FLAGS_model);
+  o.precision = absl::GetFlag(FLAGS_precision);
+  o.max_points_per_scan = static_cast<size_t>(std::max(1, absl::GetFlag(FLAGS_max_points_per_scan)));
+  o.max_sessions = std::max(1, absl::GetFlag(FLAGS_max_sessions));
+  o.session_idle_timeout_s = std::max(1, absl::GetFlag(FLAGS_session_idle_timeout_s));
+  o.stream_scan_timeout_ms = std::max(0, absl::GetFlag(FLAGS_stream_scan_timeout_ms));
+  o.batcher.max_batch_size = std::max(1, absl::GetFlag(FLAGS_max_batch_size));
+  o.batcher.max_queue_delay_us = std::max(0, absl::GetFlag(FLAGS_max_queue_delay_us));
+  o.batcher.max_queue_size = std::max(1, absl::GetFlag(FLAGS_max_queue_size));
+  o.batcher.workers = std::max(1, absl::GetFlag(FLAGS_engines));
+  return o;
+}
+
+int Fail(const absl::Status& status) {
+  LogEvent(LogLevel::kError, "startup_failed", {{"error", status.ToString()}});
+  return 1;
+}
+
+int Run() {
+  // SIGTERM and SIGINT are taken by sigwait below; every thread started later inherits the mask.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  LogLevel level;
+  if (!ParseLogLevel(absl::GetFlag(FLAGS_log_level), &level)) {
+    return Fail(absl::InvalidArgumentError("--log_level is debug, info, warning or error"));
+  }
+  SetMinLogLevel(level);
+  ServiceOptions options = OptionsFromFlags();
+  std::unique_ptr<Engine> engine;
+  ModelMetadata metadata;
+  if (absl::GetFlag(FLAGS_baselines_only)) {
+    absl::StatusOr<ModelMetadata> m = ReadModelMetadata(options.model_path);
+    if (!m.ok()) return Fail(m.status());
+    metadata = *m;
+  } else {
+    EngineOptions eo;
+    eo.device = absl::GetFlag(FLAGS_device);
+    eo.precision = options.precision;
+    eo.threads = absl::GetFlag(FLAGS_threads);
+    absl::StatusOr<std::unique_ptr<Engine>> e = Engine::Load(options.model_path, eo);
+    if (!e.ok()) return Fail(e.status());
+    engine = std::move(*e);
+    metadata = engine->metadata();
+  }
+  ModelLabels labels{options.model_path, metadata.sensor.name,
+                     engine ? engine->device() : "none", options.precision,
+                     metadata.network.past_frames, metadata.network.future_frames()};
+  ServerMetrics metrics(labels);
+  absl::StatusOr<std::unique_ptr<ServiceState>> state =
+      ServiceState::Create(options, engine.get(), metadata, &metrics);
+  if (!state.ok()) return Fail(state.status());
+  PredictionService service(state->get());
+
+  std::unique_ptr<prometheus::Exposer> exposer;
+  if (const int port = absl::GetFlag(FLAGS_metrics_port); port > 0) {
+    try {
+      exposer = std::make_unique<prometheus::Exposer>(
+          absl::StrCat(absl::GetFlag(FLAGS_metrics_address), ":", port));
+    } catch (const std::exception& e) {
+      return Fail(absl::UnavailableError(absl::StrCat("metrics port ", port, ": ", e.what())));
+    }
+    exposer->RegisterCollectable(metrics.registry());
+  }
+  absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials = Credentials();
+  if (!credentials.ok()) return Fail(credentials.status());
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  int bound_port = 0;
+  builder.AddListeningPort(absl::GetFlag(FLAGS_address), *credentials, &bound_port);
+  builder.SetMaxReceiveMessageSize(absl::GetFlag(FLAGS_max_message_bytes));
+  builder.SetMaxSendMessageSize(absl::GetFlag(FLAGS_max_message_bytes));
+  builder.RegisterService(&service);
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  if (server == nullptr || bound_port == 0) {
+    return Fail(absl::UnavailableError(
+        absl::StrCat("cannot listen on ", absl::GetFlag(FLAGS_address))));
+  }
+  server->GetHealthCheckService()->SetServingStatus(true);
+  LogEvent(LogLevel::kInfo, "serving",
+           {{"address", absl::GetFlag(FLAGS_address)},
+            {"port", std::to_string(bound_port)},
+            {"metrics_port", std::to_string(absl::GetFlag(FLAGS_metrics_port))},
+            {"model", options.model_path},
+            {"device", engine ? engine->device() : "none"},
+            {"sensor", absl::StrCat(metadata.sensor.name, " ", metadata.sensor.height, "x",
+                                    metadata.sensor.width)}});
+
+  std::atomic<bool> stop_reaper{false};
+  std::thread reaper([&] {
+    while (!stop_reaper) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+      (*state)->ExpireIdleSessions();
+    }
+  });
+  int signal_number = 0;
+  sigwait(&signals, &signal_number);
+  LogEvent(LogLevel::kInfo, "draining",
+           {{"signal", signal_number == SIGTERM ? "SIGTERM" : "SIGINT"},
+            {"grace_s", absl::StrCat(absl::GetFlag(FLAGS_drain_grace_s))}});
+  server->GetHealthCheckService()->SetServingStatus(false);
+  const auto grace = std::chrono::system_clock::now() +
+                     std::chrono::milliseconds(
+                         static_cast<int64_t>(absl::GetFlag(FLAGS_drain_grace_s) * 1000));
+  server->Shutdown(grace);  // refuses new calls, lets in-flight ones finish, then cancels
+  (*state)->batcher().Stop();
+  stop_reaper = true;
+  reaper.join();
+  LogEvent(LogLevel::kInfo, "stopped", {});
+  return 0;
+}
+
+}  // namespace
+}  // namespace lidarcast::server
+
+int main(int argc, char** argv) {
+  absl::SetProgramUsageMessage(
+      "lidarcast-server: streams predicted LiDAR scans over gRPC.\n"
+      "  lidarcast-server [--model models/tcnet-town-64x512.lcm] [--address 0.0.0.0:50051]\n"
+      "                   [--metrics_port 9464] [--flagfile server.flags]\n"
+      "Flags can come from a file with --flagfile (one --name=value per line). SIGTERM drains.");
+  absl::ParseCommandLine(argc, argv);
+  return lidarcast::server::Run();
+}

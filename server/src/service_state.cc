@@ -1,0 +1,164 @@
+#include "service_state.h"
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "lidarcast/baselines.h"
+#include "lidarcast/wire_format.h"
+#include "structured_log.h"
+
+namespace lidarcast::server {
+
+Clock::time_point SteadyDeadline(std::chrono::system_clock::time_point deadline) {
+  const auto now = std::chrono::system_clock::now();
+  if (deadline >= now + std::chrono::hours(24 * 365)) return Clock::time_point::max();
+  return Clock::now() + std::chrono::duration_cast<Clock::duration>(deadline - now);
+}
+
+absl::StatusOr<std::unique_ptr<ServiceState>> ServiceState::Create(ServiceOptions options,
+                                                                   const Engine* engine,
+                                                                   ModelMetadata metadata,
+                                                                   ServerMetrics* metrics) {
+  if (metadata.network.input_xyz || metadata.network.input_intensity) {
+    return absl::FailedPreconditionError(
+        "the server serves range-only models; this one also takes xyz or intensity inputs");
+  }
+  if (metadata.sensor.height != metadata.network.height ||
+      metadata.sensor.width != metadata.network.width) {
+    return absl::FailedPreconditionError("the model's sensor and network sizes differ");
+  }
+  absl::StatusOr<RangeProjector> projector = RangeProjector::Create(metadata.sensor);
+  if (!projector.ok()) return projector.status();
+  return std::unique_ptr<ServiceState>(new ServiceState(
+      std::move(options), engine, std::move(metadata), std::move(*projector), metrics));
+}
+
+ServiceState::ServiceState(ServiceOptions options, const Engine* engine, ModelMetadata metadata,
+                           RangeProjector projector, ServerMetrics* metrics)
+    : options_(std::move(options)),
+      engine_(engine),
+      metadata_(std::move(metadata)),
+      projector_(std::move(projector)),
+      metrics_(metrics),
+      sessions_(options_.max_sessions) {
+  if (engine_ != nullptr) tcnet_ = std::make_unique<EnginePredictor>(engine_);
+  std::map<std::string, std::unique_ptr<Predictor>> baselines;
+  for (BaselineKind kind :
+       {BaselineKind::kIdentity, BaselineKind::kConstantVelocity, BaselineKind::kRayTracing}) {
+    auto p = std::make_unique<BaselinePredictor>(kind, projector_, future_frames());
+    baselines.emplace(p->name(), std::move(p));
+  }
+  batcher_ =
+      std::make_unique<Batcher>(options_.batcher, tcnet_.get(), std::move(baselines), metrics_);
+}
+
+ServiceState::~ServiceState() { batcher_->Stop(); }
+
+std::vector<std::string> ServiceState::predictors() const {
+  std::vector<std::string> names;
+  for (const char* n : {"tcnet", "constant_velocity", "ray_tracing", "identity"}) {
+    if (batcher_->Serves(n)) names.emplace_back(n);
+  }
+  return names;
+}
+
+absl::StatusOr<SessionSettings> ServiceState::ResolveSettings(
+    const v1::SessionOptions& options) const {
+  SessionSettings s;
+  s.predictor = PredictorName(options.predictor());
+  if (!batcher_->Serves(s.predictor)) {
+    return absl::InvalidArgumentError(absl::StrCat("unknown predictor '", options.predictor(),
+                                                   "'; this server has ",
+                                                   absl::StrJoin(predictors(), ", ")));
+  }
+  absl::StatusOr<v1::PredictionEncoding> encoding =
+      ResolveEncoding(options.prediction_encoding());
+  if (!encoding.ok()) return encoding.status();
+  s.prediction_encoding = *encoding;
+  s.latest_wins = options.latest_wins();
+  return s;
+}
+
+absl::StatusOr<DecodedScan> ServiceState::Decode(const v1::Scan& scan) {
+  absl::StatusOr<DecodedScan> decoded =
+      DecodeScan(scan, projector_, options_.max_points_per_scan);
+  if (decoded.ok() && decoded->points > 0) metrics_->RecordPointsPerScan(decoded->points);
+  return decoded;
+}
+
+std::shared_ptr<SensorSession> ServiceState::NewSession(const std::string& sensor_id,
+                                                        const SessionSettings& settings) const {
+  return std::make_shared<SensorSession>(sensor_id, past_frames(),
+                                         projector_.height() * projector_.width(), settings);
+}
+
+absl::StatusOr<std::shared_ptr<WorkItem>> ServiceState::SubmitWindow(
+    PredictorInput window, const SessionSettings& settings, ScanMeta meta,
+    Clock::time_point accepted, Clock::time_point deadline, std::function<bool()> cancelled,
+    PredictionCallback done) {
+  auto item = std::make_shared<WorkItem>();
+  item->predictor = settings.predictor;
+  item->input = std::move(window);
+  item->submitted = Clock::now();
+  item->deadline = deadline;
+  item->cancelled = std::move(cancelled);
+  const auto encoding = static_cast<v1::PredictionEncoding>(settings.prediction_encoding);
+  item->done = [this, meta = std::move(meta), predictor = settings.predictor, encoding, accepted,
+                done = std::move(done)](absl::StatusOr<WorkResult> result) {
+    if (!result.ok()) {
+      done(result.status());
+      return;
+    }
+    v1::Prediction prediction;
+    EncodePrediction(result->output, meta, predictor, encoding, projector_,
+                     metadata_.network.mask_threshold, &prediction);
+    v1::Timings* t = prediction.mutable_timings();
+    t->set_queue_seconds(result->queue_seconds);
+    t->set_inference_seconds(result->inference_seconds);
+    t->set_batch_size(result->batch_size);
+    t->set_total_seconds(std::chrono::duration<double>(Clock::now() - accepted).count());
+    done(std::move(prediction));
+  };
+  if (absl::Status s = batcher_->Submit(item); !s.ok()) return s;
+  return item;
+}
+
+void ServiceState::FillModelInfo(v1::ModelInfo* info) const {
+  const SensorConfig& s = metadata_.sensor;
+  info->set_model_path(options_.model_path);
+  v1::SensorGeometry* g = info->mutable_sensor();
+  g->set_name(s.name);
+  g->set_height(s.height);
+  g->set_width(s.width);
+  g->set_fov_up_deg(s.fov_up_deg);
+  g->set_fov_down_deg(s.fov_down_deg);
+  g->set_min_range_m(s.min_range_m);
+  g->set_max_range_m(s.max_range_m);
+  info->set_past_frames(past_frames());
+  info->set_future_frames(future_frames());
+  for (const std::string& p : predictors()) info->add_predictors(p);
+  for (auto e : {v1::SCAN_ENCODING_POINTS_XYZ_F32, v1::SCAN_ENCODING_POINTS_XYZI_F32,
+                 v1::SCAN_ENCODING_RANGE_IMAGE_U16, v1::SCAN_ENCODING_RANGE_IMAGE_F32}) {
+    info->add_scan_encodings(e);
+  }
+  info->add_prediction_encodings(v1::PREDICTION_ENCODING_POINTS_F32);
+  info->add_prediction_encodings(v1::PREDICTION_ENCODING_RANGE_IMAGE_U16);
+  info->set_range_scale_m(kWireRangeScaleM);
+  info->set_parameters(metadata_.network.ParameterCount());
+  info->set_gmac_per_window(static_cast<double>(metadata_.network.Macs()) * 1e-9);
+  info->set_device(engine_ ? engine_->device() : "none");
+  info->set_precision(options_.precision);
+  info->set_max_points_per_scan(static_cast<uint32_t>(options_.max_points_per_scan));
+  info->set_mask_threshold(metadata_.network.mask_threshold);
+  info->set_metadata_json(ModelMetadataToJson(metadata_));
+}
+
+void ServiceState::ExpireIdleSessions() {
+  const auto expired =
+      sessions_.ExpireIdle(std::chrono::seconds(options_.session_idle_timeout_s));
+  for (const std::string& id : expired) {
+    LogEvent(LogLevel::kInfo, "session_expired", {{"sensor_id", id}});
+  }
+  if (!expired.empty()) SessionsChanged();
+}
+
+}  // namespace lidarcast::server

@@ -1,0 +1,92 @@
+// What every RPC of the service shares: the model's geometry, the session store, the batcher and
+// the metrics, and the steps common to the unary calls and the streams.
+#pragma once
+
+#include <chrono>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "batcher.h"
+#include "lidarcast/engine.h"
+#include "lidarcast/engine_predictor.h"
+#include "lidarcast/model_file.h"
+#include "lidarcast/range_projector.h"
+#include "lidarcast/v1/lidarcast.pb.h"
+#include "scan_codec.h"
+#include "server_metrics.h"
+#include "session_store.h"
+
+namespace lidarcast::server {
+
+struct ServiceOptions {
+  std::string model_path;
+  std::string precision = "fp32";  // as the engine was loaded
+  size_t max_points_per_scan = 500000;
+  int max_sessions = 1024;
+  int session_idle_timeout_s = 300;  // PredictNext sessions
+  // A stream scan whose window has not reached an engine within this time is answered with
+  // DEADLINE_EXCEEDED (0: only the stream's own deadline).
+  int stream_scan_timeout_ms = 1000;
+  // Unanswered scans a stream may have before the server stops reading from it.
+  int max_unanswered_per_stream = 32;
+  BatcherOptions batcher;
+};
+
+class ServiceState {
+ public:
+  // `engine` may be null: then only the baselines are served.
+  static absl::StatusOr<std::unique_ptr<ServiceState>> Create(ServiceOptions options,
+                                                              const Engine* engine,
+                                                              ModelMetadata metadata,
+                                                              ServerMetrics* metrics);
+  ~ServiceState();
+
+  const ServiceOptions& options() const { return options_; }
+  const ModelMetadata& metadata() const { return metadata_; }
+  const RangeProjector& projector() const { return projector_; }
+  const Engine* engine() const { return engine_; }
+  SessionStore& sessions() { return sessions_; }
+  Batcher& batcher() { return *batcher_; }
+  ServerMetrics& metrics() { return *metrics_; }
+  int past_frames() const { return metadata_.network.past_frames; }
+  int future_frames() const { return metadata_.network.future_frames(); }
+  std::vector<std::string> predictors() const;
+
+  absl::StatusOr<SessionSettings> ResolveSettings(const v1::SessionOptions& options) const;
+  absl::StatusOr<DecodedScan> Decode(const v1::Scan& scan);
+  std::shared_ptr<SensorSession> NewSession(const std::string& sensor_id,
+                                            const SessionSettings& settings) const;
+  void SessionsChanged() { metrics_->SetActiveSessions(sessions_.size()); }
+
+  using PredictionCallback = std::function<void(absl::StatusOr<v1::Prediction>)>;
+  // Queues a window; `done` gets the encoded prediction (or why there is none) exactly once
+  // unless this returns an error or the returned item is withdrawn.
+  absl::StatusOr<std::shared_ptr<WorkItem>> SubmitWindow(
+      PredictorInput window, const SessionSettings& settings, ScanMeta meta,
+      Clock::time_point accepted, Clock::time_point deadline, std::function<bool()> cancelled,
+      PredictionCallback done);
+
+  void FillModelInfo(v1::ModelInfo* info) const;
+  // Ends PredictNext sessions idle for longer than the timeout (called by a background thread).
+  void ExpireIdleSessions();
+
+ private:
+  ServiceState(ServiceOptions options, const Engine* engine, ModelMetadata metadata,
+               RangeProjector projector, ServerMetrics* metrics);
+
+  const ServiceOptions options_;
+  const Engine* engine_;
+  const ModelMetadata metadata_;
+  const RangeProjector projector_;
+  ServerMetrics* metrics_;
+  SessionStore sessions_;
+  std::unique_ptr<EnginePredictor> tcnet_;
+  std::unique_ptr<Batcher> batcher_;
+};
+
+// A gRPC deadline as a steady-clock time point (max when there is none).
+Clock::time_point SteadyDeadline(std::chrono::system_clock::time_point deadline);
+
+}  // namespace lidarcast::server

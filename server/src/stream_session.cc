@@ -1,0 +1,220 @@
+#include "stream_session.h"
+
+#include "absl/strings/str_cat.h"
+#include "grpc_status.h"
+#include "structured_log.h"
+
+namespace lidarcast::server {
+
+StreamSession::StreamSession(ServiceState* state, grpc::CallbackServerContext* context)
+    : state_(state), context_(context) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  PumpLocked();
+}
+
+void StreamSession::OnReadDone(bool ok) {
+  const Clock::time_point accepted = Clock::now();
+  std::unique_lock<std::mutex> lock(mutex_);
+  if (!ok) {
+    reading_ = false;
+    reads_done_ = true;
+    PumpLocked();
+    return;
+  }
+  const uint64_t slot = next_slot_++;
+  answers_.emplace_back();
+  // reading_ stays set while the scan is handled, so that no answer starts the next read into
+  // request_ before HandleScan is done with it.
+  lock.unlock();
+  absl::Status fatal = HandleScan(slot, accepted);
+  lock.lock();
+  reading_ = false;
+  if (!fatal.ok() && !stream_error_) stream_error_ = fatal;
+  PumpLocked();
+}
+
+absl::Status StreamSession::HandleScan(uint64_t slot, Clock::time_point accepted) {
+  const v1::Scan& scan = request_.scan();
+  if (first_message_) {
+    first_message_ = false;
+    absl::StatusOr<SessionSettings> settings = state_->ResolveSettings(request_.options());
+    if (!settings.ok()) {
+      AnswerError(slot, scan.sequence(), settings.status(), accepted);
+      return settings.status();
+    }
+    settings_ = *settings;
+    settings_.stream_owned = true;
+  }
+  absl::StatusOr<DecodedScan> decoded = state_->Decode(scan);
+  if (!decoded.ok()) {
+    AnswerError(slot, scan.sequence(), decoded.status(), accepted);
+    return absl::OkStatus();
+  }
+  if (absl::Status s = EnsureSession(scan); !s.ok()) {
+    AnswerError(slot, scan.sequence(), s, accepted);
+    return absl::OkStatus();
+  }
+  PredictorInput window;
+  absl::StatusOr<int> needed =
+      session_->Accept(scan.sequence(), decoded->ranges, decoded->pose, &window);
+  if (!needed.ok()) {
+    AnswerError(slot, scan.sequence(), needed.status(), accepted);
+  } else if (*needed > 0) {
+    v1::StreamPredictResponse r;
+    r.mutable_warming_up()->set_sequence(scan.sequence());
+    r.mutable_warming_up()->set_scans_needed(*needed);
+    Answer(slot, std::move(r), absl::StatusCode::kOk, accepted);
+  } else {
+    SubmitWindow(slot, std::move(window), scan, accepted);
+  }
+  return absl::OkStatus();
+}
+
+absl::Status StreamSession::EnsureSession(const v1::Scan& scan) {
+  if (session_ != nullptr) {
+    if (scan.sensor_id() != session_->sensor_id()) {
+      return absl::InvalidArgumentError(absl::StrCat("this stream is the session of sensor '",
+                                                     session_->sensor_id(), "', not '",
+                                                     scan.sensor_id(), "'"));
+    }
+    return absl::OkStatus();
+  }
+  auto session = state_->NewSession(scan.sensor_id(), settings_);
+  if (absl::Status s = state_->sessions().Replace(session); !s.ok()) return s;
+  session_ = std::move(session);
+  state_->SessionsChanged();
+  LogEvent(LogLevel::kInfo, "session_opened",
+           {{"sensor_id", scan.sensor_id()},
+            {"predictor", settings_.predictor},
+            {"rpc", "StreamPredict"}});
+  return absl::OkStatus();
+}
+
+void StreamSession::SubmitWindow(uint64_t slot, PredictorInput window, const v1::Scan& scan,
+                                 Clock::time_point accepted) {
+  Clock::time_point deadline = SteadyDeadline(context_->deadline());
+  if (state_->options().stream_scan_timeout_ms > 0) {
+    deadline = std::min(
+        deadline, accepted + std::chrono::milliseconds(state_->options().stream_scan_timeout_ms));
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++in_flight_;
+  }
+  const uint64_t sequence = scan.sequence();
+  absl::StatusOr<std::shared_ptr<WorkItem>> item = state_->SubmitWindow(
+      std::move(window), settings_, {scan.sensor_id(), sequence, scan.timestamp_us()}, accepted,
+      deadline, [this] { return cancelled_.load(); },
+      [this, slot, sequence, accepted](absl::StatusOr<v1::Prediction> p) {
+        if (p.ok()) {
+          v1::StreamPredictResponse r;
+          *r.mutable_prediction() = std::move(*p);
+          Answer(slot, std::move(r), absl::StatusCode::kOk, accepted);
+        } else {
+          AnswerError(slot, sequence, p.status(), accepted);
+        }
+        std::lock_guard<std::mutex> lock(mutex_);
+        --in_flight_;
+        PumpLocked();
+      });
+  std::shared_ptr<WorkItem> superseded;
+  uint64_t superseded_slot = 0, superseded_sequence = 0;
+  Clock::time_point superseded_accepted;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!item.ok()) --in_flight_;
+    if (item.ok() && settings_.latest_wins) {
+      if (pending_ && state_->batcher().Withdraw(pending_)) {
+        superseded = pending_;
+        superseded_slot = pending_slot_;
+        superseded_sequence = pending_sequence_;
+        superseded_accepted = pending_accepted_;
+        --in_flight_;
+      }
+      pending_ = *item;
+      pending_slot_ = slot;
+      pending_sequence_ = sequence;
+      pending_accepted_ = accepted;
+    }
+  }
+  if (!item.ok()) AnswerError(slot, sequence, item.status(), accepted);
+  if (superseded) {
+    state_->metrics().RecordDropped("superseded");
+    AnswerError(superseded_slot, superseded_sequence,
+                absl::AbortedError(absl::StrCat("superseded by the newer scan ", sequence,
+                                                " before it was computed (latest wins)")),
+                superseded_accepted);
+  }
+}
+
+void StreamSession::AnswerError(uint64_t slot, uint64_t sequence, const absl::Status& status,
+                                Clock::time_point accepted) {
+  v1::StreamPredictResponse r;
+  v1::ScanError* e = r.mutable_error();
+  e->set_sequence(sequence);
+  e->set_code(static_cast<int>(status.code()));
+  e->set_message(std::string(status.message()));
+  Answer(slot, std::move(r), status.code(), accepted);
+}
+
+void StreamSession::Answer(uint64_t slot, v1::StreamPredictResponse response,
+                           absl::StatusCode code, Clock::time_point accepted) {
+  state_->metrics().RecordRequest("StreamPredict", StatusCodeName(code),
+                                  std::chrono::duration<double>(Clock::now() - accepted).count());
+  std::lock_guard<std::mutex> lock(mutex_);
+  answers_[slot - first_slot_] = std::move(response);
+  PumpLocked();
+}
+
+void StreamSession::PumpLocked() {
+  if (finished_) return;
+  const bool cancelled = cancelled_.load();
+  if (!writing_ && !cancelled && !answers_.empty() && answers_.front().has_value()) {
+    writing_response_ = std::move(*answers_.front());
+    answers_.pop_front();
+    ++first_slot_;
+    writing_ = true;
+    StartWrite(&writing_response_);
+  }
+  const bool stop_reading = reads_done_ || cancelled || stream_error_.has_value();
+  if (!reading_ && !stop_reading &&
+      static_cast<int>(answers_.size()) < state_->options().max_unanswered_per_stream) {
+    reading_ = true;
+    StartRead(&request_);
+  }
+  const bool all_answered = answers_.empty() || cancelled;
+  if ((stop_reading || cancelled) && !reading_ && !writing_ && in_flight_ == 0 && all_answered) {
+    finished_ = true;
+    if (cancelled) {
+      Finish(grpc::Status(grpc::StatusCode::CANCELLED, "the stream was cancelled"));
+    } else {
+      Finish(stream_error_ ? ToGrpcStatus(*stream_error_) : grpc::Status::OK);
+    }
+  }
+}
+
+void StreamSession::OnWriteDone(bool ok) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  writing_ = false;
+  if (!ok) cancelled_ = true;  // the client is gone: nothing more can be written
+  PumpLocked();
+}
+
+void StreamSession::OnCancel() {
+  cancelled_ = true;
+  std::lock_guard<std::mutex> lock(mutex_);
+  PumpLocked();
+}
+
+void StreamSession::OnDone() {
+  if (session_ != nullptr) {
+    state_->sessions().Remove(session_->sensor_id(), session_.get());
+    state_->SessionsChanged();
+    LogEvent(LogLevel::kInfo, "session_ended",
+             {{"sensor_id", session_->sensor_id()},
+              {"scans", std::to_string(session_->scans_accepted())}});
+  }
+  delete this;
+}
+
+}  // namespace lidarcast::server

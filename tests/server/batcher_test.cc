@@ -1,0 +1,146 @@
+#include "batcher.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <future>
+
+#include "test_server.h"
+
+namespace lidarcast::server {
+namespace {
+
+// A predictor that counts calls and sleeps, to make queueing observable.
+class SlowIdentity : public Predictor {
+ public:
+  explicit SlowIdentity(int sleep_ms) : sleep_ms_(sleep_ms) {}
+  std::string name() const override { return "identity"; }
+  absl::StatusOr<PredictorOutput> Predict(const PredictorInput& in) const override {
+    std::this_thread::sleep_for(std::chrono::milliseconds(sleep_ms_));
+    ++calls;
+    PredictorOutput o;
+    o.ranges.push_back(in.past_ranges.back());
+    o.mask_prob.emplace_back(in.past_ranges.back().size(), 1.0f);
+    return o;
+  }
+  mutable std::atomic<int> calls{0};
+
+ private:
+  int sleep_ms_;
+};
+
+struct Fixture {
+  explicit Fixture(BatcherOptions options, int sleep_ms = 0) {
+    engine = testing::SmallTestEngine();
+    tcnet = std::make_unique<EnginePredictor>(engine.get());
+    std::map<std::string, std::unique_ptr<Predictor>> baselines;
+    auto slow = std::make_unique<SlowIdentity>(sleep_ms);
+    identity = slow.get();
+    baselines.emplace("identity", std::move(slow));
+    batcher = std::make_unique<Batcher>(options, tcnet.get(), std::move(baselines), nullptr);
+  }
+  std::shared_ptr<WorkItem> Item(const std::string& predictor,
+                                 std::promise<absl::StatusOr<WorkResult>>* result,
+                                 Clock::time_point deadline = Clock::time_point::max()) {
+    auto item = std::make_shared<WorkItem>();
+    item->predictor = predictor;
+    const NetworkConfig& c = engine->metadata().network;
+    item->input.past_ranges.assign(c.past_frames,
+                                   std::vector<float>(c.height * c.width, 10.0f));
+    item->submitted = Clock::now();
+    item->deadline = deadline;
+    item->done = [result](absl::StatusOr<WorkResult> r) { result->set_value(std::move(r)); };
+    return item;
+  }
+  std::unique_ptr<Engine> engine;
+  std::unique_ptr<EnginePredictor> tcnet;
+  SlowIdentity* identity = nullptr;
+  std::unique_ptr<Batcher> batcher;
+};
+
+TEST(Batcher, NetworkWindowsSubmittedTogetherRunAsOneBatch) {
+  BatcherOptions o;
+  o.max_batch_size = 4;
+  o.max_queue_delay_us = 200000;
+  Fixture f(o);
+  std::vector<std::promise<absl::StatusOr<WorkResult>>> results(4);
+  for (auto& r : results) ASSERT_TRUE(f.batcher->Submit(f.Item("tcnet", &r)).ok());
+  for (auto& r : results) {
+    absl::StatusOr<WorkResult> w = r.get_future().get();
+    ASSERT_TRUE(w.ok()) << w.status();
+    EXPECT_EQ(w->batch_size, 4);
+    EXPECT_EQ(static_cast<int>(w->output.ranges.size()), f.engine->future_frames());
+  }
+}
+
+TEST(Batcher, ALoneWindowRunsAfterTheQueueDelay) {
+  BatcherOptions o;
+  o.max_batch_size = 8;
+  o.max_queue_delay_us = 1000;
+  Fixture f(o);
+  std::promise<absl::StatusOr<WorkResult>> r;
+  ASSERT_TRUE(f.batcher->Submit(f.Item("tcnet", &r)).ok());
+  absl::StatusOr<WorkResult> w = r.get_future().get();
+  ASSERT_TRUE(w.ok());
+  EXPECT_EQ(w->batch_size, 1);
+}
+
+TEST(Batcher, AFullQueueRefusesAtOnce) {
+  BatcherOptions o;
+  o.max_queue_size = 2;
+  Fixture f(o, /*sleep_ms=*/200);
+  std::vector<std::promise<absl::StatusOr<WorkResult>>> results(4);
+  std::vector<int> accepted;
+  int refused = 0;
+  for (int i = 0; i < 4; ++i) {
+    absl::Status s = f.batcher->Submit(f.Item("identity", &results[i]));
+    if (s.ok()) {
+      accepted.push_back(i);
+    } else {
+      EXPECT_EQ(s.code(), absl::StatusCode::kResourceExhausted);
+      ++refused;
+    }
+  }
+  EXPECT_GE(refused, 1);
+  for (int i : accepted) EXPECT_TRUE(results[i].get_future().get().ok());
+}
+
+TEST(Batcher, ExpiredWorkIsAnsweredWithoutComputing) {
+  Fixture f(BatcherOptions{}, /*sleep_ms=*/100);
+  std::promise<absl::StatusOr<WorkResult>> first, late;
+  ASSERT_TRUE(f.batcher->Submit(f.Item("identity", &first)).ok());
+  ASSERT_TRUE(f.batcher
+                  ->Submit(f.Item("identity", &late,
+                                  Clock::now() + std::chrono::milliseconds(10)))
+                  .ok());
+  EXPECT_TRUE(first.get_future().get().ok());
+  EXPECT_EQ(late.get_future().get().status().code(), absl::StatusCode::kDeadlineExceeded);
+  EXPECT_EQ(f.identity->calls.load(), 1);
+}
+
+TEST(Batcher, WithdrawnWorkIsNeverAnswered) {
+  Fixture f(BatcherOptions{}, /*sleep_ms=*/100);
+  std::promise<absl::StatusOr<WorkResult>> first, second;
+  ASSERT_TRUE(f.batcher->Submit(f.Item("identity", &first)).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));  // the worker has the first
+  auto item = f.Item("identity", &second);
+  ASSERT_TRUE(f.batcher->Submit(item).ok());
+  EXPECT_TRUE(f.batcher->Withdraw(item));
+  EXPECT_FALSE(f.batcher->Withdraw(item));
+  EXPECT_TRUE(first.get_future().get().ok());
+  f.batcher->Stop();
+  EXPECT_EQ(f.identity->calls.load(), 1);
+}
+
+TEST(Batcher, StopFinishesQueuedWorkThenRefuses) {
+  Fixture f(BatcherOptions{}, /*sleep_ms=*/20);
+  std::vector<std::promise<absl::StatusOr<WorkResult>>> results(3);
+  for (auto& r : results) ASSERT_TRUE(f.batcher->Submit(f.Item("identity", &r)).ok());
+  f.batcher->Stop();
+  for (auto& r : results) EXPECT_TRUE(r.get_future().get().ok());
+  std::promise<absl::StatusOr<WorkResult>> after;
+  EXPECT_EQ(f.batcher->Submit(f.Item("identity", &after)).code(), absl::StatusCode::kUnavailable);
+}
+
+}  // namespace
+}  // namespace lidarcast::server

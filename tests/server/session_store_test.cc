@@ -1,0 +1,116 @@
+#include "session_store.h"
+
+#include <gtest/gtest.h>
+
+#include <thread>
+
+namespace lidarcast::server {
+namespace {
+
+std::vector<float> Image(int pixels, float value) { return std::vector<float>(pixels, value); }
+
+TEST(SensorSession, WarmsUpThenGivesTheLastPScansOldestFirst) {
+  SensorSession s("car-1", 3, 4, {});
+  PredictorInput window;
+  EXPECT_EQ(*s.Accept(10, Image(4, 1.0f), std::nullopt, &window), 2);
+  EXPECT_EQ(*s.Accept(11, Image(4, 2.0f), std::nullopt, &window), 1);
+  EXPECT_EQ(*s.Accept(12, Image(4, 3.0f), std::nullopt, &window), 0);
+  ASSERT_EQ(window.past_ranges.size(), 3u);
+  EXPECT_FLOAT_EQ(window.past_ranges[0][0], 1.0f);
+  EXPECT_FLOAT_EQ(window.past_ranges[2][0], 3.0f);
+  EXPECT_EQ(*s.Accept(13, Image(4, 4.5f), std::nullopt, &window), 0);
+  EXPECT_FLOAT_EQ(window.past_ranges[0][0], 2.0f);
+  EXPECT_FLOAT_EQ(window.past_ranges[2][3], 4.5f);
+  EXPECT_TRUE(window.past_poses.empty());
+}
+
+TEST(SensorSession, RejectsOutOfOrderAndDuplicateScansWithoutChange) {
+  SensorSession s("car-1", 2, 4, {});
+  PredictorInput window;
+  ASSERT_TRUE(s.Accept(5, Image(4, 1.0f), std::nullopt, &window).ok());
+  ASSERT_TRUE(s.Accept(6, Image(4, 2.0f), std::nullopt, &window).ok());
+  for (uint64_t bad : {6u, 4u}) {
+    absl::StatusOr<int> r = s.Accept(bad, Image(4, 9.0f), std::nullopt, &window);
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(r.status().message().find("out of order or a duplicate"), std::string::npos);
+  }
+  EXPECT_EQ(s.scans_accepted(), 2u);
+  ASSERT_EQ(*s.Accept(7, Image(4, 3.0f), std::nullopt, &window), 0);
+  EXPECT_FLOAT_EQ(window.past_ranges[0][0], 2.0f);  // the rejected scans left no trace
+}
+
+TEST(SensorSession, StoresRangesIn2mmStepsAndKeepsInvalidPixels) {
+  SensorSession s("a", 1, 3, {});
+  PredictorInput window;
+  ASSERT_EQ(*s.Accept(1, {12.3456f, -1.0f, 0.0f}, std::nullopt, &window), 0);
+  EXPECT_NEAR(window.past_ranges[0][0], 12.3456f, 0.001f);
+  EXPECT_EQ(window.past_ranges[0][1], -1.0f);
+  EXPECT_EQ(window.past_ranges[0][2], -1.0f);
+}
+
+TEST(SensorSession, ClosedSessionsAcceptNothing) {
+  SensorSession s("a", 1, 1, {});
+  s.Close();
+  PredictorInput window;
+  EXPECT_EQ(s.Accept(1, {1.0f}, std::nullopt, &window).status().code(),
+            absl::StatusCode::kFailedPrecondition);
+}
+
+TEST(SessionStore, CapsSessionsAndFreesSlotsOnRemove) {
+  SessionStore store(2);
+  auto make = [](const std::string& id) {
+    return [id] { return std::make_shared<SensorSession>(id, 1, 1, SessionSettings{}); };
+  };
+  ASSERT_TRUE(store.GetOrCreate("a", make("a")).ok());
+  ASSERT_TRUE(store.GetOrCreate("b", make("b")).ok());
+  EXPECT_TRUE(store.GetOrCreate("a", make("a")).ok());  // existing: no new slot
+  EXPECT_EQ(store.GetOrCreate("c", make("c")).status().code(),
+            absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(store.Remove("a"), nullptr);
+  EXPECT_EQ(store.Remove("a"), nullptr);
+  EXPECT_TRUE(store.GetOrCreate("c", make("c")).ok());
+  EXPECT_EQ(store.size(), 2);
+}
+
+TEST(SessionStore, ReplaceClosesTheOldSessionOfTheSensor) {
+  SessionStore store(4);
+  auto first = std::make_shared<SensorSession>("a", 1, 1, SessionSettings{});
+  auto second = std::make_shared<SensorSession>("a", 1, 1, SessionSettings{});
+  ASSERT_TRUE(store.Replace(first).ok());
+  ASSERT_TRUE(store.Replace(second).ok());
+  EXPECT_TRUE(first->closed());
+  EXPECT_EQ(store.Find("a"), second);
+  EXPECT_EQ(store.size(), 1);
+  EXPECT_EQ(store.Remove("a", first.get()), nullptr);  // only the current one is removed
+  EXPECT_EQ(store.Remove("a", second.get()), second);
+}
+
+TEST(SessionStore, ExpiresIdlePredictNextSessionsButNotStreams) {
+  SessionStore store(4);
+  SessionSettings stream;
+  stream.stream_owned = true;
+  ASSERT_TRUE(store.Replace(std::make_shared<SensorSession>("s", 1, 1, stream)).ok());
+  ASSERT_TRUE(store.Replace(std::make_shared<SensorSession>("u", 1, 1, SessionSettings{})).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(store.ExpireIdle(std::chrono::milliseconds(5)), std::vector<std::string>{"u"});
+  EXPECT_NE(store.Find("s"), nullptr);
+  EXPECT_EQ(store.Find("u"), nullptr);
+}
+
+TEST(SessionStore, ConcurrentCreatesOfOneSensorShareOneSession) {
+  SessionStore store(100);
+  std::vector<std::thread> threads;
+  std::vector<std::shared_ptr<SensorSession>> got(8);
+  for (int i = 0; i < 8; ++i) {
+    threads.emplace_back([&, i] {
+      got[i] = *store.GetOrCreate(
+          "x", [] { return std::make_shared<SensorSession>("x", 1, 1, SessionSettings{}); });
+    });
+  }
+  for (auto& t : threads) t.join();
+  for (auto& g : got) EXPECT_EQ(g, got[0]);
+  EXPECT_EQ(store.size(), 1);
+}
+
+}  // namespace
+}  // namespace lidarcast::server
