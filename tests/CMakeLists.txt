@@ -67,3 +67,12 @@ if(LIDARCAST_BUILD_SERVER)
   add_dependencies(lidarcast_server_tests lidarcast-server)
   gtest_discover_tests(lidarcast_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endif()
+
+if(LIDARCAST_BUILD_SERVER)
+  add_executable(lidarcast_client_tests client/client_test.cc server/test_server.cc)
+  target_include_directories(lidarcast_client_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/core
+                             ${CMAKE_CURRENT_SOURCE_DIR}/server)
+  target_link_libraries(lidarcast_client_tests PRIVATE lidarcast_client lidarcast_server_lib
+                        lidarcast_test_support GTest::gtest GTest::gtest_main lidarcast_warnings)
+  gtest_discover_tests(lidarcast_client_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endif()

@@ -1,14 +1,20 @@
-add_library(lidarcast_tool_common STATIC
+# lidarcast_tool_base: flags, progress bar and JSON output without LibTorch (the client tools
+# use it too); lidarcast_tool_common adds what needs the network configuration.
+add_library(lidarcast_tool_base STATIC
   common/json_output.cc
-  common/network_flags.cc
   common/progress_bar.cc
   common/sensor_flags.cc
   common/tool_main.cc
 )
-target_include_directories(lidarcast_tool_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(lidarcast_tool_common
-  PUBLIC lidarcast_core nlohmann_json::nlohmann_json absl::flags absl::flags_parse absl::flags_usage
+target_include_directories(lidarcast_tool_base PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(lidarcast_tool_base
+  PUBLIC lidarcast_geometry nlohmann_json::nlohmann_json absl::flags absl::flags_parse
+         absl::flags_usage
   PRIVATE lidarcast_warnings)
+
+add_library(lidarcast_tool_common STATIC common/network_flags.cc)
+target_link_libraries(lidarcast_tool_common PUBLIC lidarcast_tool_base lidarcast_core
+                      PRIVATE lidarcast_warnings)
 
 function(lidarcast_tool name source)
   add_executable(${name} ${source})

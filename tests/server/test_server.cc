@@ -20,8 +20,8 @@ std::unique_ptr<Engine> SmallTestEngine() {
   return std::move(*engine);
 }
 
-TestServer::TestServer(server::ServiceOptions options, bool with_network)
-    : engine_(SmallTestEngine()) {
+TestServer::TestServer(server::ServiceOptions options, bool with_network, int port)
+    : engine_(SmallTestEngine()), port_(port) {
   const ModelMetadata& m = engine_->metadata();
   metrics_ = std::make_unique<server::ServerMetrics>(server::ModelLabels{
       "test", m.sensor.name, "cpu", "fp32", m.network.past_frames, m.network.future_frames()});
@@ -31,7 +31,8 @@ TestServer::TestServer(server::ServiceOptions options, bool with_network)
   state_ = std::move(*state);
   service_ = std::make_unique<server::PredictionService>(state_.get());
   grpc::ServerBuilder builder;
-  builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port_);
+  builder.AddListeningPort("127.0.0.1:" + std::to_string(port), grpc::InsecureServerCredentials(),
+                           &port_);
   builder.RegisterService(service_.get());
   server_ = builder.BuildAndStart();
   channel_ = grpc::CreateChannel("127.0.0.1:" + std::to_string(port_),

@@ -16,7 +16,9 @@ namespace lidarcast::testing {
 
 class TestServer {
  public:
-  explicit TestServer(server::ServiceOptions options = {}, bool with_network = true);
+  // port 0: a free one.
+  explicit TestServer(server::ServiceOptions options = {}, bool with_network = true,
+                      int port = 0);
   ~TestServer();
 
   v1::LidarCast::Stub& stub() { return *stub_; }

@@ -1,0 +1,81 @@
+// The lidarcast C++ client: one channel to a server (plain or TLS/mTLS), the unary calls with
+// deadlines and retries with exponential backoff on UNAVAILABLE, health checks, and the decoding
+// of predictions into point clouds.
+#pragma once
+
+#include <grpcpp/grpcpp.h>
+
+#include <chrono>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "lidarcast/point_cloud.h"
+#include "lidarcast/sensor_config.h"
+#include "lidarcast/v1/lidarcast.grpc.pb.h"
+
+namespace lidarcast::client {
+
+struct ClientOptions {
+  std::string target = "localhost:50051";
+  // TLS when ca_pem or tls is set; mTLS when cert_pem and key_pem are set too (PEM contents).
+  bool tls = false;
+  std::string ca_pem, cert_pem, key_pem;
+  std::string tls_server_name;  // override of the name checked against the certificate
+  int max_message_bytes = 32 << 20;
+  std::chrono::milliseconds deadline{10000};  // per unary call
+  int max_attempts = 4;                        // unary calls, on UNAVAILABLE
+  std::chrono::milliseconds initial_backoff{100};
+  std::chrono::milliseconds max_backoff{2000};
+};
+
+// Reads a PEM file into a string (for ClientOptions).
+absl::StatusOr<std::string> ReadPemFile(const std::string& path);
+
+class Client {
+ public:
+  static absl::StatusOr<std::unique_ptr<Client>> Connect(const ClientOptions& options);
+
+  const ClientOptions& options() const { return options_; }
+  v1::LidarCast::Stub& stub() { return *stub_; }
+  std::shared_ptr<grpc::Channel> channel() const { return channel_; }
+
+  // Waits until the channel is connected or the timeout passes.
+  absl::Status WaitForReady(std::chrono::milliseconds timeout);
+  // grpc.health.v1 Check of the whole server: OK when SERVING.
+  absl::Status CheckHealth();
+  absl::StatusOr<v1::ModelInfo> GetModelInfo();
+  absl::StatusOr<v1::PredictNextResponse> PredictNext(const v1::PredictNextRequest& request);
+  absl::StatusOr<v1::Prediction> Predict(const v1::PredictRequest& request);
+  absl::Status CloseSession(const std::string& sensor_id);
+
+  // Sets the call's deadline and the sensor-id header proxies route by ("x-sensor-id").
+  void PrepareContext(grpc::ClientContext* context, const std::string& sensor_id = "") const;
+
+ private:
+  Client(ClientOptions options, std::shared_ptr<grpc::Channel> channel);
+  template <typename Call>
+  grpc::Status WithRetries(const std::string& sensor_id, Call call);
+
+  ClientOptions options_;
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::LidarCast::Stub> stub_;
+};
+
+// The metadata header that carries the sensor id on every call (for consistent-hash routing).
+inline constexpr char kSensorIdHeader[] = "x-sensor-id";
+
+// The sensor geometry a ModelInfo describes.
+SensorConfig SensorFromModelInfo(const v1::ModelInfo& model);
+
+// The predicted clouds of a Prediction, one per step: packed points as they are, compact range
+// images re-projected with the model's sensor geometry from ModelInfo.
+absl::StatusOr<std::vector<PointCloud>> PredictionClouds(const v1::Prediction& prediction,
+                                                         const v1::ModelInfo& model);
+
+// A scan message from a point cloud (xyz, or xyzi when the cloud has intensities).
+v1::Scan MakeScan(const std::string& sensor_id, uint64_t sequence, int64_t timestamp_us,
+                  const PointCloud& cloud);
+
+}  // namespace lidarcast::client

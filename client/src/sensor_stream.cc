@@ -1,0 +1,207 @@
+#include "lidarcast/sensor_stream.h"
+
+#include "absl/strings/str_cat.h"
+
+namespace lidarcast::client {
+namespace {
+
+uint64_t SequenceOf(const v1::StreamPredictResponse& r) {
+  if (r.has_prediction()) return r.prediction().sequence();
+  if (r.has_error()) return r.error().sequence();
+  return r.warming_up().sequence();
+}
+
+StreamAnswer LocalError(uint64_t sequence, const std::string& why) {
+  StreamAnswer a;
+  a.sequence = sequence;
+  a.response.mutable_error()->set_sequence(sequence);
+  a.response.mutable_error()->set_code(static_cast<int>(grpc::StatusCode::UNAVAILABLE));
+  a.response.mutable_error()->set_message(why);
+  a.received = std::chrono::steady_clock::now();
+  return a;
+}
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<SensorStream>> SensorStream::Open(Client* client,
+                                                                 SensorStreamOptions options,
+                                                                 Callback callback) {
+  if (options.sensor_id.empty()) return absl::InvalidArgumentError("the stream needs a sensor_id");
+  std::unique_ptr<SensorStream> s(new SensorStream(client, std::move(options), std::move(callback)));
+  std::lock_guard<std::mutex> lock(s->mutex_);
+  if (absl::Status st = s->OpenCallLocked(); !st.ok()) return st;
+  return s;
+}
+
+SensorStream::SensorStream(Client* client, SensorStreamOptions options, Callback callback)
+    : client_(client), options_(std::move(options)), callback_(std::move(callback)) {}
+
+SensorStream::~SensorStream() {
+  Close(std::chrono::milliseconds(0)).IgnoreError();
+}
+
+absl::Status SensorStream::OpenCallLocked() {
+  auto call = std::make_shared<Call>();
+  call->context.AddMetadata(kSensorIdHeader, options_.sensor_id);
+  call->rpc = client_->stub().StreamPredict(&call->context);
+  if (call->rpc == nullptr) return absl::UnavailableError("cannot open the stream");
+  call_ = call;
+  options_sent_ = false;
+  broken_ = false;
+  readers_.emplace_back([this, call] { ReaderLoop(call); });
+  return absl::OkStatus();
+}
+
+void SensorStream::ReaderLoop(std::shared_ptr<Call> call) {
+  v1::StreamPredictResponse r;
+  while (call->rpc->Read(&r)) {
+    StreamAnswer a;
+    a.sequence = SequenceOf(r);
+    a.response = std::move(r);
+    a.received = std::chrono::steady_clock::now();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (call != call_) continue;  // an answer of a call already given up
+      if (replay_pending_ > 0) {
+        --replay_pending_;
+        continue;
+      }
+      if (!outstanding_.empty()) outstanding_.pop_front();
+    }
+    Deliver(std::move(a));
+    cv_.notify_all();
+    r.Clear();
+  }
+  std::vector<StreamAnswer> failed;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (call == call_) {
+      broken_ = true;
+      FailOutstandingLocked(closing_ ? "the stream was closed" : "the stream broke", &failed);
+    }
+  }
+  for (auto& a : failed) Deliver(std::move(a));
+  cv_.notify_all();
+}
+
+void SensorStream::FailOutstandingLocked(const std::string& why, std::vector<StreamAnswer>* out) {
+  for (uint64_t seq : outstanding_) out->push_back(LocalError(seq, why));
+  outstanding_.clear();
+  replay_pending_ = 0;
+}
+
+void SensorStream::Deliver(StreamAnswer answer) {
+  if (callback_) {
+    callback_(answer);
+    return;
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  answers_.push_back(std::move(answer));
+}
+
+bool SensorStream::WriteLocked(const v1::Scan& scan) {
+  v1::StreamPredictRequest req;
+  *req.mutable_scan() = scan;
+  if (!options_sent_) *req.mutable_options() = options_.session;
+  options_sent_ = true;
+  return call_->rpc->Write(req);
+}
+
+absl::Status SensorStream::ReconnectLocked(std::unique_lock<std::mutex>& lock,
+                                           std::vector<StreamAnswer>* failed) {
+  // Scans sent on the broken call will get no answer from it: answer them here.
+  FailOutstandingLocked("the stream broke before the scan was answered", failed);
+  std::chrono::milliseconds backoff = options_.initial_backoff;
+  for (int attempt = 0; attempt < options_.max_reconnect_attempts; ++attempt) {
+    if (closing_) return absl::CancelledError("the stream is closing");
+    call_->context.TryCancel();
+    if (absl::Status s = OpenCallLocked(); !s.ok()) return s;
+    ++reconnects_;
+    bool ok = true;
+    replay_pending_ = static_cast<int>(recent_.size());
+    for (size_t i = 0; i < recent_.size() && ok; ++i) ok = WriteLocked(recent_[i]);
+    if (ok) return absl::OkStatus();
+    broken_ = true;
+    lock.unlock();
+    std::this_thread::sleep_for(backoff);
+    backoff = std::min(options_.max_backoff, backoff * 2);
+    lock.lock();
+  }
+  return absl::UnavailableError(absl::StrCat("the stream of sensor '", options_.sensor_id,
+                                             "' could not be re-established"));
+}
+
+absl::Status SensorStream::Push(const v1::Scan& scan) {
+  std::vector<StreamAnswer> failed;
+  absl::Status status = PushLocked(scan, &failed);
+  for (auto& a : failed) Deliver(std::move(a));
+  if (!failed.empty()) cv_.notify_all();
+  return status;
+}
+
+absl::Status SensorStream::PushLocked(const v1::Scan& scan, std::vector<StreamAnswer>* failed) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  if (closing_) return absl::FailedPreconditionError("the stream is closed");
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    if (broken_) {
+      if (absl::Status s = ReconnectLocked(lock, failed); !s.ok()) return s;
+    }
+    outstanding_.push_back(scan.sequence());
+    if (WriteLocked(scan)) {
+      recent_.push_back(scan);
+      while (static_cast<int>(recent_.size()) > options_.replay_scans) recent_.pop_front();
+      return absl::OkStatus();
+    }
+    outstanding_.pop_back();  // not sent: Push's status is its answer
+    broken_ = true;           // try once more on a new call
+  }
+  return absl::UnavailableError("the scan could not be sent");
+}
+
+std::optional<StreamAnswer> SensorStream::Read(std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  cv_.wait_for(lock, timeout, [this] { return !answers_.empty() || (closing_ && broken_); });
+  if (answers_.empty()) return std::nullopt;
+  StreamAnswer a = std::move(answers_.front());
+  answers_.pop_front();
+  return a;
+}
+
+absl::Status SensorStream::Close(std::chrono::milliseconds timeout) {
+  std::shared_ptr<Call> call;
+  std::vector<std::thread> readers;
+  {
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (closing_ && call_ == nullptr) return absl::OkStatus();
+    closing_ = true;
+    call = call_;
+    if (!broken_) call->rpc->WritesDone();
+    cv_.wait_for(lock, timeout, [this] { return outstanding_.empty() || broken_; });
+    if (!outstanding_.empty()) call->context.TryCancel();
+  }
+  grpc::Status status;
+  {
+    std::unique_lock<std::mutex> lock(mutex_);
+    readers.swap(readers_);
+  }
+  for (auto& t : readers) t.join();  // the current reader ends when the call does
+  status = call->rpc->Finish();
+  std::lock_guard<std::mutex> lock(mutex_);
+  call_ = nullptr;
+  broken_ = true;
+  cv_.notify_all();
+  if (status.ok() || status.error_code() == grpc::StatusCode::CANCELLED) return absl::OkStatus();
+  return absl::Status(static_cast<absl::StatusCode>(status.error_code()), status.error_message());
+}
+
+int SensorStream::reconnects() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return reconnects_;
+}
+
+int SensorStream::outstanding() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return static_cast<int>(outstanding_.size());
+}
+
+}  // namespace lidarcast::client

@@ -1,0 +1,50 @@
+#include "client_flags.h"
+
+#include "absl/flags/flag.h"
+#include "absl/strings/str_cat.h"
+
+ABSL_FLAG(std::string, target, "localhost:50051", "Server address (host:port)");
+ABSL_FLAG(std::string, tls_ca, "", "PEM CA bundle: connect with TLS, checking the server with it");
+ABSL_FLAG(std::string, tls_cert, "", "PEM client certificate (mTLS)");
+ABSL_FLAG(std::string, tls_key, "", "PEM key of --tls_cert");
+ABSL_FLAG(std::string, tls_server_name, "", "Name to check the server certificate against");
+ABSL_FLAG(int, deadline_ms, 10000, "Deadline of each unary call");
+ABSL_FLAG(std::string, predictor, "tcnet",
+          "tcnet, constant_velocity, ray_tracing or identity");
+ABSL_FLAG(std::string, encoding, "points", "Prediction encoding: points or range (compact)");
+
+namespace lidarcast::client {
+
+absl::StatusOr<ClientOptions> ClientOptionsFromFlags() {
+  ClientOptions o;
+  o.target = absl::GetFlag(FLAGS_target);
+  o.deadline = std::chrono::milliseconds(std::max(1, absl::GetFlag(FLAGS_deadline_ms)));
+  o.tls_server_name = absl::GetFlag(FLAGS_tls_server_name);
+  for (auto [flag, out] : {std::pair{absl::GetFlag(FLAGS_tls_ca), &o.ca_pem},
+                           std::pair{absl::GetFlag(FLAGS_tls_cert), &o.cert_pem},
+                           std::pair{absl::GetFlag(FLAGS_tls_key), &o.key_pem}}) {
+    if (flag.empty()) continue;
+    absl::StatusOr<std::string> pem = ReadPemFile(flag);
+    if (!pem.ok()) return pem.status();
+    *out = *pem;
+    o.tls = true;
+  }
+  return o;
+}
+
+absl::StatusOr<v1::SessionOptions> SessionOptionsFromFlags() {
+  v1::SessionOptions s;
+  s.set_predictor(absl::GetFlag(FLAGS_predictor));
+  const std::string encoding = absl::GetFlag(FLAGS_encoding);
+  if (encoding == "points") {
+    s.set_prediction_encoding(v1::PREDICTION_ENCODING_POINTS_F32);
+  } else if (encoding == "range") {
+    s.set_prediction_encoding(v1::PREDICTION_ENCODING_RANGE_IMAGE_U16);
+  } else {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--encoding is points or range, not '", encoding, "'"));
+  }
+  return s;
+}
+
+}  // namespace lidarcast::client

@@ -1,0 +1,217 @@
+// lidarcast-client: streams a KITTI-layout sequence through the server, writes the predictions
+// and, where the sequence holds the real future scans, prints the per-step Chamfer distance
+// online (the paper's self-supervised evaluation) and the latencies.
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "absl/flags/flag.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "client_flags.h"
+#include "common/json_output.h"
+#include "common/progress_bar.h"
+#include "common/tool_main.h"
+#include "latency_stats.h"
+#include "lidarcast/chamfer.h"
+#include "lidarcast/kitti_io.h"
+#include "lidarcast/kitti_sequence.h"
+#include "lidarcast/ply.h"
+#include "lidarcast/range_projector.h"
+#include "lidarcast/sensor_stream.h"
+
+ABSL_FLAG(bool, health, false, "Only check the server's health (exit 0 when SERVING)");
+ABSL_FLAG(bool, info, false, "Only print the server's model information");
+ABSL_FLAG(std::string, sequence, "", "KITTI-layout sequence folder (with velodyne/) to stream");
+ABSL_FLAG(int, frames, 0, "Frames to stream (0: all)");
+ABSL_FLAG(double, rate, 10, "Scans per second (0: as fast as the server answers)");
+ABSL_FLAG(std::string, sensor_id, "client-0", "Sensor id of the stream");
+ABSL_FLAG(std::string, out, "", "Folder for the predicted clouds (empty: none written)");
+ABSL_FLAG(std::string, format, "bin", "Prediction files: bin (KITTI) or ply");
+ABSL_FLAG(std::string, json_out, "", "Summary JSON (default <out>/client_summary.json)");
+
+namespace lidarcast::client {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+struct Online {
+  std::mutex mutex;
+  std::map<int, std::vector<double>> chamfer_by_step;
+  std::vector<double> latency, server_total, inference;
+  std::map<std::string, int> errors;
+  int predictions = 0, warming = 0;
+};
+
+// The ground truth of a step as the evaluation takes it: the real scan, projected into the
+// model's range image and re-projected.
+PointCloud GroundTruth(const RangeProjector& projector, const PointCloud& scan) {
+  ProjectionOptions o;
+  o.with_attributes = false;
+  return projector.Reproject(projector.Project(scan, o));
+}
+
+absl::Status WritePrediction(const fs::path& dir, uint64_t frame, int step,
+                             const PointCloud& cloud) {
+  const std::string stem = absl::StrFormat("%06d_step%d", frame, step);
+  if (absl::GetFlag(FLAGS_format) == "ply") return WritePly(dir / (stem + ".ply"), cloud);
+  return WriteKittiScan(dir / (stem + ".bin"), cloud);
+}
+
+absl::Status Run() {
+  absl::StatusOr<ClientOptions> options = ClientOptionsFromFlags();
+  if (!options.ok()) return options.status();
+  absl::StatusOr<std::unique_ptr<Client>> client = Client::Connect(*options);
+  if (!client.ok()) return client.status();
+  if (absl::GetFlag(FLAGS_health)) {
+    absl::Status h = (*client)->CheckHealth();
+    std::printf("%s: %s\n", options->target.c_str(), h.ok() ? "SERVING" : h.ToString().c_str());
+    return h;
+  }
+  absl::StatusOr<v1::ModelInfo> info = (*client)->GetModelInfo();
+  if (!info.ok()) return info.status();
+  if (absl::GetFlag(FLAGS_info) || absl::GetFlag(FLAGS_sequence).empty()) {
+    std::printf("%s\n", info->DebugString().c_str());
+    if (!absl::GetFlag(FLAGS_info)) return absl::InvalidArgumentError("no --sequence to stream");
+    return absl::OkStatus();
+  }
+  if (absl::GetFlag(FLAGS_format) != "bin" && absl::GetFlag(FLAGS_format) != "ply") {
+    return absl::InvalidArgumentError("--format is bin or ply");
+  }
+  absl::StatusOr<v1::SessionOptions> session = SessionOptionsFromFlags();
+  if (!session.ok()) return session.status();
+  absl::StatusOr<KittiSequence> seq = KittiSequence::Open(absl::GetFlag(FLAGS_sequence));
+  if (!seq.ok()) return seq.status();
+  const int frames = absl::GetFlag(FLAGS_frames) > 0
+                         ? std::min(absl::GetFlag(FLAGS_frames), seq->num_frames())
+                         : seq->num_frames();
+  std::vector<PointCloud> scans;
+  for (int i = 0; i < frames; ++i) {
+    absl::StatusOr<PointCloud> scan = seq->Scan(i);
+    if (!scan.ok()) return scan.status();
+    scans.push_back(std::move(*scan));
+  }
+  absl::StatusOr<RangeProjector> projector = RangeProjector::Create(SensorFromModelInfo(*info));
+  if (!projector.ok()) return projector.status();
+  const fs::path out = absl::GetFlag(FLAGS_out);
+  if (!out.empty()) fs::create_directories(out);
+
+  Online online;
+  std::vector<Clock::time_point> sent(frames);
+  std::atomic<int> answered{0};
+  std::atomic<bool> write_failed{false};
+  SensorStreamOptions so;
+  so.sensor_id = absl::GetFlag(FLAGS_sensor_id);
+  so.session = *session;
+  so.replay_scans = info->past_frames() - 1;
+  auto on_answer = [&](const StreamAnswer& a) {
+    const int frame = static_cast<int>(a.sequence);
+    std::lock_guard<std::mutex> lock(online.mutex);
+    ++answered;
+    if (frame < 0 || frame >= frames) return;
+    online.latency.push_back(std::chrono::duration<double>(a.received - sent[frame]).count());
+    if (a.response.has_warming_up()) {
+      ++online.warming;
+    } else if (a.response.has_error()) {
+      ++online.errors[absl::StrCat(a.response.error().code(), " ", a.response.error().message())];
+    } else {
+      ++online.predictions;
+      const v1::Prediction& p = a.response.prediction();
+      online.server_total.push_back(p.timings().total_seconds());
+      online.inference.push_back(p.timings().inference_seconds());
+      absl::StatusOr<std::vector<PointCloud>> clouds = PredictionClouds(p, *info);
+      if (!clouds.ok()) return;
+      for (size_t s = 0; s < clouds->size(); ++s) {
+        const int future = frame + static_cast<int>(s) + 1;
+        if (!out.empty() && !WritePrediction(out, frame, s + 1, (*clouds)[s]).ok()) {
+          write_failed = true;
+        }
+        if (future >= frames || (*clouds)[s].empty()) continue;
+        const PointCloud gt = GroundTruth(*projector, scans[future]);
+        if (gt.empty()) continue;
+        absl::StatusOr<ChamferResult> cd = ChamferDistance((*clouds)[s].points, gt.points);
+        if (cd.ok()) online.chamfer_by_step[s + 1].push_back(cd->distance);
+      }
+    }
+  };
+  absl::StatusOr<std::unique_ptr<SensorStream>> stream =
+      SensorStream::Open(client->get(), so, on_answer);
+  if (!stream.ok()) return stream.status();
+
+  const double rate = absl::GetFlag(FLAGS_rate);
+  tools::ProgressBar bar("stream", frames);
+  const Clock::time_point start = Clock::now();
+  for (int i = 0; i < frames; ++i) {
+    if (rate > 0) {
+      std::this_thread::sleep_until(start + std::chrono::microseconds(
+                                                static_cast<int64_t>(i * 1e6 / rate)));
+    } else {
+      while (answered.load() < i) std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+    sent[i] = Clock::now();
+    absl::Status pushed = (*stream)->Push(
+        MakeScan(so.sensor_id, static_cast<uint64_t>(i), static_cast<int64_t>(i) * 100000, scans[i]));
+    if (!pushed.ok()) return pushed;
+    bar.Update(i + 1, absl::StrCat(online.predictions, " predictions"));
+  }
+  absl::Status closed = (*stream)->Close(std::chrono::seconds(30));
+  bar.Finish();
+  const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+
+  std::lock_guard<std::mutex> lock(online.mutex);
+  nlohmann::json summary = {{"target", options->target},
+                            {"sequence", absl::GetFlag(FLAGS_sequence)},
+                            {"predictor", session->predictor()},
+                            {"frames", frames},
+                            {"answered", answered.load()},
+                            {"predictions", online.predictions},
+                            {"warming_up", online.warming},
+                            {"errors", online.errors},
+                            {"seconds", seconds},
+                            {"latency", ToJson(Summarize(online.latency))},
+                            {"server_total", ToJson(Summarize(online.server_total))},
+                            {"inference", ToJson(Summarize(online.inference))}};
+  std::printf("\n%-6s %10s %10s %8s\n", "step", "CD mean", "CD std", "samples");
+  for (const auto& [step, values] : online.chamfer_by_step) {
+    double mean = 0, var = 0;
+    for (double v : values) mean += v / values.size();
+    for (double v : values) var += (v - mean) * (v - mean) / values.size();
+    std::printf("%-6d %10.4f %10.4f %8zu\n", step, mean, std::sqrt(var), values.size());
+    summary["chamfer"][std::to_string(step)] = {
+        {"mean_m2", mean}, {"std_m2", std::sqrt(var)}, {"samples", values.size()}};
+  }
+  const LatencySummary lat = Summarize(online.latency);
+  std::printf("answered %d of %d scans: %d predictions, %d warming up, %zu kinds of error\n",
+              answered.load(), frames, online.predictions, online.warming, online.errors.size());
+  std::printf("latency  p50 %.1f ms  p99 %.1f ms  max %.1f ms (send to answer)\n", lat.p50 * 1e3,
+              lat.p99 * 1e3, lat.max * 1e3);
+  for (const auto& [what, n] : online.errors) std::printf("  error x%d: %s\n", n, what.c_str());
+  std::string json_path = absl::GetFlag(FLAGS_json_out);
+  if (json_path.empty() && !out.empty()) json_path = (out / "client_summary.json").string();
+  if (!json_path.empty()) {
+    if (absl::Status s = tools::WriteJsonFile(json_path, summary); !s.ok()) return s;
+  }
+  if (write_failed) return absl::DataLossError("some prediction files could not be written");
+  if (answered.load() != frames) {
+    return absl::DataLossError(absl::StrCat(frames - answered.load(), " scans got no answer"));
+  }
+  return closed;
+}
+
+}  // namespace
+}  // namespace lidarcast::client
+
+int main(int argc, char** argv) {
+  lidarcast::tools::InitTool(
+      argc, argv,
+      "lidarcast-client: streams a KITTI-layout sequence through lidarcast-server.\n"
+      "  lidarcast-client --target HOST:PORT --sequence DIR/sequences/00 [--rate 10]\n"
+      "                   [--out DIR --format bin|ply] [--predictor tcnet] [--encoding range]\n"
+      "  lidarcast-client --target HOST:PORT --health | --info\n"
+      "Prints the per-step Chamfer distance against the real future scans and the latencies.");
+  return lidarcast::tools::ExitWith(lidarcast::client::Run());
+}

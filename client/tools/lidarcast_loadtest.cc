@@ -1,0 +1,375 @@
+// lidarcast-loadtest: N simulated sensors, each streaming its own sequence at R Hz open-loop.
+// Send times are scheduled and latency counts from the scheduled time, so a slow server cannot
+// hide its queueing (no coordinated omission). --sweep raises N to find the capacity.
+#include <sys/resource.h>
+
+#include <atomic>
+#include <cstdio>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "absl/flags/flag.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "client_flags.h"
+#include "common/json_output.h"
+#include "common/tool_main.h"
+#include "latency_stats.h"
+#include "lidarcast/kitti_sequence.h"
+#include "lidarcast/sensor_stream.h"
+#include "metrics_scrape.h"
+
+ABSL_FLAG(std::string, dataset, "", "Dataset root with sequences/NN (e.g. from lidarcast-sim)");
+ABSL_FLAG(int, sensors, 4, "Simulated sensors (each streams sequence i mod the sequences found)");
+ABSL_FLAG(double, rate, 10, "Scans per second per sensor");
+ABSL_FLAG(double, duration_s, 10, "Measured seconds (after the warm-up)");
+ABSL_FLAG(double, warmup_s, 2, "Seconds sent before measuring");
+ABSL_FLAG(int, frames_per_sensor, 60, "Scans loaded per sequence (played forwards and back)");
+ABSL_FLAG(std::string, mode, "stream", "stream (StreamPredict) or unary (PredictNext)");
+ABSL_FLAG(double, budget_ms, 100, "Latency budget (the 10 Hz period)");
+ABSL_FLAG(std::string, metrics_url, "", "Server /metrics URL to read before and after");
+ABSL_FLAG(bool, sweep, false, "Raise --sensors (1, 2, 4, ...) until p99 passes the budget");
+ABSL_FLAG(int, sweep_max, 64, "Largest sensor count the sweep tries");
+ABSL_FLAG(std::string, json_out, "loadtest.json", "Where the JSON report goes");
+ABSL_FLAG(std::string, sensor_prefix, "load", "Sensor ids are <prefix>-<i>");
+
+namespace lidarcast::client {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct Tally {
+  std::mutex mutex;
+  int64_t sent = 0, answered = 0, predictions = 0, warming = 0, late = 0;
+  std::map<std::string, int64_t> errors;  // by status code name
+  std::vector<double> latency;            // predictions scheduled after the warm-up
+  int64_t measured_predictions = 0;
+};
+
+std::string CodeName(int code) {
+  static const char* names[] = {"OK",          "CANCELLED",         "UNKNOWN",
+                                "INVALID_ARGUMENT", "DEADLINE_EXCEEDED", "NOT_FOUND",
+                                "ALREADY_EXISTS",   "PERMISSION_DENIED", "RESOURCE_EXHAUSTED",
+                                "FAILED_PRECONDITION", "ABORTED",     "OUT_OF_RANGE",
+                                "UNIMPLEMENTED",    "INTERNAL",          "UNAVAILABLE",
+                                "DATA_LOSS",        "UNAUTHENTICATED"};
+  return code >= 0 && code <= 16 ? names[code] : absl::StrCat("CODE_", code);
+}
+
+struct Run {
+  int sensors = 0;
+  double seconds = 0;
+  nlohmann::json report;
+  bool held = false;  // p99 within budget and no errors
+};
+
+absl::StatusOr<std::vector<std::vector<v1::Scan>>> LoadSequences() {
+  const std::filesystem::path root = absl::GetFlag(FLAGS_dataset);
+  if (root.empty()) return absl::InvalidArgumentError("--dataset is required");
+  std::vector<std::vector<v1::Scan>> out;
+  std::vector<std::filesystem::path> dirs;
+  for (const auto& e : std::filesystem::directory_iterator(root / "sequences")) {
+    if (e.is_directory()) dirs.push_back(e.path());
+  }
+  std::sort(dirs.begin(), dirs.end());
+  for (const auto& dir : dirs) {
+    absl::StatusOr<KittiSequence> seq = KittiSequence::Open(dir);
+    if (!seq.ok()) return seq.status();
+    std::vector<v1::Scan> scans;
+    const int n = std::min(seq->num_frames(), std::max(2, absl::GetFlag(FLAGS_frames_per_sensor)));
+    for (int i = 0; i < n; ++i) {
+      absl::StatusOr<PointCloud> cloud = seq->Scan(i);
+      if (!cloud.ok()) return cloud.status();
+      scans.push_back(MakeScan("", 0, 0, *cloud));
+    }
+    out.push_back(std::move(scans));
+  }
+  if (out.empty()) return absl::NotFoundError(absl::StrCat("no sequences under ", root.string()));
+  return out;
+}
+
+// Forwards, then backwards, and again: no jump in the scene.
+const v1::Scan& FrameAt(const std::vector<v1::Scan>& scans, int64_t k) {
+  const int64_t n = static_cast<int64_t>(scans.size());
+  const int64_t period = 2 * (n - 1);
+  const int64_t i = k % period;
+  return scans[i < n ? i : period - i];
+}
+
+void Record(Tally& t, const v1::StreamPredictResponse& r, Clock::time_point scheduled,
+            Clock::time_point received, Clock::time_point measure_from, double budget_s) {
+  std::lock_guard<std::mutex> lock(t.mutex);
+  ++t.answered;
+  if (r.has_warming_up()) {
+    ++t.warming;
+    return;
+  }
+  if (r.has_error()) {
+    ++t.errors[CodeName(r.error().code())];
+    return;
+  }
+  ++t.predictions;
+  if (scheduled < measure_from) return;
+  const double latency = std::chrono::duration<double>(received - scheduled).count();
+  t.latency.push_back(latency);
+  ++t.measured_predictions;
+  if (latency > budget_s) ++t.late;
+}
+
+absl::StatusOr<MetricSums> Scrape() {
+  const std::string url = absl::GetFlag(FLAGS_metrics_url);
+  if (url.empty()) return MetricSums{};
+  absl::StatusOr<std::string> text = HttpGet(url);
+  if (!text.ok()) return text.status();
+  return ParsePrometheusText(*text);
+}
+
+double Delta(const MetricSums& a, const MetricSums& b, const std::string& name) {
+  auto get = [&](const MetricSums& m) {
+    auto it = m.find(name);
+    return it == m.end() ? 0.0 : it->second;
+  };
+  return get(b) - get(a);
+}
+
+absl::StatusOr<Run> RunLoad(Client* client, const std::vector<std::vector<v1::Scan>>& sequences,
+                            int sensors, const v1::SessionOptions& session, int replay) {
+  const double rate = absl::GetFlag(FLAGS_rate);
+  const double budget_s = absl::GetFlag(FLAGS_budget_ms) / 1e3;
+  const bool unary = absl::GetFlag(FLAGS_mode) == "unary";
+  if (!unary && absl::GetFlag(FLAGS_mode) != "stream") {
+    return absl::InvalidArgumentError("--mode is stream or unary");
+  }
+  Tally tally;
+  absl::StatusOr<MetricSums> before = Scrape();
+  if (!before.ok()) return before.status();
+  rusage usage_before{};
+  getrusage(RUSAGE_SELF, &usage_before);
+  const Clock::time_point start = Clock::now() + std::chrono::milliseconds(200);
+  const Clock::time_point measure_from =
+      start + std::chrono::microseconds(static_cast<int64_t>(absl::GetFlag(FLAGS_warmup_s) * 1e6));
+  const Clock::time_point end =
+      measure_from +
+      std::chrono::microseconds(static_cast<int64_t>(absl::GetFlag(FLAGS_duration_s) * 1e6));
+  const auto period = std::chrono::microseconds(static_cast<int64_t>(1e6 / rate));
+  std::atomic<int> unary_in_flight{0};
+  std::vector<std::thread> senders;
+  for (int s = 0; s < sensors; ++s) {
+    senders.emplace_back([&, s] {
+      const std::string id = absl::StrCat(absl::GetFlag(FLAGS_sensor_prefix), "-", s);
+      const auto& scans = sequences[s % sequences.size()];
+      const auto offset = period * s / sensors;  // spread the sensors over the period
+      std::vector<Clock::time_point> scheduled(1 << 16);
+      std::unique_ptr<SensorStream> stream;
+      if (!unary) {
+        SensorStreamOptions so;
+        so.sensor_id = id;
+        so.session = session;
+        so.replay_scans = replay;
+        auto opened = SensorStream::Open(client, so, [&](const StreamAnswer& a) {
+          Record(tally, a.response, scheduled[a.sequence % scheduled.size()], a.received,
+                 measure_from, budget_s);
+        });
+        if (!opened.ok()) {
+          std::lock_guard<std::mutex> lock(tally.mutex);
+          ++tally.errors[CodeName(static_cast<int>(opened.status().code()))];
+          return;
+        }
+        stream = std::move(*opened);
+      }
+      for (int64_t k = 0;; ++k) {
+        const Clock::time_point when = start + offset + k * period;
+        if (when >= end) break;
+        std::this_thread::sleep_until(when);
+        v1::Scan scan = FrameAt(scans, k + 3 * s);
+        scan.set_sensor_id(id);
+        scan.set_sequence(k + 1);
+        scan.set_timestamp_us(k * period.count());
+        scheduled[(k + 1) % scheduled.size()] = when;
+        {
+          std::lock_guard<std::mutex> lock(tally.mutex);
+          ++tally.sent;
+        }
+        if (!unary) {
+          if (absl::Status st = stream->Push(scan); !st.ok()) {
+            std::lock_guard<std::mutex> lock(tally.mutex);
+            ++tally.answered;
+            ++tally.errors[CodeName(static_cast<int>(st.code()))];
+          }
+          continue;
+        }
+        auto* ctx = new grpc::ClientContext;
+        client->PrepareContext(ctx, id);
+        auto* req = new v1::PredictNextRequest;
+        *req->mutable_scan() = std::move(scan);
+        *req->mutable_options() = session;
+        auto* resp = new v1::PredictNextResponse;
+        ++unary_in_flight;
+        client->stub().async()->PredictNext(ctx, req, resp, [&, ctx, req, resp, when](grpc::Status st) {
+          v1::StreamPredictResponse r;
+          if (!st.ok()) {
+            r.mutable_error()->set_code(static_cast<int>(st.error_code()));
+          } else if (resp->has_prediction()) {
+            *r.mutable_prediction() = resp->prediction();
+          } else {
+            *r.mutable_warming_up() = resp->warming_up();
+          }
+          Record(tally, r, when, Clock::now(), measure_from, budget_s);
+          delete ctx;
+          delete req;
+          delete resp;
+          --unary_in_flight;
+        });
+      }
+      if (stream) stream->Close(std::chrono::seconds(10)).IgnoreError();
+      if (unary) {
+        v1::CloseSessionRequest close;
+        close.set_sensor_id(id);
+        v1::CloseSessionResponse closed;
+        grpc::ClientContext ctx;
+        client->PrepareContext(&ctx, id);
+        client->stub().CloseSession(&ctx, close, &closed);
+      }
+    });
+  }
+  std::thread progress([&] {
+    while (Clock::now() < end) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+      std::lock_guard<std::mutex> lock(tally.mutex);
+      std::fprintf(stderr, "\rloadtest %d sensors: sent %lld answered %lld predictions %lld late %lld   ",
+                   sensors, static_cast<long long>(tally.sent),
+                   static_cast<long long>(tally.answered),
+                   static_cast<long long>(tally.predictions), static_cast<long long>(tally.late));
+    }
+    std::fprintf(stderr, "\n");
+  });
+  for (auto& t : senders) t.join();
+  progress.join();
+  for (int i = 0; i < 1000 && unary_in_flight.load() > 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  rusage usage_after{};
+  getrusage(RUSAGE_SELF, &usage_after);
+  absl::StatusOr<MetricSums> after = Scrape();
+
+  Run run;
+  run.sensors = sensors;
+  std::lock_guard<std::mutex> lock(tally.mutex);
+  const double measured_s = absl::GetFlag(FLAGS_duration_s);
+  const LatencySummary lat = Summarize(tally.latency);
+  int64_t errors = 0;
+  for (const auto& [code, n] : tally.errors) errors += n;
+  const auto cpu = [](const rusage& u) {
+    return u.ru_utime.tv_sec + u.ru_stime.tv_sec + (u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
+  };
+  const double client_cpu_s = cpu(usage_after) - cpu(usage_before);
+  nlohmann::json r = {
+      {"sensors", sensors},
+      {"rate_hz", rate},
+      {"mode", unary ? "unary" : "stream"},
+      {"predictor", session.predictor()},
+      {"offered_predictions_per_s", sensors * rate},
+      {"achieved_predictions_per_s", tally.measured_predictions / measured_s},
+      {"sent", tally.sent},
+      {"answered", tally.answered},
+      {"unanswered", tally.sent - tally.answered},
+      {"predictions", tally.predictions},
+      {"warming_up", tally.warming},
+      {"errors", tally.errors},
+      {"latency", ToJson(lat)},
+      {"budget_ms", budget_s * 1e3},
+      {"late_share", tally.measured_predictions ? double(tally.late) / tally.measured_predictions : 0.0},
+      {"client_cpu_ms_per_request", tally.sent ? client_cpu_s * 1e3 / tally.sent : 0.0}};
+  if (after.ok() && !before->empty()) {
+    const double batches = Delta(*before, *after, "lidarcast_batch_size_count");
+    r["server"] = {
+        {"mean_queue_wait_ms", 1e3 * Delta(*before, *after, "lidarcast_queue_wait_seconds_sum") /
+                                   std::max(1.0, Delta(*before, *after, "lidarcast_queue_wait_seconds_count"))},
+        {"mean_inference_ms_per_batch",
+         1e3 * Delta(*before, *after, "lidarcast_inference_seconds_sum") / std::max(1.0, batches)},
+        {"mean_batch_size", Delta(*before, *after, "lidarcast_batch_size_sum") / std::max(1.0, batches)},
+        {"batches", batches}};
+  }
+  run.held = errors == 0 && tally.sent == tally.answered && lat.count > 0 && lat.p99 <= budget_s;
+  run.report = r;
+  return run;
+}
+
+void PrintRun(const Run& run) {
+  const nlohmann::json& r = run.report;
+  std::printf("%7d %9.1f %9.1f %8.1f %8.1f %8.1f %8.1f %7.1f%% %7lld %7lld %s\n", run.sensors,
+              r["offered_predictions_per_s"].get<double>(),
+              r["achieved_predictions_per_s"].get<double>(), r["latency"]["p50_ms"].get<double>(),
+              r["latency"]["p90_ms"].get<double>(), r["latency"]["p99_ms"].get<double>(),
+              r["latency"]["max_ms"].get<double>(), 100 * r["late_share"].get<double>(),
+              static_cast<long long>(r["unanswered"].get<int64_t>()),
+              static_cast<long long>(r["errors"].size()), run.held ? "held" : "MISSED");
+  for (const auto& [code, n] : r["errors"].items()) {
+    std::printf("        errors %s: %lld\n", code.c_str(), static_cast<long long>(n.get<int64_t>()));
+  }
+  if (r.contains("server")) {
+    std::printf("        server: queue wait %.1f ms, inference %.1f ms per batch, batch size %.2f\n",
+                r["server"]["mean_queue_wait_ms"].get<double>(),
+                r["server"]["mean_inference_ms_per_batch"].get<double>(),
+                r["server"]["mean_batch_size"].get<double>());
+  }
+}
+
+absl::Status Main() {
+  absl::StatusOr<ClientOptions> options = ClientOptionsFromFlags();
+  if (!options.ok()) return options.status();
+  absl::StatusOr<v1::SessionOptions> session = SessionOptionsFromFlags();
+  if (!session.ok()) return session.status();
+  if (!(absl::GetFlag(FLAGS_rate) > 0)) return absl::InvalidArgumentError("--rate must be > 0");
+  absl::StatusOr<std::unique_ptr<Client>> client = Client::Connect(*options);
+  if (!client.ok()) return client.status();
+  if (absl::Status s = (*client)->WaitForReady(std::chrono::seconds(30)); !s.ok()) return s;
+  absl::StatusOr<v1::ModelInfo> info = (*client)->GetModelInfo();
+  if (!info.ok()) return info.status();
+  absl::StatusOr<std::vector<std::vector<v1::Scan>>> sequences = LoadSequences();
+  if (!sequences.ok()) return sequences.status();
+
+  std::vector<int> counts;
+  if (absl::GetFlag(FLAGS_sweep)) {
+    for (int n = 1; n <= absl::GetFlag(FLAGS_sweep_max); n *= 2) counts.push_back(n);
+  } else {
+    counts.push_back(std::max(1, absl::GetFlag(FLAGS_sensors)));
+  }
+  std::printf("%7s %9s %9s %8s %8s %8s %8s %8s %7s %7s\n", "sensors", "offered", "achieved",
+              "p50 ms", "p90 ms", "p99 ms", "max ms", "late", "unansw", "errkind");
+  nlohmann::json runs = nlohmann::json::array();
+  int capacity = 0;
+  for (int n : counts) {
+    absl::StatusOr<Run> run =
+        RunLoad(client->get(), *sequences, n, *session, info->past_frames() - 1);
+    if (!run.ok()) return run.status();
+    PrintRun(*run);
+    runs.push_back(run->report);
+    if (!run->held) break;
+    capacity = n;
+  }
+  nlohmann::json report = {{"target", options->target},
+                           {"model", info->model_path()},
+                           {"sensor", absl::StrCat(info->sensor().height(), "x", info->sensor().width())},
+                           {"runs", runs}};
+  if (absl::GetFlag(FLAGS_sweep)) {
+    report["capacity_sensors"] = capacity;
+    std::printf("capacity: %d sensors at %.0f Hz with p99 <= %.0f ms\n", capacity,
+                absl::GetFlag(FLAGS_rate), absl::GetFlag(FLAGS_budget_ms));
+  }
+  return tools::WriteJsonFile(absl::GetFlag(FLAGS_json_out), report);
+}
+
+}  // namespace
+}  // namespace lidarcast::client
+
+int main(int argc, char** argv) {
+  lidarcast::tools::InitTool(
+      argc, argv,
+      "lidarcast-loadtest: open-loop load from N simulated sensors at R Hz.\n"
+      "  lidarcast-loadtest --target HOST:PORT --dataset DIR [--sensors 4] [--rate 10]\n"
+      "                     [--duration_s 10] [--mode stream|unary] [--metrics_url URL] [--sweep]\n"
+      "Latency counts from each scan's scheduled send time. Writes a table and --json_out.");
+  return lidarcast::tools::ExitWith(lidarcast::client::Main());
+}

@@ -1,0 +1,18 @@
+// Reads a Prometheus text endpoint (plain HTTP GET, e.g. http://127.0.0.1:9464/metrics) and sums
+// the samples of a metric over its label sets.
+#pragma once
+
+#include <map>
+#include <string>
+
+#include "absl/status/statusor.h"
+
+namespace lidarcast::client {
+
+// Sample name (labels stripped) -> the sum of its values.
+using MetricSums = std::map<std::string, double>;
+
+absl::StatusOr<std::string> HttpGet(const std::string& url, int timeout_ms = 3000);
+MetricSums ParsePrometheusText(const std::string& text);
+
+}  // namespace lidarcast::client

@@ -1,0 +1,152 @@
+// The client library against an in-process server: unary calls, retries, streams, decoding of
+// compact predictions, and reconnect with re-warm after a server restart.
+#include "lidarcast/client.h"
+
+#include <gtest/gtest.h>
+
+#include <future>
+
+#include "lidarcast/sensor_stream.h"
+#include "synthetic_scan.h"
+#include "test_server.h"
+
+namespace lidarcast {
+namespace {
+
+using client::Client;
+using client::ClientOptions;
+using client::SensorStream;
+using client::SensorStreamOptions;
+using client::StreamAnswer;
+using testing::TestServer;
+
+std::unique_ptr<Client> ConnectTo(int port) {
+  ClientOptions o;
+  o.target = "127.0.0.1:" + std::to_string(port);
+  o.initial_backoff = std::chrono::milliseconds(10);
+  return std::move(*Client::Connect(o));
+}
+
+PointCloud Cloud(const SensorConfig& sensor, int i) {
+  testing::SyntheticScanOptions o;
+  o.azimuth_steps = 400;
+  o.seed = i + 1;
+  PointCloud c = testing::SyntheticScan(sensor, o);
+  for (auto& p : c.points) p.x() -= 0.4f * i;
+  return c;
+}
+
+TEST(Client, UnaryCallsAndModelInfo) {
+  TestServer s;
+  auto c = ConnectTo(s.port());
+  ASSERT_TRUE(c->WaitForReady(std::chrono::seconds(5)).ok());
+  absl::StatusOr<v1::ModelInfo> info = c->GetModelInfo();
+  ASSERT_TRUE(info.ok()) << info.status();
+  EXPECT_EQ(info->past_frames(), 5);
+  v1::PredictRequest req;
+  for (int i = 0; i < 5; ++i) {
+    *req.add_scans() = client::MakeScan("u-1", i + 1, i * 100000, Cloud(s.sensor(), i));
+  }
+  absl::StatusOr<v1::Prediction> p = c->Predict(req);
+  ASSERT_TRUE(p.ok()) << p.status();
+  EXPECT_EQ(p->frames_size(), 5);
+  EXPECT_EQ(c->CloseSession("nobody").code(), absl::StatusCode::kNotFound);
+}
+
+TEST(Client, UnavailableServersAreRetriedThenReported) {
+  ClientOptions o;
+  o.target = "127.0.0.1:1";  // nothing listens there
+  o.max_attempts = 3;
+  o.initial_backoff = std::chrono::milliseconds(20);
+  o.deadline = std::chrono::milliseconds(500);
+  auto c = std::move(*Client::Connect(o));
+  const auto start = std::chrono::steady_clock::now();
+  absl::StatusOr<v1::ModelInfo> info = c->GetModelInfo();
+  EXPECT_EQ(info.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_GE(std::chrono::steady_clock::now() - start, std::chrono::milliseconds(60));  // 20 + 40
+}
+
+TEST(Client, CompactPredictionsDecodeToThePointPredictions) {
+  TestServer s;
+  auto c = ConnectTo(s.port());
+  const v1::ModelInfo info = *c->GetModelInfo();
+  v1::PredictRequest req;
+  for (int i = 0; i < 5; ++i) *req.add_scans() = client::MakeScan("u", i + 1, 0, Cloud(s.sensor(), i));
+  const v1::Prediction points = *c->Predict(req);
+  req.mutable_options()->set_prediction_encoding(v1::PREDICTION_ENCODING_RANGE_IMAGE_U16);
+  const v1::Prediction compact = *c->Predict(req);
+  auto a = client::PredictionClouds(points, info);
+  auto b = client::PredictionClouds(compact, info);
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_EQ(a->size(), 5u);
+  size_t wire_points = 0, wire_compact = 0;
+  for (int f = 0; f < 5; ++f) {
+    ASSERT_EQ((*a)[f].size(), (*b)[f].size());
+    for (size_t k = 0; k < (*a)[f].size(); ++k) {
+      EXPECT_LT(((*a)[f].points[k] - (*b)[f].points[k]).norm(), 0.002f);  // 2 mm steps
+    }
+    wire_points += points.frames(f).data().size();
+    wire_compact += compact.frames(f).data().size();
+  }
+  EXPECT_GT(wire_points, 0u);
+  EXPECT_GT(wire_compact, 0u);
+}
+
+TEST(SensorStream, DeliversOneAnswerPerScanInOrder) {
+  TestServer s;
+  auto c = ConnectTo(s.port());
+  SensorStreamOptions o;
+  o.sensor_id = "s-1";
+  auto stream = std::move(*SensorStream::Open(c.get(), o));
+  for (int i = 0; i < 7; ++i) {
+    ASSERT_TRUE(stream->Push(client::MakeScan("s-1", i + 1, 0, Cloud(s.sensor(), i))).ok());
+  }
+  for (int i = 0; i < 7; ++i) {
+    std::optional<StreamAnswer> a = stream->Read(std::chrono::seconds(10));
+    ASSERT_TRUE(a.has_value());
+    EXPECT_EQ(a->sequence, static_cast<uint64_t>(i + 1));
+    EXPECT_EQ(a->response.has_prediction(), i >= 4);
+  }
+  EXPECT_TRUE(stream->Close().ok());
+}
+
+TEST(SensorStream, ReconnectsAfterARestartAndIsWarmAtOnce) {
+  auto server = std::make_unique<TestServer>();
+  const int port = server->port();
+  const SensorConfig sensor = server->sensor();
+  auto c = ConnectTo(port);
+  SensorStreamOptions o;
+  o.sensor_id = "s-2";
+  o.replay_scans = 4;
+  auto stream = std::move(*SensorStream::Open(c.get(), o));
+  for (int i = 0; i < 6; ++i) {
+    ASSERT_TRUE(stream->Push(client::MakeScan("s-2", i + 1, 0, Cloud(sensor, i))).ok());
+  }
+  for (int i = 0; i < 6; ++i) ASSERT_TRUE(stream->Read(std::chrono::seconds(10)).has_value());
+
+  server.reset();  // the replica goes away with the stream's session
+  server = std::make_unique<TestServer>(server::ServiceOptions{}, true, port);
+  ASSERT_EQ(server->port(), port);
+  // The next scans: the first may find the stream broken and reconnect; each gets an answer, and
+  // thanks to the replayed P-1 scans the first one after the restart is already a prediction.
+  std::vector<StreamAnswer> answers;
+  for (int i = 6; i < 9; ++i) {
+    absl::Status pushed = stream->Push(client::MakeScan("s-2", i + 1, 0, Cloud(sensor, i)));
+    ASSERT_TRUE(pushed.ok()) << pushed;
+    std::optional<StreamAnswer> a = stream->Read(std::chrono::seconds(10));
+    ASSERT_TRUE(a.has_value());
+    answers.push_back(*a);
+  }
+  EXPECT_GE(stream->reconnects(), 1);
+  int predictions = 0;
+  for (const auto& a : answers) {
+    EXPECT_FALSE(a.response.has_warming_up()) << a.response.DebugString();
+    predictions += a.response.has_prediction();
+  }
+  EXPECT_GE(predictions, 2);  // a scan in flight during the break may be answered UNAVAILABLE
+  EXPECT_TRUE(answers.back().response.has_prediction());
+  EXPECT_TRUE(stream->Close().ok());
+}
+
+}  // namespace
+}  // namespace lidarcast
