@@ -21,3 +21,9 @@ target_link_libraries(lidarcast-server PRIVATE lidarcast_server_lib gRPC::grpc++
                       prometheus-cpp::pull absl::flags absl::flags_parse absl::flags_usage
                       lidarcast_warnings)
 install(TARGETS lidarcast-server RUNTIME DESTINATION bin)
+
+if(LIDARCAST_BUILD_BENCHMARKS AND LIDARCAST_BUILD_TOOLS)
+  add_executable(lidarcast-server-bench bench/server_bench.cc)
+  target_link_libraries(lidarcast-server-bench PRIVATE lidarcast_server_lib lidarcast_tool_common
+                        lidarcast_test_support lidarcast_warnings)
+endif()

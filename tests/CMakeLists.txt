@@ -76,3 +76,9 @@ if(LIDARCAST_BUILD_SERVER)
                         lidarcast_test_support GTest::gtest GTest::gtest_main lidarcast_warnings)
   gtest_discover_tests(lidarcast_client_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endif()
+
+if(LIDARCAST_BUILD_SERVER AND LIDARCAST_BUILD_TOOLS)
+  add_test(NAME loadtest_integration
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/loadtest_test.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(loadtest_integration PROPERTIES TIMEOUT 300)
+endif()

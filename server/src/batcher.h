@@ -42,7 +42,8 @@ struct WorkItem {
 
 struct BatcherOptions {
   int max_batch_size = 8;
-  int max_queue_delay_us = 2000;
+  // 0: a batch is whatever is queued when an engine frees up (no added latency when idle).
+  int max_queue_delay_us = 0;
   int max_queue_size = 64;
   int workers = 1;  // engine instances working the queue at once
 };

@@ -30,7 +30,9 @@ ABSL_FLAG(std::string, precision, "fp32", "fp32, bf16 (CPU with AVX-512 BF16, CU
 ABSL_FLAG(int, threads, 0, "Intra-op CPU threads of the engine (0: all cores)");
 ABSL_FLAG(int, engines, 1, "Engine workers taking batches from the queue at once");
 ABSL_FLAG(int, max_batch_size, 8, "Windows per engine call at most");
-ABSL_FLAG(int, max_queue_delay_us, 2000, "How long a window waits for others to join its batch");
+ABSL_FLAG(int, max_queue_delay_us, 0,
+          "How long a window waits for others to join its batch (0: batch what is queued when "
+          "an engine frees up)");
 ABSL_FLAG(int, max_queue_size, 64, "Windows queued at most; more are refused (RESOURCE_EXHAUSTED)");
 ABSL_FLAG(int, max_sessions, 1024, "Sensor sessions held at most");
 ABSL_FLAG(int, session_idle_timeout_s, 300, "PredictNext sessions idle this long are closed");

@@ -28,8 +28,31 @@ absl::StatusOr<std::unique_ptr<ServiceState>> ServiceState::Create(ServiceOption
   }
   absl::StatusOr<RangeProjector> projector = RangeProjector::Create(metadata.sensor);
   if (!projector.ok()) return projector.status();
-  return std::unique_ptr<ServiceState>(new ServiceState(
-      std::move(options), engine, std::move(metadata), std::move(*projector), metrics));
+  const bool warm_up = options.warm_up;
+  std::unique_ptr<ServiceState> state(new ServiceState(std::move(options), engine,
+                                                       std::move(metadata), std::move(*projector),
+                                                       metrics));
+  if (warm_up) {
+    absl::StatusOr<double> seconds = state->WarmUp();
+    if (!seconds.ok()) return seconds.status();
+    LogEvent(LogLevel::kInfo, "warmed_up", {{"seconds", absl::StrCat(*seconds)}});
+  }
+  return state;
+}
+
+absl::StatusOr<double> ServiceState::WarmUp() {
+  const Clock::time_point start = Clock::now();
+  if (tcnet_ == nullptr) return 0.0;
+  PredictorInput window;
+  window.past_ranges.assign(past_frames(),
+                            std::vector<float>(projector_.height() * projector_.width(), 10.0f));
+  std::vector<const PredictorInput*> batch;
+  for (int b = 1; b <= options_.batcher.max_batch_size; ++b) {
+    batch.push_back(&window);
+    absl::StatusOr<std::vector<PredictorOutput>> out = tcnet_->PredictBatch(batch);
+    if (!out.ok()) return out.status();
+  }
+  return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
 ServiceState::ServiceState(ServiceOptions options, const Engine* engine, ModelMetadata metadata,

@@ -32,6 +32,9 @@ struct ServiceOptions {
   // Unanswered scans a stream may have before the server stops reading from it.
   int max_unanswered_per_stream = 32;
   BatcherOptions batcher;
+  // Run the network once per batch size up to max_batch_size before serving: oneDNN builds its
+  // kernels per shape, and the first call of each size is several times slower.
+  bool warm_up = true;
 };
 
 class ServiceState {
@@ -69,6 +72,8 @@ class ServiceState {
       PredictionCallback done);
 
   void FillModelInfo(v1::ModelInfo* info) const;
+  // The warm-up of ServiceOptions::warm_up (called by Create); returns the seconds it took.
+  absl::StatusOr<double> WarmUp();
   // Ends PredictNext sessions idle for longer than the timeout (called by a background thread).
   void ExpireIdleSessions();
 

@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# lidarcast-loadtest against the real server binary: the report's counts add up (every scan
+# answered once), and an overloaded server answers with deadline misses or RESOURCE_EXHAUSTED
+# instead of crashing. Usage: loadtest_test.sh BUILD_DIR
+set -euo pipefail
+build=$1
+work=$(mktemp -d)
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+  rm -rf "$work"
+}
+trap cleanup EXIT
+fail() { echo "FAIL: $*"; for f in "$work"/*.log; do echo "== $f"; tail -20 "$f"; done; exit 1; }
+
+"$build/tools/lidarcast-model" init --network small --out "$work/small.lcm" > /dev/null
+"$build/tools/lidarcast-sim" --out "$work/data" --sequences 00-01 --frames 30 --seed 5 \
+  --sensor_height 16 --sensor_width 128 > "$work/sim.log" 2>&1
+free_port() { /usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
+
+start_server() {  # name, extra flags...
+  local name=$1; shift
+  local port metrics
+  port=$(free_port); metrics=$(free_port)
+  "$build/server/lidarcast-server" --model "$work/small.lcm" --address "127.0.0.1:$port" \
+    --metrics_address 127.0.0.1 --metrics_port "$metrics" --threads 1 "$@" \
+    > "$work/$name.log" 2>&1 &
+  pids+=($!)
+  for _ in $(seq 1 100); do
+    "$build/client/lidarcast-client" --target "127.0.0.1:$port" --health > /dev/null 2>&1 && break
+    sleep 0.2
+  done
+  "$build/client/lidarcast-client" --target "127.0.0.1:$port" --health > /dev/null || fail "$name did not start"
+  echo "$port $metrics"
+}
+
+read -r port metrics < <(start_server normal)
+"$build/client/lidarcast-loadtest" --target "127.0.0.1:$port" --dataset "$work/data" --sensors 2 \
+  --rate 10 --duration_s 3 --warmup_s 1 --metrics_url "http://127.0.0.1:$metrics/metrics" \
+  --json_out "$work/normal.json" > "$work/loadtest_normal.log" 2>&1 || fail "loadtest failed"
+/usr/bin/python3 - "$work/normal.json" <<'PY' || fail "normal report"
+import json, sys
+r = json.load(open(sys.argv[1]))["runs"][0]
+assert r["sent"] == r["answered"] > 0, r
+assert r["unanswered"] == 0, r
+assert r["predictions"] + r["warming_up"] + sum(r["errors"].values()) == r["answered"], r
+assert r["warming_up"] == 2 * 4, r
+assert r["predictions"] > 0 and not r["errors"], r
+assert r["server"]["batches"] > 0, r
+print("normal: sent", r["sent"], "predictions", r["predictions"], "p99 ms", r["latency"]["p99_ms"])
+PY
+
+# Overload: a one-window queue, batches of one and a short per-scan timeout, 24 sensors at 50 Hz.
+read -r port metrics < <(start_server overloaded --max_queue_size 1 --max_batch_size 1 \
+  --stream_scan_timeout_ms 20)
+"$build/client/lidarcast-loadtest" --target "127.0.0.1:$port" --dataset "$work/data" --sensors 24 \
+  --rate 50 --duration_s 3 --warmup_s 0.5 --json_out "$work/overload.json" \
+  > "$work/loadtest_overload.log" 2>&1 || fail "overload loadtest failed"
+/usr/bin/python3 - "$work/overload.json" <<'PY' || fail "overload report"
+import json, sys
+r = json.load(open(sys.argv[1]))["runs"][0]
+assert r["unanswered"] == 0, r
+refused = r["errors"].get("RESOURCE_EXHAUSTED", 0) + r["errors"].get("DEADLINE_EXCEEDED", 0)
+assert refused > 0, r
+assert set(r["errors"]) <= {"RESOURCE_EXHAUSTED", "DEADLINE_EXCEEDED"}, r
+print("overload: sent", r["sent"], "errors", r["errors"])
+PY
+"$build/client/lidarcast-client" --target "127.0.0.1:$port" --health > /dev/null || fail "overloaded server died"
+echo "loadtest integration: OK"
