@@ -61,7 +61,7 @@ endforeach()
 add_library(lidarcast_viz src/rgb_image.cc src/render.cc)
 add_library(lidarcast::viz ALIAS lidarcast_viz)
 target_include_directories(lidarcast_viz PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(lidarcast_viz PUBLIC lidarcast_core PNG::PNG PRIVATE lidarcast_warnings)
+target_link_libraries(lidarcast_viz PUBLIC lidarcast_geometry PNG::PNG PRIVATE lidarcast_warnings)
 
 # lidarcast_sim: the LiDAR sequence simulator (procedural town, traffic, Embree ray casting).
 add_library(lidarcast_sim

@@ -1,36 +1,85 @@
 #!/usr/bin/env bash
-# The main job on the shipped defaults, as far as it exists: simulate a drive, project simulated
-# and real scans into range images and back, and write pictures of them to ${DEMO_OUT:-out/demo}.
-# DEMO_FRAMES sets the length of the simulated drive (default 30 scans, 3 s at 10 Hz).
+# The main job on the shipped defaults: lidarcast-server on the shipped model, a simulated drive
+# (a town seed the model never saw) streamed through it at 10 Hz with the online Chamfer
+# distance against the real future scans, the constant-velocity baseline on the same drive for
+# comparison, a short load test, and pictures, all under ${DEMO_OUT:-out/demo}.
+#   DEMO_FRAMES   scans in the drive (default 60: 6 s at 10 Hz)
+#   DEMO_PORT     gRPC port (default 50051; metrics on DEMO_PORT + 1)
+#   DEMO_SENSORS  sensors in the load test (default 2)
+#   DEMO_FULL=1   also time one forward of the paper's full 64 x 2048 network (random weights)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 bash scripts/build.sh
-BIN="${BUILD_DIR:-build}/tools"
+BUILD=${BUILD_DIR:-build}
 OUT=${DEMO_OUT:-out/demo}
-mkdir -p "$OUT"
+FRAMES=${DEMO_FRAMES:-60}
+PORT=${DEMO_PORT:-50051}
+METRICS_PORT=$((PORT + 1))
+MODEL=models/tcnet-town-64x512.lcm
+rm -rf "$OUT" && mkdir -p "$OUT"
 
-FRAMES=${DEMO_FRAMES:-30}
-echo "== Simulated drive: $FRAMES HDL-64E scans through a procedural town (KITTI layout)"
-"$BIN/lidarcast-sim" --out "$OUT/sim" --sequences 00 --frames "$FRAMES" --preset town --seed 1 \
-  --render --agents
-echo
-echo "== A simulated scan into a 64 x 2048 range image and back"
-"$BIN/lidarcast-project" --input "$OUT/sim/sequences/00/velodyne/000000.bin" --out_dir "$OUT/sim_project"
-echo
+server_pid=
+cleanup() { [ -n "$server_pid" ] && kill "$server_pid" 2>/dev/null && wait "$server_pid" 2>/dev/null || true; }
+trap cleanup EXIT
 
-echo "== The network on this machine: one forward of the default 64 x 2048 TCNet (random weights)"
-"$BIN/lidarcast-bench" engine --configs default --batches 1 --paths fast --repeats 1 \
-  --json_out "$OUT/engine_bench.json"
+echo "== The shipped model"
+"$BUILD/tools/lidarcast-model" info "$MODEL"
 echo
 
-KITTI=../shared/data/kitti_object_velodyne
-if [ -d "$KITTI" ]; then
-  echo "== Real KITTI frames (HDL-64E, cropped to the camera view) into 64 x 2048 range images"
-  "$BIN/lidarcast-project" --input "$KITTI/000000.bin,$KITTI/000001.bin" --out_dir "$OUT/kitti" --ply
-else
-  echo "== $KITTI is not here (it sits beside the checkout in the dev workspace): skipping real frames"
+echo "== A simulated drive: $FRAMES HDL-64E scans (512 columns, as the model was trained) through"
+echo "   a town the model never saw (seed 900)"
+"$BUILD/tools/lidarcast-sim" --out "$OUT/sim" --sequences 00 --frames "$FRAMES" --preset town \
+  --seed 900 --sensor_width 512 --agents | tail -3
+echo
+
+echo "== lidarcast-server on $MODEL (gRPC :$PORT, metrics :$METRICS_PORT/metrics)"
+"$BUILD/server/lidarcast-server" --model "$MODEL" --address "127.0.0.1:$PORT" \
+  --metrics_address 127.0.0.1 --metrics_port "$METRICS_PORT" > "$OUT/server.log" 2>&1 &
+server_pid=$!
+for _ in $(seq 1 150); do
+  "$BUILD/client/lidarcast-client" --target "127.0.0.1:$PORT" --health >/dev/null 2>&1 && break
+  kill -0 "$server_pid" 2>/dev/null || { cat "$OUT/server.log"; exit 1; }
+  sleep 0.2
+done
+"$BUILD/client/lidarcast-client" --target "127.0.0.1:$PORT" --health
+echo
+
+echo "== The drive streamed through the server at 10 Hz (TCNet): per-step Chamfer distance (m^2)"
+echo "   against the real future scans, and latencies"
+"$BUILD/client/lidarcast-client" --target "127.0.0.1:$PORT" --sequence "$OUT/sim/sequences/00" \
+  --rate 10 --out "$OUT/predictions" --encoding range --bev_png "$OUT/bev_tcnet" \
+  --json_out "$OUT/client_tcnet.json" 2>/dev/null
+echo
+echo "== The same drive, constant-velocity baseline (served by the same server)"
+"$BUILD/client/lidarcast-client" --target "127.0.0.1:$PORT" --sequence "$OUT/sim/sequences/00" \
+  --rate 10 --predictor constant_velocity --bev_png "$OUT/bev_cv" \
+  --json_out "$OUT/client_cv.json" 2>/dev/null
+echo
+
+SENSORS=${DEMO_SENSORS:-2}
+echo "== A 5 s open-loop load test: $SENSORS sensors at 10 Hz"
+"$BUILD/client/lidarcast-loadtest" --target "127.0.0.1:$PORT" --dataset "$OUT/sim" \
+  --sensors "$SENSORS" --rate 10 --duration_s 5 --warmup_s 1 --frames_per_sensor 30 \
+  --metrics_url "http://127.0.0.1:$METRICS_PORT/metrics" --json_out "$OUT/loadtest.json"
+echo
+
+echo "== Draining the server (SIGTERM)"
+kill -TERM "$server_pid"
+wait "$server_pid" && echo "server exited 0"
+server_pid=
+grep -E '"event":"(draining|stopped)"' "$OUT/server.log"
+echo
+
+if [ "${DEMO_FULL:-0}" = 1 ]; then
+  echo "== The paper's full 64 x 2048 network on this machine (one forward, random weights)"
+  "$BUILD/tools/lidarcast-bench" engine --configs default --batches 1 --paths fast --repeats 1 \
+    --json_out "$OUT/engine_bench_64x2048.json"
+  echo
 fi
-echo
-echo "Pictures: $OUT/sim/sequences/00/render/ (every simulated frame), and $OUT/*/*_range.png"
-echo "(range image) and *_bev.png (bird's-eye view: scan red, re-projection blue)"
+
+echo "Outputs in $OUT:"
+echo "  bev_tcnet_step1.png, bev_tcnet_step5.png   prediction (blue) against the real scan (red)"
+echo "  bev_cv_step1.png, bev_cv_step5.png         the same for constant velocity"
+echo "  predictions/                               predicted clouds per frame and step (.bin)"
+echo "  client_*.json, loadtest.json, server.log   machine-readable reports and the server's log"

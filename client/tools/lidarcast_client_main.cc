@@ -21,6 +21,7 @@
 #include "lidarcast/kitti_sequence.h"
 #include "lidarcast/ply.h"
 #include "lidarcast/range_projector.h"
+#include "lidarcast/render.h"
 #include "lidarcast/sensor_stream.h"
 
 ABSL_FLAG(bool, health, false, "Only check the server's health (exit 0 when SERVING)");
@@ -32,6 +33,10 @@ ABSL_FLAG(std::string, sensor_id, "client-0", "Sensor id of the stream");
 ABSL_FLAG(std::string, out, "", "Folder for the predicted clouds (empty: none written)");
 ABSL_FLAG(std::string, format, "bin", "Prediction files: bin (KITTI) or ply");
 ABSL_FLAG(std::string, json_out, "", "Summary JSON (default <out>/client_summary.json)");
+ABSL_FLAG(std::string, bev_png, "",
+          "Write PREFIX_step1.png and PREFIX_stepF.png: bird's-eye views of the prediction for "
+          "--bev_frame (blue) against the real future scan (red)");
+ABSL_FLAG(int, bev_frame, -1, "Frame whose prediction --bev_png draws (-1: the middle one)");
 
 namespace lidarcast::client {
 namespace {
@@ -100,6 +105,9 @@ absl::Status Run() {
   const fs::path out = absl::GetFlag(FLAGS_out);
   if (!out.empty()) fs::create_directories(out);
 
+  const std::string bev_prefix = absl::GetFlag(FLAGS_bev_png);
+  const int bev_frame = absl::GetFlag(FLAGS_bev_frame) >= 0 ? absl::GetFlag(FLAGS_bev_frame)
+                                                            : frames / 2;
   Online online;
   std::vector<Clock::time_point> sent(frames);
   std::atomic<int> answered{0};
@@ -133,6 +141,11 @@ absl::Status Run() {
         if (future >= frames || (*clouds)[s].empty()) continue;
         const PointCloud gt = GroundTruth(*projector, scans[future]);
         if (gt.empty()) continue;
+        const bool last_step = s + 1 == clouds->size();
+        if (!bev_prefix.empty() && frame == bev_frame && (s == 0 || last_step)) {
+          const std::string png = absl::StrCat(bev_prefix, "_step", s + 1, ".png");
+          if (!WritePng(png, RenderBirdsEye(gt, &(*clouds)[s])).ok()) write_failed = true;
+        }
         absl::StatusOr<ChamferResult> cd = ChamferDistance((*clouds)[s].points, gt.points);
         if (cd.ok()) online.chamfer_by_step[s + 1].push_back(cd->distance);
       }
