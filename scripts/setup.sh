@@ -14,6 +14,7 @@ PACKAGES=(
   libembree-dev           # ray casting in the LiDAR simulator (Embree 3)
   libgrpc++-dev protobuf-compiler protobuf-compiler-grpc  # the service API (gRPC 1.51)
   prometheus-cpp-dev      # the server's /metrics endpoint
+  haproxy prometheus      # the multi-replica test (tests/integration/multi_replica.sh)
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy   # the reference-projection check (tests/reference)
   python3-torch           # tools/convert_checkpoint.py and the reference-model import test

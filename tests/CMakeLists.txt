@@ -82,3 +82,10 @@ if(LIDARCAST_BUILD_SERVER AND LIDARCAST_BUILD_TOOLS)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/loadtest_test.sh ${PROJECT_BINARY_DIR})
   set_tests_properties(loadtest_integration PROPERTIES TIMEOUT 300)
 endif()
+
+if(LIDARCAST_BUILD_SERVER AND LIDARCAST_BUILD_TOOLS)
+  # Three replicas behind HAProxy with Prometheus (skipped when either is not installed).
+  add_test(NAME multi_replica
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/multi_replica.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(multi_replica PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+endif()

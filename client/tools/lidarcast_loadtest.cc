@@ -45,6 +45,13 @@ struct Tally {
   std::map<std::string, int64_t> errors;  // by status code name
   std::vector<double> latency;            // predictions scheduled after the warm-up
   int64_t measured_predictions = 0;
+  struct Sensor {
+    int64_t predictions = 0, errors = 0, warming = 0;
+    // After the first prediction: answers in a row that were not predictions (a recovery).
+    int64_t gap = 0, longest_gap = 0;
+    int reconnects = 0;  // streams re-opened by the client library
+  };
+  std::vector<Sensor> sensors;
 };
 
 std::string CodeName(int code) {
@@ -97,19 +104,28 @@ const v1::Scan& FrameAt(const std::vector<v1::Scan>& scans, int64_t k) {
   return scans[i < n ? i : period - i];
 }
 
-void Record(Tally& t, const v1::StreamPredictResponse& r, Clock::time_point scheduled,
-            Clock::time_point received, Clock::time_point measure_from, double budget_s) {
+void Record(Tally& t, int sensor, const v1::StreamPredictResponse& r,
+            Clock::time_point scheduled, Clock::time_point received,
+            Clock::time_point measure_from, double budget_s) {
   std::lock_guard<std::mutex> lock(t.mutex);
   ++t.answered;
+  Tally::Sensor& st = t.sensors[sensor];
+  if (!r.has_prediction()) {
+    if (st.predictions > 0) st.longest_gap = std::max(st.longest_gap, ++st.gap);
+  }
   if (r.has_warming_up()) {
     ++t.warming;
+    ++st.warming;
     return;
   }
   if (r.has_error()) {
     ++t.errors[CodeName(r.error().code())];
+    ++st.errors;
     return;
   }
   ++t.predictions;
+  ++st.predictions;
+  st.gap = 0;
   if (scheduled < measure_from) return;
   const double latency = std::chrono::duration<double>(received - scheduled).count();
   t.latency.push_back(latency);
@@ -142,6 +158,7 @@ absl::StatusOr<Run> RunLoad(Client* client, const std::vector<std::vector<v1::Sc
     return absl::InvalidArgumentError("--mode is stream or unary");
   }
   Tally tally;
+  tally.sensors.resize(sensors);
   absl::StatusOr<MetricSums> before = Scrape();
   if (!before.ok()) return before.status();
   rusage usage_before{};
@@ -168,7 +185,7 @@ absl::StatusOr<Run> RunLoad(Client* client, const std::vector<std::vector<v1::Sc
         so.session = session;
         so.replay_scans = replay;
         auto opened = SensorStream::Open(client, so, [&](const StreamAnswer& a) {
-          Record(tally, a.response, scheduled[a.sequence % scheduled.size()], a.received,
+          Record(tally, s, a.response, scheduled[a.sequence % scheduled.size()], a.received,
                  measure_from, budget_s);
         });
         if (!opened.ok()) {
@@ -193,9 +210,9 @@ absl::StatusOr<Run> RunLoad(Client* client, const std::vector<std::vector<v1::Sc
         }
         if (!unary) {
           if (absl::Status st = stream->Push(scan); !st.ok()) {
-            std::lock_guard<std::mutex> lock(tally.mutex);
-            ++tally.answered;
-            ++tally.errors[CodeName(static_cast<int>(st.code()))];
+            v1::StreamPredictResponse r;
+            r.mutable_error()->set_code(static_cast<int>(st.code()));
+            Record(tally, s, r, when, Clock::now(), measure_from, budget_s);
           }
           continue;
         }
@@ -206,7 +223,7 @@ absl::StatusOr<Run> RunLoad(Client* client, const std::vector<std::vector<v1::Sc
         *req->mutable_options() = session;
         auto* resp = new v1::PredictNextResponse;
         ++unary_in_flight;
-        client->stub().async()->PredictNext(ctx, req, resp, [&, ctx, req, resp, when](grpc::Status st) {
+        client->stub().async()->PredictNext(ctx, req, resp, [&, s, ctx, req, resp, when](grpc::Status st) {
           v1::StreamPredictResponse r;
           if (!st.ok()) {
             r.mutable_error()->set_code(static_cast<int>(st.error_code()));
@@ -215,14 +232,19 @@ absl::StatusOr<Run> RunLoad(Client* client, const std::vector<std::vector<v1::Sc
           } else {
             *r.mutable_warming_up() = resp->warming_up();
           }
-          Record(tally, r, when, Clock::now(), measure_from, budget_s);
+          Record(tally, s, r, when, Clock::now(), measure_from, budget_s);
           delete ctx;
           delete req;
           delete resp;
           --unary_in_flight;
         });
       }
-      if (stream) stream->Close(std::chrono::seconds(10)).IgnoreError();
+      if (stream) {
+        const int reconnects = stream->reconnects();
+        stream->Close(std::chrono::seconds(10)).IgnoreError();
+        std::lock_guard<std::mutex> lock(tally.mutex);
+        tally.sensors[s].reconnects = reconnects;
+      }
       if (unary) {
         v1::CloseSessionRequest close;
         close.set_sensor_id(id);
@@ -281,6 +303,15 @@ absl::StatusOr<Run> RunLoad(Client* client, const std::vector<std::vector<v1::Sc
       {"budget_ms", budget_s * 1e3},
       {"late_share", tally.measured_predictions ? double(tally.late) / tally.measured_predictions : 0.0},
       {"client_cpu_ms_per_request", tally.sent ? client_cpu_s * 1e3 / tally.sent : 0.0}};
+  for (int i = 0; i < sensors; ++i) {
+    const Tally::Sensor& st = tally.sensors[i];
+    r["per_sensor"].push_back({{"sensor", absl::StrCat(absl::GetFlag(FLAGS_sensor_prefix), "-", i)},
+                               {"predictions", st.predictions},
+                               {"errors", st.errors},
+                               {"warming_up", st.warming},
+                               {"longest_gap", st.longest_gap},
+                               {"reconnects", st.reconnects}});
+  }
   if (after.ok() && !before->empty()) {
     const double batches = Delta(*before, *after, "lidarcast_batch_size_count");
     r["server"] = {

@@ -1,0 +1,8 @@
+# Prometheus for the compose deployment: scrapes the /metrics endpoint of every replica.
+global:
+  scrape_interval: 5s
+  evaluation_interval: 5s
+scrape_configs:
+  - job_name: lidarcast
+    static_configs:
+      - targets: ["server1:9464", "server2:9464", "server3:9464"]
