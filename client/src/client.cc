@@ -82,8 +82,8 @@ absl::Status Client::WaitForReady(std::chrono::milliseconds timeout) {
   if (channel_->WaitForConnected(std::chrono::system_clock::now() + timeout)) {
     return absl::OkStatus();
   }
-  return absl::UnavailableError(absl::StrCat("no connection to ", options_.target, " within ",
-                                             timeout.count(), " ms"));
+  return absl::UnavailableError(
+      absl::StrCat("no connection to ", options_.target, " within ", timeout.count(), " ms"));
 }
 
 absl::Status Client::CheckHealth() {
@@ -94,8 +94,9 @@ absl::Status Client::CheckHealth() {
   });
   if (!s.ok()) return FromGrpc(s);
   if (response.status() != grpc::health::v1::HealthCheckResponse::SERVING) {
-    return absl::UnavailableError(absl::StrCat(
-        "the server is ", grpc::health::v1::HealthCheckResponse::ServingStatus_Name(response.status())));
+    return absl::UnavailableError(
+        absl::StrCat("the server is ",
+                     grpc::health::v1::HealthCheckResponse::ServingStatus_Name(response.status())));
   }
   return absl::OkStatus();
 }
@@ -109,8 +110,7 @@ absl::StatusOr<v1::ModelInfo> Client::GetModelInfo() {
   return info;
 }
 
-absl::StatusOr<v1::PredictNextResponse> Client::PredictNext(
-    const v1::PredictNextRequest& request) {
+absl::StatusOr<v1::PredictNextResponse> Client::PredictNext(const v1::PredictNextRequest& request) {
   v1::PredictNextResponse response;
   grpc::Status s = WithRetries(request.scan().sensor_id(), [&](grpc::ClientContext* c) {
     return stub_->PredictNext(c, request, &response);

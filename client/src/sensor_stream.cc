@@ -27,7 +27,8 @@ absl::StatusOr<std::unique_ptr<SensorStream>> SensorStream::Open(Client* client,
                                                                  SensorStreamOptions options,
                                                                  Callback callback) {
   if (options.sensor_id.empty()) return absl::InvalidArgumentError("the stream needs a sensor_id");
-  std::unique_ptr<SensorStream> s(new SensorStream(client, std::move(options), std::move(callback)));
+  std::unique_ptr<SensorStream> s(
+      new SensorStream(client, std::move(options), std::move(callback)));
   std::lock_guard<std::mutex> lock(s->mutex_);
   if (absl::Status st = s->OpenCallLocked(); !st.ok()) return st;
   return s;
@@ -36,9 +37,7 @@ absl::StatusOr<std::unique_ptr<SensorStream>> SensorStream::Open(Client* client,
 SensorStream::SensorStream(Client* client, SensorStreamOptions options, Callback callback)
     : client_(client), options_(std::move(options)), callback_(std::move(callback)) {}
 
-SensorStream::~SensorStream() {
-  Close(std::chrono::milliseconds(0)).IgnoreError();
-}
+SensorStream::~SensorStream() { Close(std::chrono::milliseconds(0)).IgnoreError(); }
 
 absl::Status SensorStream::OpenCallLocked() {
   auto call = std::make_shared<Call>();
@@ -127,8 +126,8 @@ absl::Status SensorStream::ReconnectLocked(std::unique_lock<std::mutex>& lock,
     backoff = std::min(options_.max_backoff, backoff * 2);
     lock.lock();
   }
-  return absl::UnavailableError(absl::StrCat("the stream of sensor '", options_.sensor_id,
-                                             "' could not be re-established"));
+  return absl::UnavailableError(
+      absl::StrCat("the stream of sensor '", options_.sensor_id, "' could not be re-established"));
 }
 
 absl::Status SensorStream::Push(const v1::Scan& scan) {

@@ -9,8 +9,7 @@ ABSL_FLAG(std::string, tls_cert, "", "PEM client certificate (mTLS)");
 ABSL_FLAG(std::string, tls_key, "", "PEM key of --tls_cert");
 ABSL_FLAG(std::string, tls_server_name, "", "Name to check the server certificate against");
 ABSL_FLAG(int, deadline_ms, 10000, "Deadline of each unary call");
-ABSL_FLAG(std::string, predictor, "tcnet",
-          "tcnet, constant_velocity, ray_tracing or identity");
+ABSL_FLAG(std::string, predictor, "tcnet", "tcnet, constant_velocity, ray_tracing or identity");
 ABSL_FLAG(std::string, encoding, "points", "Prediction encoding: points or range (compact)");
 
 namespace lidarcast::client {

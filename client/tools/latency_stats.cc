@@ -31,8 +31,8 @@ LatencySummary Summarize(std::vector<double> seconds) {
 }
 
 nlohmann::json ToJson(const LatencySummary& s) {
-  return {{"count", s.count},        {"mean_ms", s.mean * 1e3}, {"p50_ms", s.p50 * 1e3},
-          {"p90_ms", s.p90 * 1e3},   {"p99_ms", s.p99 * 1e3},   {"p999_ms", s.p999 * 1e3},
+  return {{"count", s.count},      {"mean_ms", s.mean * 1e3}, {"p50_ms", s.p50 * 1e3},
+          {"p90_ms", s.p90 * 1e3}, {"p99_ms", s.p99 * 1e3},   {"p999_ms", s.p999 * 1e3},
           {"max_ms", s.max * 1e3}};
 }
 

@@ -106,8 +106,8 @@ absl::Status Run() {
   if (!out.empty()) fs::create_directories(out);
 
   const std::string bev_prefix = absl::GetFlag(FLAGS_bev_png);
-  const int bev_frame = absl::GetFlag(FLAGS_bev_frame) >= 0 ? absl::GetFlag(FLAGS_bev_frame)
-                                                            : frames / 2;
+  const int bev_frame =
+      absl::GetFlag(FLAGS_bev_frame) >= 0 ? absl::GetFlag(FLAGS_bev_frame) : frames / 2;
   Online online;
   std::vector<Clock::time_point> sent(frames);
   std::atomic<int> answered{0};
@@ -160,14 +160,14 @@ absl::Status Run() {
   const Clock::time_point start = Clock::now();
   for (int i = 0; i < frames; ++i) {
     if (rate > 0) {
-      std::this_thread::sleep_until(start + std::chrono::microseconds(
-                                                static_cast<int64_t>(i * 1e6 / rate)));
+      std::this_thread::sleep_until(
+          start + std::chrono::microseconds(static_cast<int64_t>(i * 1e6 / rate)));
     } else {
       while (answered.load() < i) std::this_thread::sleep_for(std::chrono::microseconds(200));
     }
     sent[i] = Clock::now();
-    absl::Status pushed = (*stream)->Push(
-        MakeScan(so.sensor_id, static_cast<uint64_t>(i), static_cast<int64_t>(i) * 100000, scans[i]));
+    absl::Status pushed = (*stream)->Push(MakeScan(so.sensor_id, static_cast<uint64_t>(i),
+                                                   static_cast<int64_t>(i) * 100000, scans[i]));
     if (!pushed.ok()) return pushed;
     bar.Update(i + 1, absl::StrCat(online.predictions, " predictions"));
   }

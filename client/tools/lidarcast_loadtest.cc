@@ -55,12 +55,23 @@ struct Tally {
 };
 
 std::string CodeName(int code) {
-  static const char* names[] = {"OK",          "CANCELLED",         "UNKNOWN",
-                                "INVALID_ARGUMENT", "DEADLINE_EXCEEDED", "NOT_FOUND",
-                                "ALREADY_EXISTS",   "PERMISSION_DENIED", "RESOURCE_EXHAUSTED",
-                                "FAILED_PRECONDITION", "ABORTED",     "OUT_OF_RANGE",
-                                "UNIMPLEMENTED",    "INTERNAL",          "UNAVAILABLE",
-                                "DATA_LOSS",        "UNAUTHENTICATED"};
+  static const char* names[] = {"OK",
+                                "CANCELLED",
+                                "UNKNOWN",
+                                "INVALID_ARGUMENT",
+                                "DEADLINE_EXCEEDED",
+                                "NOT_FOUND",
+                                "ALREADY_EXISTS",
+                                "PERMISSION_DENIED",
+                                "RESOURCE_EXHAUSTED",
+                                "FAILED_PRECONDITION",
+                                "ABORTED",
+                                "OUT_OF_RANGE",
+                                "UNIMPLEMENTED",
+                                "INTERNAL",
+                                "UNAVAILABLE",
+                                "DATA_LOSS",
+                                "UNAUTHENTICATED"};
   return code >= 0 && code <= 16 ? names[code] : absl::StrCat("CODE_", code);
 }
 
@@ -104,9 +115,8 @@ const v1::Scan& FrameAt(const std::vector<v1::Scan>& scans, int64_t k) {
   return scans[i < n ? i : period - i];
 }
 
-void Record(Tally& t, int sensor, const v1::StreamPredictResponse& r,
-            Clock::time_point scheduled, Clock::time_point received,
-            Clock::time_point measure_from, double budget_s) {
+void Record(Tally& t, int sensor, const v1::StreamPredictResponse& r, Clock::time_point scheduled,
+            Clock::time_point received, Clock::time_point measure_from, double budget_s) {
   std::lock_guard<std::mutex> lock(t.mutex);
   ++t.answered;
   Tally::Sensor& st = t.sensors[sensor];
@@ -223,21 +233,22 @@ absl::StatusOr<Run> RunLoad(Client* client, const std::vector<std::vector<v1::Sc
         *req->mutable_options() = session;
         auto* resp = new v1::PredictNextResponse;
         ++unary_in_flight;
-        client->stub().async()->PredictNext(ctx, req, resp, [&, s, ctx, req, resp, when](grpc::Status st) {
-          v1::StreamPredictResponse r;
-          if (!st.ok()) {
-            r.mutable_error()->set_code(static_cast<int>(st.error_code()));
-          } else if (resp->has_prediction()) {
-            *r.mutable_prediction() = resp->prediction();
-          } else {
-            *r.mutable_warming_up() = resp->warming_up();
-          }
-          Record(tally, s, r, when, Clock::now(), measure_from, budget_s);
-          delete ctx;
-          delete req;
-          delete resp;
-          --unary_in_flight;
-        });
+        client->stub().async()->PredictNext(
+            ctx, req, resp, [&, s, ctx, req, resp, when](grpc::Status st) {
+              v1::StreamPredictResponse r;
+              if (!st.ok()) {
+                r.mutable_error()->set_code(static_cast<int>(st.error_code()));
+              } else if (resp->has_prediction()) {
+                *r.mutable_prediction() = resp->prediction();
+              } else {
+                *r.mutable_warming_up() = resp->warming_up();
+              }
+              Record(tally, s, r, when, Clock::now(), measure_from, budget_s);
+              delete ctx;
+              delete req;
+              delete resp;
+              --unary_in_flight;
+            });
       }
       if (stream) {
         const int reconnects = stream->reconnects();
@@ -259,10 +270,10 @@ absl::StatusOr<Run> RunLoad(Client* client, const std::vector<std::vector<v1::Sc
     while (Clock::now() < end) {
       std::this_thread::sleep_for(std::chrono::milliseconds(500));
       std::lock_guard<std::mutex> lock(tally.mutex);
-      std::fprintf(stderr, "\rloadtest %d sensors: sent %lld answered %lld predictions %lld late %lld   ",
-                   sensors, static_cast<long long>(tally.sent),
-                   static_cast<long long>(tally.answered),
-                   static_cast<long long>(tally.predictions), static_cast<long long>(tally.late));
+      std::fprintf(
+          stderr, "\rloadtest %d sensors: sent %lld answered %lld predictions %lld late %lld   ",
+          sensors, static_cast<long long>(tally.sent), static_cast<long long>(tally.answered),
+          static_cast<long long>(tally.predictions), static_cast<long long>(tally.late));
     }
     std::fprintf(stderr, "\n");
   });
@@ -301,7 +312,8 @@ absl::StatusOr<Run> RunLoad(Client* client, const std::vector<std::vector<v1::Sc
       {"errors", tally.errors},
       {"latency", ToJson(lat)},
       {"budget_ms", budget_s * 1e3},
-      {"late_share", tally.measured_predictions ? double(tally.late) / tally.measured_predictions : 0.0},
+      {"late_share",
+       tally.measured_predictions ? double(tally.late) / tally.measured_predictions : 0.0},
       {"client_cpu_ms_per_request", tally.sent ? client_cpu_s * 1e3 / tally.sent : 0.0}};
   for (int i = 0; i < sensors; ++i) {
     const Tally::Sensor& st = tally.sensors[i];
@@ -315,11 +327,13 @@ absl::StatusOr<Run> RunLoad(Client* client, const std::vector<std::vector<v1::Sc
   if (after.ok() && !before->empty()) {
     const double batches = Delta(*before, *after, "lidarcast_batch_size_count");
     r["server"] = {
-        {"mean_queue_wait_ms", 1e3 * Delta(*before, *after, "lidarcast_queue_wait_seconds_sum") /
-                                   std::max(1.0, Delta(*before, *after, "lidarcast_queue_wait_seconds_count"))},
+        {"mean_queue_wait_ms",
+         1e3 * Delta(*before, *after, "lidarcast_queue_wait_seconds_sum") /
+             std::max(1.0, Delta(*before, *after, "lidarcast_queue_wait_seconds_count"))},
         {"mean_inference_ms_per_batch",
          1e3 * Delta(*before, *after, "lidarcast_inference_seconds_sum") / std::max(1.0, batches)},
-        {"mean_batch_size", Delta(*before, *after, "lidarcast_batch_size_sum") / std::max(1.0, batches)},
+        {"mean_batch_size",
+         Delta(*before, *after, "lidarcast_batch_size_sum") / std::max(1.0, batches)},
         {"batches", batches}};
   }
   run.held = errors == 0 && tally.sent == tally.answered && lat.count > 0 && lat.p99 <= budget_s;
@@ -337,13 +351,15 @@ void PrintRun(const Run& run) {
               static_cast<long long>(r["unanswered"].get<int64_t>()),
               static_cast<long long>(r["errors"].size()), run.held ? "held" : "MISSED");
   for (const auto& [code, n] : r["errors"].items()) {
-    std::printf("        errors %s: %lld\n", code.c_str(), static_cast<long long>(n.get<int64_t>()));
+    std::printf("        errors %s: %lld\n", code.c_str(),
+                static_cast<long long>(n.get<int64_t>()));
   }
   if (r.contains("server")) {
-    std::printf("        server: queue wait %.1f ms, inference %.1f ms per batch, batch size %.2f\n",
-                r["server"]["mean_queue_wait_ms"].get<double>(),
-                r["server"]["mean_inference_ms_per_batch"].get<double>(),
-                r["server"]["mean_batch_size"].get<double>());
+    std::printf(
+        "        server: queue wait %.1f ms, inference %.1f ms per batch, batch size %.2f\n",
+        r["server"]["mean_queue_wait_ms"].get<double>(),
+        r["server"]["mean_inference_ms_per_batch"].get<double>(),
+        r["server"]["mean_batch_size"].get<double>());
   }
 }
 
@@ -380,10 +396,11 @@ absl::Status Main() {
     if (!run->held) break;
     capacity = n;
   }
-  nlohmann::json report = {{"target", options->target},
-                           {"model", info->model_path()},
-                           {"sensor", absl::StrCat(info->sensor().height(), "x", info->sensor().width())},
-                           {"runs", runs}};
+  nlohmann::json report = {
+      {"target", options->target},
+      {"model", info->model_path()},
+      {"sensor", absl::StrCat(info->sensor().height(), "x", info->sensor().width())},
+      {"runs", runs}};
   if (absl::GetFlag(FLAGS_sweep)) {
     report["capacity_sensors"] = capacity;
     std::printf("capacity: %d sensors at %.0f Hz with p99 <= %.0f ms\n", capacity,

@@ -55,7 +55,8 @@ absl::StatusOr<std::string> HttpGet(const std::string& url, int timeout_ms) {
     return absl::DataLossError(absl::StrCat("no HTTP response from ", url));
   }
   if (response.find(" 200 ") > response.find("\r\n")) {
-    return absl::UnavailableError(absl::StrCat(url, ": ", response.substr(0, response.find("\r\n"))));
+    return absl::UnavailableError(
+        absl::StrCat(url, ": ", response.substr(0, response.find("\r\n"))));
   }
   return response.substr(body + 4);
 }

@@ -36,8 +36,8 @@ absl::StatusOr<std::vector<PredictorOutput>> EnginePredictor::PredictBatch(
     }
     for (int p = 0; p < past; ++p) {
       if (static_cast<int64_t>(ranges[p].size()) != pixels) {
-        return absl::InvalidArgumentError(absl::StrCat("range image ", p, " has ",
-                                                       ranges[p].size(), " pixels, not ", pixels));
+        return absl::InvalidArgumentError(
+            absl::StrCat("range image ", p, " has ", ranges[p].size(), " pixels, not ", pixels));
       }
       std::memcpy(x[b][p].data_ptr<float>(), ranges[p].data(), pixels * sizeof(float));
     }

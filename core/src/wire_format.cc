@@ -30,9 +30,8 @@ absl::StatusOr<PointCloud> DecodePoints(absl::string_view bytes, bool with_inten
   const size_t stride = (with_intensity ? 4 : 3) * sizeof(float);
   if (bytes.empty()) return absl::InvalidArgumentError("the scan holds no points");
   if (bytes.size() % stride != 0) {
-    return absl::InvalidArgumentError(absl::StrCat("scan data of ", bytes.size(),
-                                                   " bytes is not a whole number of ", stride,
-                                                   "-byte points"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "scan data of ", bytes.size(), " bytes is not a whole number of ", stride, "-byte points"));
   }
   const size_t n = bytes.size() / stride;
   if (n > max_points) {
@@ -98,8 +97,9 @@ std::string EncodeRangeImageU16(absl::Span<const uint16_t> codes) {
 
 absl::StatusOr<std::vector<float>> DecodeRangeImageU16(absl::string_view bytes, int pixels) {
   if (bytes.size() != static_cast<size_t>(pixels) * sizeof(uint16_t)) {
-    return absl::InvalidArgumentError(absl::StrCat("a uint16 range image of the model's sensor has ",
-                                                   pixels * 2, " bytes, not ", bytes.size()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("a uint16 range image of the model's sensor has ", pixels * 2, " bytes, not ",
+                     bytes.size()));
   }
   std::vector<float> range(pixels);
   for (int i = 0; i < pixels; ++i) {
@@ -112,8 +112,9 @@ absl::StatusOr<std::vector<float>> DecodeRangeImageU16(absl::string_view bytes, 
 
 absl::StatusOr<std::vector<float>> DecodeRangeImageF32(absl::string_view bytes, int pixels) {
   if (bytes.size() != static_cast<size_t>(pixels) * sizeof(float)) {
-    return absl::InvalidArgumentError(absl::StrCat("a float32 range image of the model's sensor has ",
-                                                   pixels * 4, " bytes, not ", bytes.size()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("a float32 range image of the model's sensor has ", pixels * 4, " bytes, not ",
+                     bytes.size()));
   }
   std::vector<float> range(pixels);
   for (int i = 0; i < pixels; ++i) {

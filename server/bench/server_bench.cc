@@ -68,7 +68,8 @@ StreamResult RunSensor(v1::LidarCast::Stub& stub, const std::vector<std::string>
     scan->set_sequence(i + 1);
     scan->set_encoding(v1::SCAN_ENCODING_POINTS_XYZ_F32);
     scan->set_data(scans[i % scans.size()]);
-    if (i == 0) req.mutable_options()->set_prediction_encoding(static_cast<v1::PredictionEncoding>(encoding));
+    if (i == 0)
+      req.mutable_options()->set_prediction_encoding(static_cast<v1::PredictionEncoding>(encoding));
     const auto sent = SteadyClock::now();
     if (!stream->Write(req)) break;
     v1::StreamPredictResponse resp;
@@ -99,8 +100,8 @@ absl::Status Main() {
   options.stream_scan_timeout_ms = 0;
   options.batcher.max_batch_size = absl::GetFlag(FLAGS_max_batch_size);
   options.batcher.max_queue_delay_us = absl::GetFlag(FLAGS_max_queue_delay_us);
-  ServerMetrics metrics({"bench", m.sensor.name, "cpu", "fp32", m.network.past_frames,
-                         m.network.future_frames()});
+  ServerMetrics metrics(
+      {"bench", m.sensor.name, "cpu", "fp32", m.network.past_frames, m.network.future_frames()});
   absl::StatusOr<std::unique_ptr<ServiceState>> state =
       ServiceState::Create(options, engine->get(), m, &metrics);
   if (!state.ok()) return state.status();

@@ -135,9 +135,9 @@ std::vector<std::shared_ptr<WorkItem>> Batcher::DropStale(
       item->done(absl::CancelledError("the caller cancelled the request"));
     } else if (now > item->deadline) {
       if (metrics_) metrics_->RecordDropped("expired");
-      item->done(absl::DeadlineExceededError(absl::StrCat(
-          "the deadline passed after ", SecondsBetween(item->submitted, now) * 1e3,
-          " ms in the queue, before the window was computed")));
+      item->done(absl::DeadlineExceededError(
+          absl::StrCat("the deadline passed after ", SecondsBetween(item->submitted, now) * 1e3,
+                       " ms in the queue, before the window was computed")));
     } else {
       live.push_back(std::move(item));
     }

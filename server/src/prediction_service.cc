@@ -79,11 +79,10 @@ absl::Status PredictionService::StartPredictNext(grpc::CallbackServerContext* co
   if (!scan.ok()) return scan.status();
   const std::string& id = request->scan().sensor_id();
   bool created = false;
-  absl::StatusOr<std::shared_ptr<SensorSession>> session =
-      state_->sessions().GetOrCreate(id, [&] {
-        created = true;
-        return state_->NewSession(id, *settings);
-      });
+  absl::StatusOr<std::shared_ptr<SensorSession>> session = state_->sessions().GetOrCreate(id, [&] {
+    created = true;
+    return state_->NewSession(id, *settings);
+  });
   if (!session.ok()) return session.status();
   if (created) {
     state_->SessionsChanged();
@@ -114,8 +113,8 @@ absl::StatusOr<PredictorInput> PredictionService::DecodeWindow(const v1::Predict
                                                                ScanMeta* last) {
   const int past = state_->past_frames();
   if (request.scans_size() != past) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("Predict takes a window of exactly ", past, " scans, not ", request.scans_size()));
+    return absl::InvalidArgumentError(absl::StrCat("Predict takes a window of exactly ", past,
+                                                   " scans, not ", request.scans_size()));
   }
   PredictorInput window;
   for (int i = 0; i < past; ++i) {
@@ -125,7 +124,8 @@ absl::StatusOr<PredictorInput> PredictionService::DecodeWindow(const v1::Predict
     }
     if (i > 0 && scan.sequence() <= request.scans(i - 1).sequence()) {
       return absl::InvalidArgumentError(
-          absl::StrCat("scan ", i, " of the window does not have a higher sequence number than "
+          absl::StrCat("scan ", i,
+                       " of the window does not have a higher sequence number than "
                        "the scan before it"));
     }
     absl::StatusOr<DecodedScan> decoded = state_->Decode(scan);

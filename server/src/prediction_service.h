@@ -33,10 +33,9 @@ class PredictionService final : public v1::LidarCast::CallbackService {
               const absl::Status& status);
   absl::Status StartPredictNext(grpc::CallbackServerContext* context,
                                 const v1::PredictNextRequest* request,
-                                v1::PredictNextResponse* response, grpc::ServerUnaryReactor* reactor,
-                                Clock::time_point start);
-  absl::StatusOr<PredictorInput> DecodeWindow(const v1::PredictRequest& request,
-                                              ScanMeta* last);
+                                v1::PredictNextResponse* response,
+                                grpc::ServerUnaryReactor* reactor, Clock::time_point start);
+  absl::StatusOr<PredictorInput> DecodeWindow(const v1::PredictRequest& request, ScanMeta* last);
 
   ServiceState* state_;
 };

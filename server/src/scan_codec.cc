@@ -34,8 +34,8 @@ absl::StatusOr<Pose> DecodePose(const v1::Pose& pose) {
 }
 
 absl::StatusOr<std::vector<float>> ProjectPoints(absl::string_view data, bool with_intensity,
-                                                 const RangeProjector& projector,
-                                                 size_t max_points, int64_t* count) {
+                                                 const RangeProjector& projector, size_t max_points,
+                                                 int64_t* count) {
   absl::StatusOr<PointCloud> cloud = DecodePoints(data, with_intensity, max_points);
   if (!cloud.ok()) return cloud.status();
   *count = static_cast<int64_t>(cloud->size());
@@ -131,10 +131,8 @@ void EncodePrediction(const PredictorOutput& output, const ScanMeta& meta,
     if (encoding == v1::PREDICTION_ENCODING_RANGE_IMAGE_U16) {
       const std::vector<uint16_t> codes =
           QuantizeRanges(output.ranges[f], output.mask_prob[f], mask_threshold);
-      frame->set_point_count(
-          static_cast<uint32_t>(std::count_if(codes.begin(), codes.end(), [](uint16_t c) {
-            return c != 0;
-          })));
+      frame->set_point_count(static_cast<uint32_t>(
+          std::count_if(codes.begin(), codes.end(), [](uint16_t c) { return c != 0; })));
       frame->set_data(EncodeRangeImageU16(codes));
     } else {
       const PointCloud cloud = projector.Reproject(output.ranges[f], output.mask_prob[f], ro);

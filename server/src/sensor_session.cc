@@ -16,8 +16,7 @@ SensorSession::SensorSession(std::string sensor_id, int past_frames, int pixels,
       last_active_(Clock::now()) {}
 
 absl::StatusOr<int> SensorSession::Accept(uint64_t sequence, const std::vector<float>& ranges,
-                                          const std::optional<Pose>& pose,
-                                          PredictorInput* window) {
+                                          const std::optional<Pose>& pose, PredictorInput* window) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (closed_) {
     return absl::FailedPreconditionError(
@@ -27,9 +26,9 @@ absl::StatusOr<int> SensorSession::Accept(uint64_t sequence, const std::vector<f
     return absl::InternalError("range image of the wrong size for the session");
   }
   if (accepted_ > 0 && sequence <= last_sequence_) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "scan ", sequence, " of sensor '", sensor_id_, "' is out of order or a duplicate: the last ",
-        "accepted scan is ", last_sequence_));
+    return absl::InvalidArgumentError(absl::StrCat("scan ", sequence, " of sensor '", sensor_id_,
+                                                   "' is out of order or a duplicate: the last ",
+                                                   "accepted scan is ", last_sequence_));
   }
   const int slot = static_cast<int>(accepted_ % past_frames_);
   ring_[slot] = QuantizeRanges(ranges);

@@ -23,10 +23,12 @@ ABSL_FLAG(std::string, address, "0.0.0.0:50051", "gRPC listen address");
 ABSL_FLAG(int, metrics_port, 9464, "Port of the Prometheus /metrics endpoint (0: off)");
 ABSL_FLAG(std::string, metrics_address, "0.0.0.0", "Address of the /metrics endpoint");
 ABSL_FLAG(std::string, model, "models/tcnet-town-64x512.lcm", "Model file to serve");
-ABSL_FLAG(bool, baselines_only, false, "Serve only the baselines (no network; --model still "
+ABSL_FLAG(bool, baselines_only, false,
+          "Serve only the baselines (no network; --model still "
           "gives the sensor geometry and P, F)");
 ABSL_FLAG(std::string, device, "cpu", "Engine device: cpu, cuda or cuda:N");
-ABSL_FLAG(std::string, precision, "fp32", "fp32, bf16 (CPU with AVX-512 BF16, CUDA) or fp16 (CUDA)");
+ABSL_FLAG(std::string, precision, "fp32",
+          "fp32, bf16 (CPU with AVX-512 BF16, CUDA) or fp16 (CUDA)");
 ABSL_FLAG(int, threads, 0, "Intra-op CPU threads of the engine (0: all cores)");
 ABSL_FLAG(int, engines, 1, "Engine workers taking batches from the queue at once");
 ABSL_FLAG(int, max_batch_size, 8, "Windows per engine call at most");
@@ -84,7 +86,8 @@ ServiceOptions OptionsFromFlags() {
   ServiceOptions o;
   o.model_path = absl::GetFlag(FLAGS_model);
   o.precision = absl::GetFlag(FLAGS_precision);
-  o.max_points_per_scan = static_cast<size_t>(std::max(1, absl::GetFlag(FLAGS_max_points_per_scan)));
+  o.max_points_per_scan =
+      static_cast<size_t>(std::max(1, absl::GetFlag(FLAGS_max_points_per_scan)));
   o.max_sessions = std::max(1, absl::GetFlag(FLAGS_max_sessions));
   o.session_idle_timeout_s = std::max(1, absl::GetFlag(FLAGS_session_idle_timeout_s));
   o.stream_scan_timeout_ms = std::max(0, absl::GetFlag(FLAGS_stream_scan_timeout_ms));
@@ -130,9 +133,9 @@ int Run() {
     engine = std::move(*e);
     metadata = engine->metadata();
   }
-  ModelLabels labels{options.model_path, metadata.sensor.name,
-                     engine ? engine->device() : "none", options.precision,
-                     metadata.network.past_frames, metadata.network.future_frames()};
+  ModelLabels labels{
+      options.model_path, metadata.sensor.name,         engine ? engine->device() : "none",
+      options.precision,  metadata.network.past_frames, metadata.network.future_frames()};
   ServerMetrics metrics(labels);
   absl::StatusOr<std::unique_ptr<ServiceState>> state =
       ServiceState::Create(options, engine.get(), metadata, &metrics);
@@ -162,8 +165,8 @@ int Run() {
   builder.RegisterService(&service);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (server == nullptr || bound_port == 0) {
-    return Fail(absl::UnavailableError(
-        absl::StrCat("cannot listen on ", absl::GetFlag(FLAGS_address))));
+    return Fail(
+        absl::UnavailableError(absl::StrCat("cannot listen on ", absl::GetFlag(FLAGS_address))));
   }
   server->GetHealthCheckService()->SetServingStatus(true);
   LogEvent(LogLevel::kInfo, "serving",
@@ -188,9 +191,9 @@ int Run() {
            {{"signal", signal_number == SIGTERM ? "SIGTERM" : "SIGINT"},
             {"grace_s", absl::StrCat(absl::GetFlag(FLAGS_drain_grace_s))}});
   server->GetHealthCheckService()->SetServingStatus(false);
-  const auto grace = std::chrono::system_clock::now() +
-                     std::chrono::milliseconds(
-                         static_cast<int64_t>(absl::GetFlag(FLAGS_drain_grace_s) * 1000));
+  const auto grace =
+      std::chrono::system_clock::now() +
+      std::chrono::milliseconds(static_cast<int64_t>(absl::GetFlag(FLAGS_drain_grace_s) * 1000));
   server->Shutdown(grace);  // refuses new calls, lets in-flight ones finish, then cancels
   (*state)->batcher().Stop();
   stop_reaper = true;

@@ -29,27 +29,28 @@ ServerMetrics::ServerMetrics(const ModelLabels& model)
                     .Register(*registry_);
   dropped_ = &prometheus::BuildCounter()
                   .Name("lidarcast_dropped_total")
-                  .Help("Work dropped before compute, by reason (expired, cancelled, superseded, "
-                        "queue_full)")
+                  .Help(
+                      "Work dropped before compute, by reason (expired, cancelled, superseded, "
+                      "queue_full)")
                   .Register(*registry_);
   queue_wait_ = &prometheus::BuildHistogram()
                      .Name("lidarcast_queue_wait_seconds")
                      .Help("From submission to the batcher until an engine picks the window up")
                      .Register(*registry_)
                      .Add({}, LatencyBuckets());
-  batch_size_ = &prometheus::BuildHistogram()
-                     .Name("lidarcast_batch_size")
-                     .Help("Windows per engine call")
-                     .Register(*registry_)
-                     .Add({}, prometheus::Histogram::BucketBoundaries{1, 2, 3, 4, 6, 8, 12, 16,
-                                                                      24, 32});
-  points_per_scan_ = &prometheus::BuildHistogram()
-                          .Name("lidarcast_points_per_scan")
-                          .Help("Points in accepted point-cloud scans")
-                          .Register(*registry_)
-                          .Add({}, prometheus::Histogram::BucketBoundaries{
-                                       1000, 5000, 10000, 30000, 60000, 100000, 130000, 200000,
-                                       500000});
+  batch_size_ =
+      &prometheus::BuildHistogram()
+           .Name("lidarcast_batch_size")
+           .Help("Windows per engine call")
+           .Register(*registry_)
+           .Add({}, prometheus::Histogram::BucketBoundaries{1, 2, 3, 4, 6, 8, 12, 16, 24, 32});
+  points_per_scan_ =
+      &prometheus::BuildHistogram()
+           .Name("lidarcast_points_per_scan")
+           .Help("Points in accepted point-cloud scans")
+           .Register(*registry_)
+           .Add({}, prometheus::Histogram::BucketBoundaries{1000, 5000, 10000, 30000, 60000, 100000,
+                                                            130000, 200000, 500000});
   active_sessions_ = &prometheus::BuildGauge()
                           .Name("lidarcast_active_sessions")
                           .Help("Sensor sessions held (streams and PredictNext)")
@@ -79,8 +80,7 @@ std::string ServerMetrics::Serialize() const {
   return out.str();
 }
 
-void ServerMetrics::RecordRequest(const std::string& rpc, const std::string& code,
-                                  double seconds) {
+void ServerMetrics::RecordRequest(const std::string& rpc, const std::string& code, double seconds) {
   prometheus::Counter* counter;
   prometheus::Histogram* latency;
   {
@@ -96,8 +96,7 @@ void ServerMetrics::RecordRequest(const std::string& rpc, const std::string& cod
   latency->Observe(seconds);
 }
 
-void ServerMetrics::RecordInference(const std::string& predictor, int batch_size,
-                                    double seconds) {
+void ServerMetrics::RecordInference(const std::string& predictor, int batch_size, double seconds) {
   prometheus::Histogram* h;
   {
     std::lock_guard<std::mutex> lock(mutex_);

@@ -29,9 +29,8 @@ absl::StatusOr<std::unique_ptr<ServiceState>> ServiceState::Create(ServiceOption
   absl::StatusOr<RangeProjector> projector = RangeProjector::Create(metadata.sensor);
   if (!projector.ok()) return projector.status();
   const bool warm_up = options.warm_up;
-  std::unique_ptr<ServiceState> state(new ServiceState(std::move(options), engine,
-                                                       std::move(metadata), std::move(*projector),
-                                                       metrics));
+  std::unique_ptr<ServiceState> state(new ServiceState(
+      std::move(options), engine, std::move(metadata), std::move(*projector), metrics));
   if (warm_up) {
     absl::StatusOr<double> seconds = state->WarmUp();
     if (!seconds.ok()) return seconds.status();
@@ -93,8 +92,7 @@ absl::StatusOr<SessionSettings> ServiceState::ResolveSettings(
                                                    "'; this server has ",
                                                    absl::StrJoin(predictors(), ", ")));
   }
-  absl::StatusOr<v1::PredictionEncoding> encoding =
-      ResolveEncoding(options.prediction_encoding());
+  absl::StatusOr<v1::PredictionEncoding> encoding = ResolveEncoding(options.prediction_encoding());
   if (!encoding.ok()) return encoding.status();
   s.prediction_encoding = *encoding;
   s.latest_wins = options.latest_wins();
@@ -102,8 +100,7 @@ absl::StatusOr<SessionSettings> ServiceState::ResolveSettings(
 }
 
 absl::StatusOr<DecodedScan> ServiceState::Decode(const v1::Scan& scan) {
-  absl::StatusOr<DecodedScan> decoded =
-      DecodeScan(scan, projector_, options_.max_points_per_scan);
+  absl::StatusOr<DecodedScan> decoded = DecodeScan(scan, projector_, options_.max_points_per_scan);
   if (decoded.ok() && decoded->points > 0) metrics_->RecordPointsPerScan(decoded->points);
   return decoded;
 }
@@ -176,8 +173,7 @@ void ServiceState::FillModelInfo(v1::ModelInfo* info) const {
 }
 
 void ServiceState::ExpireIdleSessions() {
-  const auto expired =
-      sessions_.ExpireIdle(std::chrono::seconds(options_.session_idle_timeout_s));
+  const auto expired = sessions_.ExpireIdle(std::chrono::seconds(options_.session_idle_timeout_s));
   for (const std::string& id : expired) {
     LogEvent(LogLevel::kInfo, "session_expired", {{"sensor_id", id}});
   }

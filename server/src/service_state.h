@@ -66,10 +66,12 @@ class ServiceState {
   using PredictionCallback = std::function<void(absl::StatusOr<v1::Prediction>)>;
   // Queues a window; `done` gets the encoded prediction (or why there is none) exactly once
   // unless this returns an error or the returned item is withdrawn.
-  absl::StatusOr<std::shared_ptr<WorkItem>> SubmitWindow(
-      PredictorInput window, const SessionSettings& settings, ScanMeta meta,
-      Clock::time_point accepted, Clock::time_point deadline, std::function<bool()> cancelled,
-      PredictionCallback done);
+  absl::StatusOr<std::shared_ptr<WorkItem>> SubmitWindow(PredictorInput window,
+                                                         const SessionSettings& settings,
+                                                         ScanMeta meta, Clock::time_point accepted,
+                                                         Clock::time_point deadline,
+                                                         std::function<bool()> cancelled,
+                                                         PredictionCallback done);
 
   void FillModelInfo(v1::ModelInfo* info) const;
   // The warm-up of ServiceOptions::warm_up (called by Create); returns the seconds it took.

@@ -157,8 +157,8 @@ void StreamSession::AnswerError(uint64_t slot, uint64_t sequence, const absl::St
   Answer(slot, std::move(r), status.code(), accepted);
 }
 
-void StreamSession::Answer(uint64_t slot, v1::StreamPredictResponse response,
-                           absl::StatusCode code, Clock::time_point accepted) {
+void StreamSession::Answer(uint64_t slot, v1::StreamPredictResponse response, absl::StatusCode code,
+                           Clock::time_point accepted) {
   state_->metrics().RecordRequest("StreamPredict", StatusCodeName(code),
                                   std::chrono::duration<double>(Clock::now() - accepted).count());
   std::lock_guard<std::mutex> lock(mutex_);

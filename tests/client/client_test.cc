@@ -71,7 +71,8 @@ TEST(Client, CompactPredictionsDecodeToThePointPredictions) {
   auto c = ConnectTo(s.port());
   const v1::ModelInfo info = *c->GetModelInfo();
   v1::PredictRequest req;
-  for (int i = 0; i < 5; ++i) *req.add_scans() = client::MakeScan("u", i + 1, 0, Cloud(s.sensor(), i));
+  for (int i = 0; i < 5; ++i)
+    *req.add_scans() = client::MakeScan("u", i + 1, 0, Cloud(s.sensor(), i));
   const v1::Prediction points = *c->Predict(req);
   req.mutable_options()->set_prediction_encoding(v1::PREDICTION_ENCODING_RANGE_IMAGE_U16);
   const v1::Prediction compact = *c->Predict(req);

@@ -45,8 +45,7 @@ struct Fixture {
     auto item = std::make_shared<WorkItem>();
     item->predictor = predictor;
     const NetworkConfig& c = engine->metadata().network;
-    item->input.past_ranges.assign(c.past_frames,
-                                   std::vector<float>(c.height * c.width, 10.0f));
+    item->input.past_ranges.assign(c.past_frames, std::vector<float>(c.height * c.width, 10.0f));
     item->submitted = Clock::now();
     item->deadline = deadline;
     item->done = [result](absl::StatusOr<WorkResult> r) { result->set_value(std::move(r)); };
@@ -109,10 +108,9 @@ TEST(Batcher, ExpiredWorkIsAnsweredWithoutComputing) {
   Fixture f(BatcherOptions{}, /*sleep_ms=*/100);
   std::promise<absl::StatusOr<WorkResult>> first, late;
   ASSERT_TRUE(f.batcher->Submit(f.Item("identity", &first)).ok());
-  ASSERT_TRUE(f.batcher
-                  ->Submit(f.Item("identity", &late,
-                                  Clock::now() + std::chrono::milliseconds(10)))
-                  .ok());
+  ASSERT_TRUE(
+      f.batcher->Submit(f.Item("identity", &late, Clock::now() + std::chrono::milliseconds(10)))
+          .ok());
   EXPECT_TRUE(first.get_future().get().ok());
   EXPECT_EQ(late.get_future().get().status().code(), absl::StatusCode::kDeadlineExceeded);
   EXPECT_EQ(f.identity->calls.load(), 1);

@@ -1,4 +1,5 @@
 // The real lidarcast-server binary as a process: health, metrics endpoint and the SIGTERM drain.
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <signal.h>
@@ -6,8 +7,6 @@
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
-
-#include <fcntl.h>
 
 #include <fstream>
 #include <thread>
@@ -74,8 +73,8 @@ class ServerProcess : public testing::TempDirTest {
     ASSERT_GT(pid_, 0);
     channel_ = grpc::CreateChannel("127.0.0.1:" + std::to_string(port_),
                                    grpc::InsecureChannelCredentials());
-    ASSERT_TRUE(channel_->WaitForConnected(std::chrono::system_clock::now() +
-                                           std::chrono::seconds(60)))
+    ASSERT_TRUE(
+        channel_->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(60)))
         << Log();
   }
   void TearDown() override {

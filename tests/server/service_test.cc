@@ -165,8 +165,7 @@ TEST(Service, EveryBadInputGetsItsStatusAndMessage) {
          std::memcpy(x->mutable_data()->data() + 12 * 7 + 4, &nan, 4);
        },
        grpc::StatusCode::INVALID_ARGUMENT, "point 7 is not finite"},
-      {"too many points",
-       [](v1::Scan* x) { x->set_data(std::string(12 * 10001, '\x01')); },
+      {"too many points", [](v1::Scan* x) { x->set_data(std::string(12 * 10001, '\x01')); },
        grpc::StatusCode::INVALID_ARGUMENT, "more than the limit of 10000"},
       {"ragged points", [](v1::Scan* x) { x->mutable_data()->push_back('x'); },
        grpc::StatusCode::INVALID_ARGUMENT, "whole number"},

@@ -82,9 +82,8 @@ TEST(Stream, ConcurrentStreamsAreBatchedAndGetOnlyTheirOwnPredictions) {
   std::vector<std::vector<v1::StreamPredictResponse>> answers(kStreams);
   std::vector<std::thread> clients;
   for (int c = 0; c < kStreams; ++c) {
-    clients.emplace_back([&, c] {
-      answers[c] = RunStream(s, Drive(s.sensor(), "sensor-" + std::to_string(c), 7));
-    });
+    clients.emplace_back(
+        [&, c] { answers[c] = RunStream(s, Drive(s.sensor(), "sensor-" + std::to_string(c), 7)); });
   }
   for (auto& t : clients) t.join();
   for (int c = 0; c < kStreams; ++c) {

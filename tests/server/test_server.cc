@@ -35,8 +35,8 @@ TestServer::TestServer(server::ServiceOptions options, bool with_network, int po
                            &port_);
   builder.RegisterService(service_.get());
   server_ = builder.BuildAndStart();
-  channel_ = grpc::CreateChannel("127.0.0.1:" + std::to_string(port_),
-                                 grpc::InsecureChannelCredentials());
+  channel_ =
+      grpc::CreateChannel("127.0.0.1:" + std::to_string(port_), grpc::InsecureChannelCredentials());
   stub_ = v1::LidarCast::NewStub(channel_);
 }
 

@@ -17,8 +17,7 @@ namespace lidarcast::testing {
 class TestServer {
  public:
   // port 0: a free one.
-  explicit TestServer(server::ServiceOptions options = {}, bool with_network = true,
-                      int port = 0);
+  explicit TestServer(server::ServiceOptions options = {}, bool with_network = true, int port = 0);
   ~TestServer();
 
   v1::LidarCast::Stub& stub() { return *stub_; }

@@ -25,7 +25,7 @@ struct ClientOptions {
   std::string tls_server_name;  // override of the name checked against the certificate
   int max_message_bytes = 32 << 20;
   std::chrono::milliseconds deadline{10000};  // per unary call
-  int max_attempts = 4;                        // unary calls, on UNAVAILABLE
+  int max_attempts = 4;                       // unary calls, on UNAVAILABLE
   std::chrono::milliseconds initial_backoff{100};
   std::chrono::milliseconds max_backoff{2000};
 };

@@ -75,10 +75,10 @@ class SensorStream {
   mutable std::mutex mutex_;
   std::condition_variable cv_;
   std::shared_ptr<Call> call_;
-  bool options_sent_ = false;       // the current call has had the session options
+  bool options_sent_ = false;         // the current call has had the session options
   std::deque<uint64_t> outstanding_;  // sequences pushed on the current call, unanswered
-  int replay_pending_ = 0;          // answers of replayed scans still to swallow
-  std::deque<v1::Scan> recent_;     // the last replay_scans scans pushed
+  int replay_pending_ = 0;            // answers of replayed scans still to swallow
+  std::deque<v1::Scan> recent_;       // the last replay_scans scans pushed
   bool broken_ = false;
   bool closing_ = false;
   int reconnects_ = 0;

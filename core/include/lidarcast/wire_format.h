@@ -33,8 +33,8 @@ inline float DequantizeRange(uint16_t code) {
 }
 
 // Ranges (-1 = invalid) to codes; with a mask, pixels whose probability is below threshold get 0.
-std::vector<uint16_t> QuantizeRanges(absl::Span<const float> range, absl::Span<const float> mask = {},
-                                     float threshold = 0.5f);
+std::vector<uint16_t> QuantizeRanges(absl::Span<const float> range,
+                                     absl::Span<const float> mask = {}, float threshold = 0.5f);
 std::string EncodeRangeImageU16(absl::Span<const uint16_t> codes);
 
 // height * width uint16 codes; the result holds metres with -1 at invalid pixels.
