@@ -377,24 +377,38 @@ absl::Status Main() {
   absl::StatusOr<std::vector<std::vector<v1::Scan>>> sequences = LoadSequences();
   if (!sequences.ok()) return sequences.status();
 
-  std::vector<int> counts;
-  if (absl::GetFlag(FLAGS_sweep)) {
-    for (int n = 1; n <= absl::GetFlag(FLAGS_sweep_max); n *= 2) counts.push_back(n);
-  } else {
-    counts.push_back(std::max(1, absl::GetFlag(FLAGS_sensors)));
-  }
   std::printf("%7s %9s %9s %8s %8s %8s %8s %8s %7s %7s\n", "sensors", "offered", "achieved",
               "p50 ms", "p90 ms", "p99 ms", "max ms", "late", "unansw", "errkind");
   nlohmann::json runs = nlohmann::json::array();
   int capacity = 0;
-  for (int n : counts) {
+  auto run_with = [&](int n) -> absl::StatusOr<bool> {
     absl::StatusOr<Run> run =
         RunLoad(client->get(), *sequences, n, *session, info->past_frames() - 1);
     if (!run.ok()) return run.status();
     PrintRun(*run);
     runs.push_back(run->report);
-    if (!run->held) break;
-    capacity = n;
+    if (run->held) capacity = std::max(capacity, n);
+    return run->held;
+  };
+  if (!absl::GetFlag(FLAGS_sweep)) {
+    absl::StatusOr<bool> held = run_with(std::max(1, absl::GetFlag(FLAGS_sensors)));
+    if (!held.ok()) return held.status();
+  } else {
+    // Double until a count misses, then step up from the last count that held.
+    int missed = 0;
+    for (int n = 1; n <= absl::GetFlag(FLAGS_sweep_max); n *= 2) {
+      absl::StatusOr<bool> held = run_with(n);
+      if (!held.ok()) return held.status();
+      if (!*held) {
+        missed = n;
+        break;
+      }
+    }
+    for (int n = capacity + 1; missed > 0 && n < missed; ++n) {
+      absl::StatusOr<bool> held = run_with(n);
+      if (!held.ok()) return held.status();
+      if (!*held) break;
+    }
   }
   nlohmann::json report = {
       {"target", options->target},
