@@ -51,7 +51,7 @@ absl::Status SensorStream::OpenCallLocked() {
   return absl::OkStatus();
 }
 
-void SensorStream::ReaderLoop(std::shared_ptr<Call> call) {
+void SensorStream::ReaderLoop(const std::shared_ptr<Call>& call) {
   v1::StreamPredictResponse r;
   while (call->rpc->Read(&r)) {
     StreamAnswer a;

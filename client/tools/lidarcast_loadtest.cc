@@ -75,6 +75,7 @@ std::string CodeName(int code) {
   return code >= 0 && code <= 16 ? names[code] : absl::StrCat("CODE_", code);
 }
 
+// NOLINTNEXTLINE(bugprone-exception-escape): nlohmann::json members; a failure here ends the tool.
 struct Run {
   int sensors = 0;
   double seconds = 0;
@@ -182,6 +183,7 @@ absl::StatusOr<Run> RunLoad(Client* client, const std::vector<std::vector<v1::Sc
   const auto period = std::chrono::microseconds(static_cast<int64_t>(1e6 / rate));
   std::atomic<int> unary_in_flight{0};
   std::vector<std::thread> senders;
+  senders.reserve(sensors);
   for (int s = 0; s < sensors; ++s) {
     senders.emplace_back([&, s] {
       const std::string id = absl::StrCat(absl::GetFlag(FLAGS_sensor_prefix), "-", s);
@@ -234,7 +236,7 @@ absl::StatusOr<Run> RunLoad(Client* client, const std::vector<std::vector<v1::Sc
         auto* resp = new v1::PredictNextResponse;
         ++unary_in_flight;
         client->stub().async()->PredictNext(
-            ctx, req, resp, [&, s, ctx, req, resp, when](grpc::Status st) {
+            ctx, req, resp, [&, s, ctx, req, resp, when](const grpc::Status& st) {
               v1::StreamPredictResponse r;
               if (!st.ok()) {
                 r.mutable_error()->set_code(static_cast<int>(st.error_code()));

@@ -185,6 +185,7 @@ absl::StatusOr<std::vector<PredictorOutput>> Batcher::ComputeUnguarded(
   if (name == "tcnet") {
     if (tcnet_ == nullptr) return absl::UnimplementedError("this server has no network loaded");
     std::vector<const PredictorInput*> inputs;
+    inputs.reserve(batch.size());
     for (const auto& item : batch) inputs.push_back(&item->input);
     return tcnet_->PredictBatch(inputs);
   }

@@ -64,7 +64,7 @@ class SensorStream {
   absl::Status ReconnectLocked(std::unique_lock<std::mutex>& lock,
                                std::vector<StreamAnswer>* failed);
   bool WriteLocked(const v1::Scan& scan);
-  void ReaderLoop(std::shared_ptr<Call> call);
+  void ReaderLoop(const std::shared_ptr<Call>& call);
   void Deliver(StreamAnswer answer);
   void FailOutstandingLocked(const std::string& why, std::vector<StreamAnswer>* out);
 
