@@ -2,7 +2,9 @@
 // and, where the sequence holds the real future scans, prints the per-step Chamfer distance
 // online (the paper's self-supervised evaluation) and the latencies.
 #include <atomic>
+#include <condition_variable>
 #include <cstdio>
+#include <deque>
 #include <filesystem>
 #include <map>
 #include <mutex>
@@ -110,7 +112,8 @@ absl::Status Run() {
       absl::GetFlag(FLAGS_bev_frame) >= 0 ? absl::GetFlag(FLAGS_bev_frame) : frames / 2;
   Online online;
   std::vector<Clock::time_point> sent(frames);
-  std::atomic<int> answered{0};
+  std::atomic<int> answered{0};  // evaluated
+  std::atomic<int> received{0};  // arrived
   std::atomic<bool> write_failed{false};
   SensorStreamOptions so;
   so.sensor_id = absl::GetFlag(FLAGS_sensor_id);
@@ -151,9 +154,45 @@ absl::Status Run() {
       }
     }
   };
+  // The stream's reader only queues answers (so that their receive times are not held up); the
+  // Chamfer distances and files are done here, on an evaluation thread.
+  std::mutex queue_mutex;
+  std::condition_variable queue_cv;
+  std::deque<StreamAnswer> queue;
+  bool streaming_done = false;
+  std::thread evaluator([&] {
+    std::unique_lock<std::mutex> lock(queue_mutex);
+    while (true) {
+      queue_cv.wait(lock, [&] { return streaming_done || !queue.empty(); });
+      if (queue.empty()) return;
+      StreamAnswer a = std::move(queue.front());
+      queue.pop_front();
+      lock.unlock();
+      on_answer(a);
+      lock.lock();
+    }
+  });
+  auto finish_evaluation = [&] {
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex);
+      streaming_done = true;
+    }
+    queue_cv.notify_all();
+    if (evaluator.joinable()) evaluator.join();
+  };
   absl::StatusOr<std::unique_ptr<SensorStream>> stream =
-      SensorStream::Open(client->get(), so, on_answer);
-  if (!stream.ok()) return stream.status();
+      SensorStream::Open(client->get(), so, [&](const StreamAnswer& a) {
+        ++received;
+        {
+          std::lock_guard<std::mutex> lock(queue_mutex);
+          queue.push_back(a);
+        }
+        queue_cv.notify_all();
+      });
+  if (!stream.ok()) {
+    finish_evaluation();
+    return stream.status();
+  }
 
   const double rate = absl::GetFlag(FLAGS_rate);
   tools::ProgressBar bar("stream", frames);
@@ -163,15 +202,19 @@ absl::Status Run() {
       std::this_thread::sleep_until(
           start + std::chrono::microseconds(static_cast<int64_t>(i * 1e6 / rate)));
     } else {
-      while (answered.load() < i) std::this_thread::sleep_for(std::chrono::microseconds(200));
+      while (received.load() < i) std::this_thread::sleep_for(std::chrono::microseconds(200));
     }
     sent[i] = Clock::now();
     absl::Status pushed = (*stream)->Push(MakeScan(so.sensor_id, static_cast<uint64_t>(i),
                                                    static_cast<int64_t>(i) * 100000, scans[i]));
-    if (!pushed.ok()) return pushed;
+    if (!pushed.ok()) {
+      finish_evaluation();
+      return pushed;
+    }
     bar.Update(i + 1, absl::StrCat(online.predictions, " predictions"));
   }
   absl::Status closed = (*stream)->Close(std::chrono::seconds(30));
+  finish_evaluation();
   bar.Finish();
   const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
 
