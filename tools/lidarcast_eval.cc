@@ -225,10 +225,15 @@ absl::Status Run() {
         if (!c.ok()) continue;
         stats[m].full[f].push_back(c->distance);
         if (absl::GetFlag(FLAGS_sampled)) {
-          stats[m].sampled32.push_back(
-              SampledChamferDistance(pred.points, truth.points, 32768, k)->distance);
-          stats[m].sampled65.push_back(
-              SampledChamferDistance(pred.points, truth.points, 65536, k)->distance);
+          // Clouds no larger than the sample are taken whole: the full result is the answer.
+          auto sampled = [&](int64_t n) {
+            const bool whole = static_cast<int64_t>(pred.size()) <= n &&
+                               static_cast<int64_t>(truth.size()) <= n;
+            return whole ? c->distance
+                         : SampledChamferDistance(pred.points, truth.points, n, k)->distance;
+          };
+          stats[m].sampled32.push_back(sampled(32768));
+          stats[m].sampled65.push_back(sampled(65536));
         }
       }
     }
