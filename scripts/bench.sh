@@ -16,4 +16,25 @@ command -v taskset >/dev/null && pin=(taskset -c 0)
 "$B/sim_bench" --benchmark_out="$OUT/sim.json" --benchmark_out_format=json
 "${BUILD_DIR:-build}/tools/lidarcast-bench" engine --configs default,small --batches 1 --paths fast \
   --precisions fp32,bf16 --repeats 3 --json_out "$OUT/engine.json"
+BUILD=${BUILD_DIR:-build}
+"$BUILD/tools/lidarcast-bench" engine --model models/tcnet-town-64x512.lcm --batches 1,8 \
+  --paths fast --json_out "$OUT/engine_shipped.json"
+"$BUILD/server/lidarcast-server-bench" --model models/tcnet-town-64x512.lcm \
+  --json_out "$OUT/server_shipped.json"
+"$BUILD/server/lidarcast-server-bench" --network default --predictions 8 --concurrency 1,2 \
+  --max_batch_size 2 --json_out "$OUT/server_64x2048.json"
+# Capacity at 10 Hz: the shipped model on a local server, simulated 512-column drives.
+"$BUILD/tools/lidarcast-sim" --out "$OUT/load_data" --sequences 00-03 --frames 40 --seed 77 \
+  --sensor_width 512 >/dev/null
+"$BUILD/server/lidarcast-server" --model models/tcnet-town-64x512.lcm --address 127.0.0.1:50091 \
+  --metrics_address 127.0.0.1 --metrics_port 50092 2>"$OUT/server.log" &
+server=$!
+trap 'kill $server 2>/dev/null || true' EXIT
+for _ in $(seq 1 150); do
+  "$BUILD/client/lidarcast-client" --target 127.0.0.1:50091 --health >/dev/null 2>&1 && break
+  sleep 0.2
+done
+"$BUILD/client/lidarcast-loadtest" --target 127.0.0.1:50091 --dataset "$OUT/load_data" --sweep \
+  --sweep_max 8 --duration_s 10 --warmup_s 2 --frames_per_sensor 40 --encoding range \
+  --metrics_url http://127.0.0.1:50092/metrics --json_out "$OUT/capacity.json"
 echo "JSON in $OUT"
