@@ -227,8 +227,8 @@ absl::Status Run() {
         if (absl::GetFlag(FLAGS_sampled)) {
           // Clouds no larger than the sample are taken whole: the full result is the answer.
           auto sampled = [&](int64_t n) {
-            const bool whole = static_cast<int64_t>(pred.size()) <= n &&
-                               static_cast<int64_t>(truth.size()) <= n;
+            const bool whole =
+                static_cast<int64_t>(pred.size()) <= n && static_cast<int64_t>(truth.size()) <= n;
             return whole ? c->distance
                          : SampledChamferDistance(pred.points, truth.points, n, k)->distance;
           };
