@@ -15,6 +15,7 @@ PACKAGES=(
   libgrpc++-dev protobuf-compiler protobuf-compiler-grpc  # the service API (gRPC 1.51)
   prometheus-cpp-dev      # the server's /metrics endpoint
   haproxy prometheus      # the multi-replica test (tests/integration/multi_replica.sh)
+  openssl                 # certificates for the TLS test (tests/integration/tls_test.sh)
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy   # the reference-projection check (tests/reference)
   python3-torch           # tools/convert_checkpoint.py and the reference-model import test

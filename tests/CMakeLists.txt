@@ -89,3 +89,9 @@ if(LIDARCAST_BUILD_SERVER AND LIDARCAST_BUILD_TOOLS)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/multi_replica.sh ${PROJECT_BINARY_DIR})
   set_tests_properties(multi_replica PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
 endif()
+
+if(LIDARCAST_BUILD_SERVER AND LIDARCAST_BUILD_TOOLS)
+  add_test(NAME tls_integration
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/tls_test.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(tls_integration PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+endif()
