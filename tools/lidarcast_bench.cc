@@ -76,11 +76,14 @@ absl::StatusOr<LoadedModel> GetModel(const std::string& config) {
 }
 
 double MedianMs(const Engine& engine, const torch::Tensor& input) {
-  for (int i = 0; i < absl::GetFlag(FLAGS_warmup); ++i) (void)engine.Predict(input);
+  // A model with a prior gets one of the input's shape (P = F): the network's time only.
+  const torch::Tensor prior =
+      engine.metadata().network.prior == PriorKind::kNone ? torch::Tensor() : input.clone();
+  for (int i = 0; i < absl::GetFlag(FLAGS_warmup); ++i) (void)engine.Predict(input, {}, prior);
   std::vector<double> ms;
   for (int i = 0; i < std::max(1, absl::GetFlag(FLAGS_repeats)); ++i) {
     const auto start = std::chrono::steady_clock::now();
-    absl::StatusOr<EnginePrediction> p = engine.Predict(input);
+    absl::StatusOr<EnginePrediction> p = engine.Predict(input, {}, prior);
     if (p.ok() && p->range.is_cuda()) torch::cuda::synchronize();
     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
                      .count());
@@ -104,7 +107,7 @@ absl::Status Precision() {
   LIDARCAST_ASSIGN_OR_RETURN(
       WindowDataset data,
       WindowDataset::Load(absl::GetFlag(FLAGS_dataset), ids, meta.sensor, meta.network.past_frames,
-                          meta.network.future_frames()));
+                          meta.network.future_frames(), {}, meta.network.prior));
   LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(meta.sensor));
   const std::vector<std::string> precisions =
       absl::StrSplit(absl::GetFlag(FLAGS_precisions), ',', absl::SkipEmpty());
@@ -125,10 +128,11 @@ absl::Status Precision() {
   ro.mask_threshold = meta.network.mask_threshold;
   tools::ProgressBar bar("precision", n);
   for (int64_t k = 0; k < n; ++k) {
-    const WindowSample s = data.Get(k * data.size() / n);
+    const WindowBatch window = data.Batch({k * data.size() / n});
+    const WindowSample s{window.past[0], window.future[0]};
     std::vector<EnginePrediction> preds;
     for (const auto& e : engines) {
-      LIDARCAST_ASSIGN_OR_RETURN(EnginePrediction p, e->Predict(s.past.unsqueeze(0)));
+      LIDARCAST_ASSIGN_OR_RETURN(EnginePrediction p, e->Predict(window.past, {}, window.prior));
       preds.push_back(std::move(p));
     }
     for (int f = 0; f < frames; ++f) {

@@ -20,6 +20,7 @@
 #include "lidarcast/baselines.h"
 #include "lidarcast/chamfer.h"
 #include "lidarcast/engine.h"
+#include "lidarcast/engine_predictor.h"
 #include "lidarcast/kitti_sequence.h"
 #include "lidarcast/losses.h"
 #include "lidarcast/render.h"
@@ -174,10 +175,13 @@ absl::Status Run() {
       LIDARCAST_ASSIGN_OR_RETURN(outputs[b->name()], b->Predict(in));
     }
     if (engine) {
-      torch::Tensor x = torch::empty({1, past, sensor.height, sensor.width});
-      for (int p = 0; p < past; ++p)
-        std::memcpy(x[0][p].data_ptr<float>(), in.past_ranges[p].data(), pixels * sizeof(float));
-      LIDARCAST_ASSIGN_OR_RETURN(EnginePrediction y, engine->Predict(x));
+      const torch::Tensor x = StackRangeImages({&in.past_ranges}, sensor.height, sensor.width);
+      // A model with a prior refines the ray-tracing baseline's prediction, computed just above.
+      const torch::Tensor prior =
+          engine->metadata().network.prior == PriorKind::kRayTracing
+              ? StackRangeImages({&outputs["ray_tracing"].ranges}, sensor.height, sensor.width)
+              : torch::Tensor();
+      LIDARCAST_ASSIGN_OR_RETURN(EnginePrediction y, engine->Predict(x, {}, prior));
       PredictorOutput o;
       torch::Tensor gt = torch::empty({1, future, sensor.height, sensor.width});
       for (int f = 0; f < future; ++f) {

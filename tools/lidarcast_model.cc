@@ -16,6 +16,7 @@
 #include "common/sensor_flags.h"
 #include "common/tool_main.h"
 #include "lidarcast/engine.h"
+#include "lidarcast/engine_predictor.h"
 #include "lidarcast/kitti_io.h"
 #include "lidarcast/npy.h"
 #include "lidarcast/ply.h"
@@ -147,7 +148,20 @@ absl::Status Predict(const std::vector<std::string>& args) {
   LIDARCAST_ASSIGN_OR_RETURN(torch::Tensor window, ReadWindow(absl::GetFlag(FLAGS_input), m));
   PredictOptions po;
   po.horizon = absl::GetFlag(FLAGS_horizon);
-  LIDARCAST_ASSIGN_OR_RETURN(EnginePrediction p, engine->Predict(window.unsqueeze(0), po));
+  // A model with a prior refines a baseline's prediction of this window (motion by ICP).
+  LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<Predictor> prior_predictor, MakePriorPredictor(m));
+  torch::Tensor prior;
+  if (prior_predictor != nullptr) {
+    PredictorInput in;
+    const int64_t pixels = static_cast<int64_t>(m.network.height) * m.network.width;
+    for (int t = 0; t < m.network.past_frames; ++t) {
+      const float* r = window[t].contiguous().data_ptr<float>();
+      in.past_ranges.emplace_back(r, r + pixels);
+    }
+    LIDARCAST_ASSIGN_OR_RETURN(PredictorOutput o, prior_predictor->Predict(in));
+    prior = StackRangeImages({&o.ranges}, m.network.height, m.network.width);
+  }
+  LIDARCAST_ASSIGN_OR_RETURN(EnginePrediction p, engine->Predict(window.unsqueeze(0), po, prior));
   const torch::Tensor out = torch::stack({p.range[0], p.mask_prob[0]}).to(torch::kCPU).contiguous();
   const int64_t frames = out.size(1);
   LIDARCAST_RETURN_IF_ERROR(WriteNpy(absl::GetFlag(FLAGS_out),

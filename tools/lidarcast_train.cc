@@ -23,6 +23,9 @@ ABSL_FLAG(std::string, val, "06-07", "Validation sequences");
 ABSL_FLAG(std::string, out, "train-out",
           "Folder for checkpoint, best.lcm, last.lcm, log.csv, log.json");
 ABSL_FLAG(std::string, network, "default", "default, small, or a JSON file of NetworkConfig");
+ABSL_FLAG(std::string, prior, "",
+          "Override the network's prior: none, or ray_tracing (the network refines the "
+          "ray-tracing baseline's prediction)");
 ABSL_FLAG(std::string, init, "", "Start from this model file (fine-tuning)");
 ABSL_FLAG(int, epochs, 50, "Epochs");
 ABSL_FLAG(int, batch, 4, "Samples per batch");
@@ -52,6 +55,9 @@ absl::Status Run() {
   LIDARCAST_ASSIGN_OR_RETURN(c.train_sequences, ParseSequenceList(absl::GetFlag(FLAGS_train)));
   LIDARCAST_ASSIGN_OR_RETURN(c.val_sequences, ParseSequenceList(absl::GetFlag(FLAGS_val)));
   LIDARCAST_ASSIGN_OR_RETURN(c.network, tools::NetworkByName(absl::GetFlag(FLAGS_network)));
+  if (!absl::GetFlag(FLAGS_prior).empty()) {
+    LIDARCAST_ASSIGN_OR_RETURN(c.network.prior, ParsePriorKind(absl::GetFlag(FLAGS_prior)));
+  }
   LIDARCAST_ASSIGN_OR_RETURN(c.sensor, tools::SensorFromFlags());
   if (c.sensor.height != c.network.height || c.sensor.width != c.network.width) {
     return absl::InvalidArgumentError(

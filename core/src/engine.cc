@@ -61,8 +61,9 @@ struct Engine::Impl {
   }
 
   // One pass of the network: (B, C, P, H, W) -> F frames.
-  TCNetOutput Forward(const torch::Tensor& past) const {
-    return MapOutputs(Logits(model.net->Standardize(past)), model.metadata.network);
+  TCNetOutput Forward(const torch::Tensor& past, const torch::Tensor& prior) const {
+    return MapOutputs(Logits(model.net->Standardize(past, prior)), model.metadata.network, prior,
+                      past);
   }
 };
 
@@ -115,8 +116,28 @@ std::string Engine::device() const { return impl_->device.str(); }
 int Engine::past_frames() const { return impl_->model.metadata.network.past_frames; }
 int Engine::future_frames() const { return impl_->model.metadata.network.future_frames(); }
 
+absl::Status Engine::CheckPrior(const at::Tensor& prior, int64_t batch, int horizon) const {
+  const NetworkConfig& c = impl_->model.metadata.network;
+  if (c.prior == PriorKind::kNone) {
+    if (prior.defined()) return absl::InvalidArgumentError("this model takes no prior");
+    return absl::OkStatus();
+  }
+  const std::vector<int64_t> want = {batch, c.future_frames(), c.height, c.width};
+  if (!prior.defined() || prior.sizes().vec() != want || prior.scalar_type() != torch::kFloat32) {
+    return absl::InvalidArgumentError(absl::StrCat("this model refines a ", PriorKindName(c.prior),
+                                                   " prediction: give it as float32 (",
+                                                   absl::StrJoin(want, ", "), ")"));
+  }
+  if (horizon > c.future_frames()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("a model with a prior predicts at most ", c.future_frames(), " frames"));
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<EnginePrediction> Engine::Predict(const at::Tensor& past_in,
-                                                 const PredictOptions& options) const {
+                                                 const PredictOptions& options,
+                                                 const at::Tensor& prior_in) const {
   const NetworkConfig& c = impl_->model.metadata.network;
   const int64_t channels = static_cast<int64_t>(c.input_channels().size());
   if (!past_in.defined()) return absl::InvalidArgumentError("no input tensor");
@@ -133,14 +154,16 @@ absl::StatusOr<EnginePrediction> Engine::Predict(const at::Tensor& past_in,
     return absl::InvalidArgumentError("input must be float32");
   const int horizon = options.horizon > 0 ? options.horizon : c.future_frames();
   if (horizon > 100) return absl::InvalidArgumentError("horizon must be at most 100 frames");
+  if (absl::Status s = CheckPrior(prior_in, past.size(0), horizon); !s.ok()) return s;
   EnginePrediction out;
   try {
     torch::InferenceMode guard;
     torch::Tensor window = past.to(impl_->device);
+    const torch::Tensor prior = prior_in.defined() ? prior_in.to(impl_->device) : torch::Tensor();
     std::vector<torch::Tensor> ranges, masks, logits;
     int produced = 0;
     while (produced < horizon) {
-      const TCNetOutput y = impl_->Forward(window);
+      const TCNetOutput y = impl_->Forward(window, prior);
       const torch::Tensor prob = torch::sigmoid(y.mask_logits);
       ranges.push_back(y.range);
       masks.push_back(prob);

@@ -28,6 +28,10 @@ std::vector<int> NetworkConfig::input_channels() const {
   return c;
 }
 
+int NetworkConfig::network_inputs() const {
+  return static_cast<int>(input_channels().size()) + (prior == PriorKind::kNone ? 0 : 1);
+}
+
 bool NetworkConfig::has_skip(int stage) const {
   return std::find(skip_channels.begin(), skip_channels.end(), channels[stage + 1]) !=
          skip_channels.end();
@@ -81,7 +85,7 @@ absl::Status NetworkConfig::Validate() const {
 
 int64_t NetworkConfig::ParameterCount() const {
   auto norm_params = [&](int64_t c) { return norm == NormKind::kNone ? 0 : 2 * c; };
-  const int64_t in = static_cast<int64_t>(input_channels().size());
+  const int64_t in = network_inputs();
   int64_t n = in * channels[0] + channels[0];
   const int64_t k_spatial = static_cast<int64_t>(stride_h) * stride_w;
   for (int s = 0; s < stages(); ++s) {
@@ -97,8 +101,7 @@ int64_t NetworkConfig::ParameterCount() const {
 int64_t NetworkConfig::Macs() const {
   const int64_t k_spatial = static_cast<int64_t>(stride_h) * stride_w;
   int64_t t = past_frames, h = height, w = width;
-  int64_t macs =
-      ConvMacs(t * h * w * channels[0], static_cast<int64_t>(input_channels().size()), 1);
+  int64_t macs = ConvMacs(t * h * w * channels[0], network_inputs(), 1);
   std::vector<std::array<int64_t, 3>> sizes;  // (t, h, w) at the input of each stage
   for (int s = 0; s < stages(); ++s) {
     const int64_t ci = channels[s], co = channels[s + 1];
@@ -139,6 +142,17 @@ absl::StatusOr<NormKind> ParseNormKind(absl::string_view name) {
   return Bad(absl::StrCat("normalisation '", name, "' is not batch, group, instance or none"));
 }
 
+absl::string_view PriorKindName(PriorKind kind) {
+  return kind == PriorKind::kRayTracing ? "ray_tracing" : "none";
+}
+
+absl::StatusOr<PriorKind> ParsePriorKind(absl::string_view name) {
+  for (PriorKind k : {PriorKind::kNone, PriorKind::kRayTracing}) {
+    if (PriorKindName(k) == name) return k;
+  }
+  return Bad(absl::StrCat("prior '", name, "' is not none or ray_tracing"));
+}
+
 std::string NetworkConfigToJson(const NetworkConfig& c) {
   nlohmann::json j = {{"past_frames", c.past_frames},
                       {"height", c.height},
@@ -157,7 +171,8 @@ std::string NetworkConfigToJson(const NetworkConfig& c) {
                       {"std", c.std},
                       {"min_range_m", c.min_range_m},
                       {"max_range_m", c.max_range_m},
-                      {"mask_threshold", c.mask_threshold}};
+                      {"mask_threshold", c.mask_threshold},
+                      {"prior", std::string(PriorKindName(c.prior))}};
   return j.dump();
 }
 
@@ -187,6 +202,12 @@ absl::StatusOr<NetworkConfig> NetworkConfigFromJson(absl::string_view json_text)
     c.min_range_m = j.at("min_range_m").get<float>();
     c.max_range_m = j.at("max_range_m").get<float>();
     c.mask_threshold = j.at("mask_threshold").get<float>();
+    // Optional: model files written before priors existed have none.
+    if (j.contains("prior")) {
+      absl::StatusOr<PriorKind> prior = ParsePriorKind(j.at("prior").get<std::string>());
+      if (!prior.ok()) return prior.status();
+      c.prior = *prior;
+    }
   } catch (const nlohmann::json::exception& e) {
     return Bad(e.what());
   }

@@ -120,7 +120,7 @@ torch::Tensor UpBlockImpl::forward(const torch::Tensor& x, const torch::Tensor& 
 }
 
 TCNetImpl::TCNetImpl(const NetworkConfig& c) : config_(c) {
-  const int64_t inputs = static_cast<int64_t>(c.input_channels().size());
+  const int64_t inputs = c.network_inputs();
   input_layer = register_module("input_layer", MakeConv(inputs, c.channels[0], {1, 1, 1}, {1, 1, 1},
                                                         {0, 0, 0}, true, c.circular_padding));
   DownLayers = register_module("DownLayers", torch::nn::ModuleList());
@@ -133,14 +133,19 @@ TCNetImpl::TCNetImpl(const NetworkConfig& c) : config_(c) {
   std = register_buffer("std", torch::tensor(std::vector<float>(c.std.begin(), c.std.end())));
 }
 
-torch::Tensor TCNetImpl::Standardize(const torch::Tensor& past) const {
+torch::Tensor TCNetImpl::Standardize(const torch::Tensor& past, const torch::Tensor& prior) const {
   std::vector<int64_t> channels;
   for (int c : config_.input_channels()) channels.push_back(c);
   const torch::Tensor index = torch::tensor(channels, torch::kLong).to(past.device());
   const torch::Tensor m = mean.index_select(0, index).view({1, -1, 1, 1, 1});
   const torch::Tensor s = std.index_select(0, index).view({1, -1, 1, 1, 1});
   const torch::Tensor valid = past != -1.0;
-  return torch::where(valid, (past - m) / s, torch::zeros({}, past.options()));
+  torch::Tensor x = torch::where(valid, (past - m) / s, torch::zeros({}, past.options()));
+  if (config_.prior == PriorKind::kNone) return x;
+  const torch::Tensor p =
+      torch::where(prior > 0, (prior - mean[kRangeChannel]) / std[kRangeChannel],
+                   torch::zeros({}, prior.options()));
+  return torch::cat({x, p.unsqueeze(1)}, 1);
 }
 
 torch::Tensor TCNetImpl::Logits(const torch::Tensor& standardized) {
@@ -163,14 +168,28 @@ torch::Tensor TCNetImpl::Logits(const torch::Tensor& standardized) {
   return output_layer->forward(x);
 }
 
-TCNetOutput TCNetImpl::forward(const torch::Tensor& past) {
-  return MapOutputs(Logits(Standardize(past)), config_);
+TCNetOutput TCNetImpl::forward(const torch::Tensor& past, const torch::Tensor& prior) {
+  return MapOutputs(Logits(Standardize(past, prior)), config_, prior, past);
 }
 
-TCNetOutput MapOutputs(const torch::Tensor& logits, const NetworkConfig& c) {
+TCNetOutput MapOutputs(const torch::Tensor& logits, const NetworkConfig& c,
+                       const torch::Tensor& prior, const torch::Tensor& past) {
   TCNetOutput out;
-  out.range = c.min_range_m + torch::sigmoid(logits.select(1, 0)) * (c.max_range_m - c.min_range_m);
+  const torch::Tensor c0 = logits.select(1, 0);
   out.mask_logits = logits.select(1, 1);
+  if (c.prior == PriorKind::kNone) {
+    out.range = c.min_range_m + torch::sigmoid(c0) * (c.max_range_m - c.min_range_m);
+    return out;
+  }
+  const torch::Tensor has_point = prior > 0;
+  const torch::Tensor newest = past.select(1, 0).select(1, -1).unsqueeze(1);  // (B, 1, H, W)
+  const torch::Tensor base = torch::where(
+      has_point, prior,
+      torch::where(newest > 0, newest, torch::full({}, c.mean[kRangeChannel], prior.options())));
+  out.range = torch::clamp(base + kPriorRangeScaleM * c0, c.min_range_m, c.max_range_m);
+  out.mask_logits =
+      out.mask_logits + torch::where(has_point, torch::full({}, kPriorMaskLogit, c0.options()),
+                                     torch::full({}, -kPriorMaskLogit, c0.options()));
   return out;
 }
 

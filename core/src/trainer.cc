@@ -27,9 +27,10 @@ struct Losses {
   torch::Tensor total, range, mask, chamfer;
 };
 
-Losses ComputeLosses(TCNet& net, const torch::Tensor& past, const torch::Tensor& future,
-                     const torch::Tensor& directions, const TrainConfig& c, bool with_chamfer) {
-  const TCNetOutput y = net->forward(past.unsqueeze(1));
+Losses ComputeLosses(TCNet& net, const WindowBatch& batch, const torch::Tensor& directions,
+                     const TrainConfig& c, bool with_chamfer) {
+  const torch::Tensor& future = batch.future;
+  const TCNetOutput y = net->forward(batch.past.unsqueeze(1), batch.prior);
   Losses l;
   l.range = RangeLoss(y.range, future);
   l.mask = MaskLoss(y.mask_logits, future);
@@ -38,6 +39,30 @@ Losses ComputeLosses(TCNet& net, const torch::Tensor& past, const torch::Tensor&
                            : torch::zeros({});
   l.total = c.range_weight * l.range + c.mask_weight * l.mask + c.chamfer_weight * l.chamfer;
   return l;
+}
+
+// A model with a prior starts as the prior itself: its output layer at zero.
+void ZeroOutputLayer(TCNet& net) {
+  torch::NoGradGuard no_grad;
+  net->output_layer->conv->weight.zero_();
+  if (net->output_layer->conv->bias.defined()) net->output_layer->conv->bias.zero_();
+}
+
+// Weights from `init`; a model without a prior can start one with a prior: the prior's input
+// channel starts at zero weight and the output layer at zero, so that it begins as the prior.
+absl::Status InitFrom(TCNet& net, LoadedModel& init) {
+  StateDict dict = GetStateDict(init.net);
+  const bool adding_prior =
+      init.metadata.network.prior == PriorKind::kNone && net->config().prior != PriorKind::kNone;
+  if (adding_prior) {
+    const torch::Tensor old_in = dict["input_layer.conv.weight"];
+    torch::Tensor in = torch::zeros_like(net->input_layer->conv->weight);
+    in.narrow(1, 0, old_in.size(1)).copy_(old_in);
+    dict["input_layer.conv.weight"] = in;
+  }
+  LIDARCAST_RETURN_IF_ERROR(SetStateDict(net, dict));
+  if (adding_prior) ZeroOutputLayer(net);
+  return absl::OkStatus();
 }
 
 std::vector<int64_t> Shuffled(int64_t n, uint64_t seed) {
@@ -164,9 +189,12 @@ absl::StatusOr<TrainResult> Train(const TrainConfig& c,
   const int past = c.network.past_frames;
   const int future = c.network.future_frames();
   auto load = [&](const std::vector<std::string>& ids) {
-    return WindowDataset::Load(c.dataset, ids, c.sensor, past, future, [&](int done, int total) {
-      if (progress) progress({0, done, total, 0.0, "load"});
-    });
+    return WindowDataset::Load(
+        c.dataset, ids, c.sensor, past, future,
+        [&](int done, int total) {
+          if (progress) progress({0, done, total, 0.0, "load"});
+        },
+        c.network.prior);
   };
   LIDARCAST_ASSIGN_OR_RETURN(WindowDataset train, load(c.train_sequences));
   LIDARCAST_ASSIGN_OR_RETURN(WindowDataset val, load(c.val_sequences));
@@ -178,9 +206,10 @@ absl::StatusOr<TrainResult> Train(const TrainConfig& c,
   InstallCachingCpuAllocator();
   torch::manual_seed(c.seed);
   TCNet net(c.network);
+  if (c.network.prior != PriorKind::kNone) ZeroOutputLayer(net);
   if (!c.init_model.empty()) {
     LIDARCAST_ASSIGN_OR_RETURN(LoadedModel init, LoadModel(c.init_model));
-    LIDARCAST_RETURN_IF_ERROR(SetStateDict(net, GetStateDict(init.net)));
+    LIDARCAST_RETURN_IF_ERROR(InitFrom(net, init));
   }
   torch::optim::Adam optimizer(net->parameters(), torch::optim::AdamOptions(c.learning_rate));
   Checkpoint ck;
@@ -209,8 +238,7 @@ absl::StatusOr<TrainResult> Train(const TrainConfig& c,
       std::vector<int64_t> idx(
           order.begin() + b * c.batch_size,
           order.begin() + std::min<int64_t>(train.size(), (b + 1) * c.batch_size));
-      auto [x, y] = train.Batch(idx);
-      const Losses l = ComputeLosses(net, x, y, directions, c, c.chamfer_weight > 0);
+      const Losses l = ComputeLosses(net, train.Batch(idx), directions, c, c.chamfer_weight > 0);
       (l.total / c.accumulation).backward();
       if ((b + 1) % c.accumulation == 0 || b + 1 == batches) {
         optimizer.step();
@@ -252,8 +280,7 @@ absl::StatusOr<TrainResult> Train(const TrainConfig& c,
         for (int64_t i = b * c.batch_size;
              i < std::min<int64_t>(val.size(), (b + 1) * c.batch_size); ++i)
           idx.push_back(i);
-        auto [x, y] = val.Batch(idx);
-        const Losses l = ComputeLosses(net, x, y, directions, c, true);
+        const Losses l = ComputeLosses(net, val.Batch(idx), directions, c, true);
         vs += l.total.item<double>(), vr += l.range.item<double>(), vm += l.mask.item<double>(),
             vc += l.chamfer.item<double>();
         if (progress) progress({epoch + 1, b + 1, vb, vs / (b + 1), "val"});

@@ -1,17 +1,22 @@
 #include "lidarcast/window_dataset.h"
 
+#include <atomic>
 #include <cstring>
 
 #include "absl/strings/str_cat.h"
+#include "lidarcast/baselines.h"
+#include "lidarcast/kitti_io.h"
 #include "lidarcast/kitti_sequence.h"
 #include "lidarcast/range_projector.h"
+#include "parallel_for.h"
 
 namespace lidarcast {
 
 absl::StatusOr<WindowDataset> WindowDataset::Load(const std::filesystem::path& root,
                                                   const std::vector<std::string>& sequences,
                                                   const SensorConfig& sensor, int past, int future,
-                                                  const std::function<void(int, int)>& progress) {
+                                                  const std::function<void(int, int)>& progress,
+                                                  PriorKind prior) {
   absl::StatusOr<RangeProjector> projector = RangeProjector::Create(sensor);
   if (!projector.ok()) return projector.status();
   if (past < 1 || future < 1) return absl::InvalidArgumentError("past and future must be >= 1");
@@ -49,7 +54,54 @@ absl::StatusOr<WindowDataset> WindowDataset::Load(const std::filesystem::path& r
     return absl::InvalidArgumentError(
         absl::StrCat("no sequence has the ", past + future, " frames one window needs"));
   }
+  if (prior != PriorKind::kNone) {
+    if (absl::Status s = data.ComputePriors(sensor, seqs, progress); !s.ok()) return s;
+  }
   return data;
+}
+
+absl::Status WindowDataset::ComputePriors(const SensorConfig& sensor,
+                                          const std::vector<KittiSequence>& seqs,
+                                          const std::function<void(int, int)>& progress) {
+  absl::StatusOr<RangeProjector> projector = RangeProjector::Create(sensor);
+  if (!projector.ok()) return projector.status();
+  const BaselinePredictor ray_tracing(BaselineKind::kRayTracing, *projector, future_);
+  std::vector<std::vector<Pose>> poses;
+  for (const KittiSequence& s : seqs) {
+    poses.push_back(s.has_calib() ? CameraPosesToLidar(s.poses(), s.calib()) : s.poses());
+  }
+  const int64_t pixels = static_cast<int64_t>(sensor.height) * sensor.width;
+  priors_ = torch::empty({size(), future_, sensor.height, sensor.width}, torch::kHalf);
+  std::atomic<int> done{0};
+  std::vector<absl::Status> status(internal::ResolveThreads(0));
+  internal::ParallelFor(size(), 0, 16, [&](int64_t begin, int64_t end, int block) {
+    for (int64_t i = begin; i < end && status[block].ok(); ++i) {
+      const auto [q, t] = index_[i];
+      const torch::Tensor past = frames_[q].narrow(0, t, past_).to(torch::kFloat).contiguous();
+      PredictorInput in;
+      for (int p = 0; p < past_; ++p) {
+        const float* r = past[p].data_ptr<float>();
+        in.past_ranges.emplace_back(r, r + pixels);
+      }
+      if (static_cast<int64_t>(poses[q].size()) >= t + past_)
+        in.past_poses.assign(poses[q].begin() + t, poses[q].begin() + t + past_);
+      absl::StatusOr<PredictorOutput> out = ray_tracing.Predict(in);
+      if (!out.ok()) {
+        status[block] = out.status();
+        break;
+      }
+      for (int f = 0; f < future_; ++f) {
+        priors_[i][f].copy_(
+            torch::from_blob(out->ranges[f].data(), {sensor.height, sensor.width}, torch::kFloat));
+      }
+      if (progress && block == 0) progress(done.load(), static_cast<int>(size()));
+      ++done;
+    }
+  });
+  for (const absl::Status& s : status) {
+    if (!s.ok()) return s;
+  }
+  return absl::OkStatus();
 }
 
 WindowSample WindowDataset::Get(int64_t i) const {
@@ -58,15 +110,17 @@ WindowSample WindowDataset::Get(int64_t i) const {
   return {w.narrow(0, 0, past_), w.narrow(0, past_, future_)};
 }
 
-std::pair<torch::Tensor, torch::Tensor> WindowDataset::Batch(
-    const std::vector<int64_t>& indices) const {
-  std::vector<torch::Tensor> past, future;
+WindowBatch WindowDataset::Batch(const std::vector<int64_t>& indices) const {
+  std::vector<torch::Tensor> past, future, prior;
   for (int64_t i : indices) {
     WindowSample s = Get(i);
     past.push_back(s.past);
     future.push_back(s.future);
+    if (priors_.defined()) prior.push_back(priors_[i].to(torch::kFloat));
   }
-  return {torch::stack(past), torch::stack(future)};
+  WindowBatch b{torch::stack(past), torch::stack(future), {}};
+  if (!prior.empty()) b.prior = torch::stack(prior);
+  return b;
 }
 
 }  // namespace lidarcast

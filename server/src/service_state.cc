@@ -45,6 +45,8 @@ absl::StatusOr<double> ServiceState::WarmUp() {
   PredictorInput window;
   window.past_ranges.assign(past_frames(),
                             std::vector<float>(projector_.height() * projector_.width(), 10.0f));
+  // With poses a model's prior needs no scan registration, which a featureless window defeats.
+  window.past_poses.assign(past_frames(), Pose::Identity());
   std::vector<const PredictorInput*> batch;
   for (int b = 1; b <= options_.batcher.max_batch_size; ++b) {
     batch.push_back(&window);

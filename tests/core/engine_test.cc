@@ -121,6 +121,38 @@ TEST_F(EngineTest, RejectsBadInputAndOptions) {
   EXPECT_FALSE(Engine::FromModel(Model(), bad).ok());
 }
 
+// A model with a prior and its output layer at zero predicts the prior itself: the same ranges
+// where the prior has points, masked out where it has none.
+TEST_F(EngineTest, ModelWithZeroOutputLayerReturnsItsPrior) {
+  LoadedModel m = Model();
+  m.metadata.network.prior = PriorKind::kRayTracing;
+  m.net = TCNet(m.metadata.network);
+  testing::RandomizeNet(m.net, 11);
+  {
+    torch::NoGradGuard no_grad;
+    m.net->output_layer->conv->weight.zero_();
+    m.net->output_layer->conv->bias.zero_();
+  }
+  const NetworkConfig& c = m.metadata.network;
+  const torch::Tensor past = testing::RandomWindow(2, c, 12).squeeze(1);
+  const torch::Tensor prior = testing::RandomWindow(2, c, 13).squeeze(1);
+  for (bool fast_path : {false, true}) {
+    EngineOptions o;
+    o.fast_path = fast_path;
+    LoadedModel copy{m.metadata, TCNet(c)};
+    ASSERT_TRUE(SetStateDict(copy.net, GetStateDict(m.net)).ok());
+    auto engine = Engine::FromModel(std::move(copy), o);
+    ASSERT_TRUE(engine.ok()) << engine.status();
+    EXPECT_FALSE((*engine)->Predict(past).ok());                     // the prior is required
+    EXPECT_FALSE((*engine)->Predict(past, {6, false}, prior).ok());  // at most F frames
+    absl::StatusOr<EnginePrediction> y = (*engine)->Predict(past, {}, prior);
+    ASSERT_TRUE(y.ok()) << y.status();
+    const torch::Tensor has_point = prior > 0;
+    EXPECT_TRUE(torch::allclose(y->range.masked_select(has_point), prior.masked_select(has_point)));
+    EXPECT_TRUE(torch::equal(y->mask_prob >= 0.5, has_point)) << "fast path " << fast_path;
+  }
+}
+
 TEST_F(EngineTest, ConcurrentCallersGetTheirOwnAnswers) {
   auto engine = Engine::FromModel(Model(), {});
   ASSERT_TRUE(engine.ok());

@@ -64,6 +64,49 @@ TEST(NetworkConfig, JsonRoundTripAndErrors) {
   EXPECT_FALSE(NetworkConfigFromJson(R"({"norm": "layer"})").ok());
 }
 
+TEST(NetworkConfig, PriorTravelsInJsonAndAddsAnInputChannel) {
+  NetworkConfig c = SmallNetworkConfig();
+  c.prior = PriorKind::kRayTracing;
+  const std::string json = NetworkConfigToJson(c);
+  absl::StatusOr<NetworkConfig> back = NetworkConfigFromJson(json);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->prior, PriorKind::kRayTracing);
+  EXPECT_EQ(back->network_inputs(), 2);
+  TCNet net(c);
+  EXPECT_EQ(net->input_layer->conv->weight.size(1), 2);
+  EXPECT_EQ(c.ParameterCount(), SmallNetworkConfig().ParameterCount() + c.channels[0]);
+  // Files written before priors existed have none.
+  std::string old_file = NetworkConfigToJson(SmallNetworkConfig());
+  old_file.replace(old_file.find(R"(,"prior":"none")"), 15, "");
+  absl::StatusOr<NetworkConfig> old = NetworkConfigFromJson(old_file);
+  ASSERT_TRUE(old.ok()) << old.status();
+  EXPECT_EQ(old->prior, PriorKind::kNone);
+  std::string bad = json;
+  bad.replace(bad.find("ray_tracing"), 11, "oracle");
+  EXPECT_FALSE(NetworkConfigFromJson(bad).ok());
+}
+
+TEST(TCNet, WithAPriorItCorrectsTheBaseRangeImage) {
+  NetworkConfig c = SmallNetworkConfig();
+  c.prior = PriorKind::kRayTracing;
+  const int64_t h = c.height, w = c.width;
+  torch::Tensor logits = torch::zeros({1, 2, 5, h, w});
+  logits.select(1, 0).fill_(0.5f);  // +0.5 m everywhere
+  torch::Tensor prior = torch::full({1, 5, h, w}, 20.0f);
+  prior[0][0][0][0] = -1.0f;   // no prior point: the newest past frame's range is the base
+  prior[0][0][0][1] = -1.0f;   // neither: the mean range
+  prior[0][0][0][2] = 119.9f;  // clamped to the range interval
+  torch::Tensor past = torch::full({1, 1, 5, h, w}, 30.0f);
+  past[0][0][4][0][1] = -1.0f;
+  const TCNetOutput y = MapOutputs(logits, c, prior, past);
+  EXPECT_FLOAT_EQ(y.range[0][1][3][3].item<float>(), 20.5f);
+  EXPECT_FLOAT_EQ(y.range[0][0][0][0].item<float>(), 30.5f);
+  EXPECT_FLOAT_EQ(y.range[0][0][0][1].item<float>(), c.mean[0] + 0.5f);
+  EXPECT_FLOAT_EQ(y.range[0][0][0][2].item<float>(), c.max_range_m);
+  EXPECT_FLOAT_EQ(y.mask_logits[0][1][3][3].item<float>(), kPriorMaskLogit);
+  EXPECT_FLOAT_EQ(y.mask_logits[0][0][0][0].item<float>(), -kPriorMaskLogit);
+}
+
 TEST(TCNet, StateDictNamesAreTheReferences) {
   TCNet net(DefaultNetworkConfig());
   std::map<std::string, std::vector<int64_t>> shapes;

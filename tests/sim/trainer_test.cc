@@ -2,7 +2,15 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
+#include "lidarcast/baselines.h"
+#include "lidarcast/engine_predictor.h"
+#include "lidarcast/kitti_io.h"
+#include "lidarcast/kitti_sequence.h"
 #include "lidarcast/model_file.h"
+#include "lidarcast/range_projector.h"
 #include "lidarcast/sim/sequence_simulation.h"
 #include "test_paths.h"
 
@@ -88,6 +96,57 @@ TEST_F(TrainerTest, InterruptCheckpointsMidEpoch) {
   ASSERT_TRUE(rest.ok()) << rest.status();
   EXPECT_EQ(first_batch, 3);  // continues after the two batches done before the interrupt
   EXPECT_EQ(rest->epochs.size(), 2u);
+}
+
+// A model that refines the ray-tracing baseline, started from a model without a prior, predicts
+// exactly that baseline before it learns; with learning its output layer moves off zero.
+TEST_F(TrainerTest, APriorModelStartsAsItsBaselineAndLearns) {
+  config_.epochs = 1;
+  ASSERT_TRUE(Train(config_, {}).ok());
+  TrainConfig with_prior = config_;
+  with_prior.network.prior = PriorKind::kRayTracing;
+  with_prior.init_model = config_.out_dir / "best.lcm";
+  with_prior.out_dir = dir() / "prior";
+  with_prior.learning_rate = 0.0;
+  ASSERT_TRUE(Train(with_prior, {}).ok());
+  absl::StatusOr<std::unique_ptr<Engine>> engine = Engine::Load(with_prior.out_dir / "best.lcm");
+  ASSERT_TRUE(engine.ok()) << engine.status();
+  EXPECT_EQ((*engine)->metadata().network.prior, PriorKind::kRayTracing);
+
+  const KittiSequence seq = *KittiSequence::Open(config_.dataset, "00");
+  const std::vector<Pose> poses =
+      seq.has_calib() ? CameraPosesToLidar(seq.poses(), seq.calib()) : seq.poses();
+  const RangeProjector projector = *RangeProjector::Create(config_.sensor);
+  PredictorInput window;
+  for (int f = 0; f < 5; ++f) {
+    window.past_ranges.push_back(projector.Project(*seq.Scan(f), {false}).range);
+    window.past_poses.push_back(poses[f]);
+  }
+  const PredictorOutput baseline =
+      *BaselinePredictor(BaselineKind::kRayTracing, projector, 5).Predict(window);
+  absl::StatusOr<PredictorOutput> refined = EnginePredictor(engine->get()).Predict(window);
+  ASSERT_TRUE(refined.ok()) << refined.status();
+  for (int f = 0; f < 5; ++f) {
+    for (size_t i = 0; i < baseline.ranges[f].size(); ++i) {
+      const bool has_point = baseline.ranges[f][i] > 0;
+      ASSERT_EQ(refined->mask_prob[f][i] >= 0.5f, has_point) << "frame " << f << " pixel " << i;
+      if (has_point) {
+        ASSERT_NEAR(refined->ranges[f][i],
+                    std::clamp(baseline.ranges[f][i], config_.network.min_range_m,
+                               config_.network.max_range_m),
+                    1e-3);
+      }
+    }
+  }
+
+  with_prior.learning_rate = 3e-3;
+  with_prior.out_dir = dir() / "prior_learning";
+  absl::StatusOr<TrainResult> learned = Train(with_prior, {});
+  ASSERT_TRUE(learned.ok()) << learned.status();
+  EXPECT_TRUE(std::isfinite(learned->epochs[0].val_loss));
+  absl::StatusOr<LoadedModel> model = LoadModel(with_prior.out_dir / "last.lcm");
+  ASSERT_TRUE(model.ok());
+  EXPECT_GT(model->net->output_layer->conv->weight.abs().max().item<float>(), 0.0f);
 }
 
 TEST_F(TrainerTest, RefusesMismatchedSetups) {

@@ -50,12 +50,16 @@ class Engine {
   int future_frames() const;
 
   // past: (B, P, H, W) ranges with -1 at invalid pixels (range-only models), or
-  // (B, C, P, H, W) with the model's input channels; on any device, float32.
+  // (B, C, P, H, W) with the model's input channels; on any device, float32. prior: for models
+  // with a prior (metadata().network.prior), its (B, F, H, W) range images; horizons beyond F
+  // are then refused.
   absl::StatusOr<EnginePrediction> Predict(const at::Tensor& past,
-                                           const PredictOptions& options = {}) const;
+                                           const PredictOptions& options = {},
+                                           const at::Tensor& prior = {}) const;
 
  private:
   struct Impl;
+  absl::Status CheckPrior(const at::Tensor& prior, int64_t batch, int horizon) const;
   explicit Engine(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };

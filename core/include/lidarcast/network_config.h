@@ -15,6 +15,17 @@ namespace lidarcast {
 
 enum class NormKind { kBatch, kGroup, kInstance, kNone };
 
+// A baseline prediction the network refines instead of predicting from scratch. With a prior the
+// network sees the prior's F range images as one more input channel (frame f beside past frame f)
+// and its outputs are corrections of a base range image: range = base + kPriorRangeScaleM * c0,
+// clamped to the range interval, where base is the prior where it has a point, else the newest
+// past frame, else the mean range; mask logit = c1 + kPriorMaskLogit where the prior has a point,
+// c1 - kPriorMaskLogit where not. With c0 = c1 = 0 the output is the prior itself.
+enum class PriorKind { kNone, kRayTracing };
+
+inline constexpr float kPriorRangeScaleM = 1.0f;
+inline constexpr float kPriorMaskLogit = 4.0f;
+
 // Indices into NetworkConfig::mean / std, as in the reference (range, x, y, z, intensity).
 enum InputChannel {
   kRangeChannel = 0,
@@ -45,12 +56,15 @@ struct NetworkConfig {
   float min_range_m = 1.0f;
   float max_range_m = 85.0f;
   float mask_threshold = 0.5f;
+  PriorKind prior = PriorKind::kNone;
 
   int stages() const { return static_cast<int>(channels.size()) - 1; }
   // Frames the decoder produces: the mirrored temporal kernels give back P.
   int future_frames() const;
   // Input channels in order: range, then x, y, z when input_xyz, then intensity.
   std::vector<int> input_channels() const;
+  // Channels of the first layer: the input channels, plus one for the prior when there is one.
+  int network_inputs() const;
   bool has_skip(int stage) const;  // whether encoder stage `stage` feeds the decoder
 
   absl::Status Validate() const;
@@ -61,6 +75,8 @@ struct NetworkConfig {
 
 absl::string_view NormKindName(NormKind kind);
 absl::StatusOr<NormKind> ParseNormKind(absl::string_view name);
+absl::string_view PriorKindName(PriorKind kind);
+absl::StatusOr<PriorKind> ParsePriorKind(absl::string_view name);
 
 std::string NetworkConfigToJson(const NetworkConfig& config);
 absl::StatusOr<NetworkConfig> NetworkConfigFromJson(absl::string_view json_text);

@@ -71,10 +71,12 @@ struct TCNetOutput {
 class TCNetImpl : public torch::nn::Module {
  public:
   explicit TCNetImpl(const NetworkConfig& config);
-  // past: (B, C, P, H, W) with the config's input channels, -1 at invalid pixels.
-  TCNetOutput forward(const torch::Tensor& past);
-  // Standardised input with invalid pixels at zero, as the reference feeds its first layer.
-  torch::Tensor Standardize(const torch::Tensor& past) const;
+  // past: (B, C, P, H, W) with the config's input channels, -1 at invalid pixels; prior (models
+  // with one only): (B, F, H, W) ranges of the prior prediction, -1 where it has no point.
+  TCNetOutput forward(const torch::Tensor& past, const torch::Tensor& prior = {});
+  // Standardised input with invalid pixels at zero, as the reference feeds its first layer; the
+  // prior, standardised like the range, is the last channel.
+  torch::Tensor Standardize(const torch::Tensor& past, const torch::Tensor& prior = {}) const;
   // The network's raw two output channels (B, 2, F, H, W) for a standardised input.
   torch::Tensor Logits(const torch::Tensor& standardized);
 
@@ -89,7 +91,10 @@ class TCNetImpl : public torch::nn::Module {
 };
 TORCH_MODULE(TCNet);
 
-// Range and mask logits from the raw output channels, as the reference maps them.
-TCNetOutput MapOutputs(const torch::Tensor& logits, const NetworkConfig& config);
+// Range and mask logits from the raw output channels, as the reference maps them (or, for a
+// model with a prior, as corrections of the prior: see PriorKind).
+// past (B, C, P, H, W) is needed with a prior only.
+TCNetOutput MapOutputs(const torch::Tensor& logits, const NetworkConfig& config,
+                       const torch::Tensor& prior = {}, const torch::Tensor& past = {});
 
 }  // namespace lidarcast

@@ -10,6 +10,8 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "lidarcast/kitti_sequence.h"
+#include "lidarcast/network_config.h"
 #include "lidarcast/sensor_config.h"
 
 namespace lidarcast {
@@ -19,25 +21,37 @@ struct WindowSample {
   torch::Tensor future;  // (F, H, W)
 };
 
+struct WindowBatch {
+  torch::Tensor past;    // (B, P, H, W)
+  torch::Tensor future;  // (B, F, H, W)
+  torch::Tensor prior;   // (B, F, H, W) when the dataset computed priors, else undefined
+};
+
 class WindowDataset {
  public:
   // Projects every scan of the listed sequences (dataset_root/sequences/NN) with `sensor`;
-  // progress(done, total) is called while it does.
+  // progress(done, total) is called while it does. With a prior, every window's prior
+  // prediction is computed once (from the sequence's poses where it has them) and kept too.
   static absl::StatusOr<WindowDataset> Load(const std::filesystem::path& dataset_root,
                                             const std::vector<std::string>& sequences,
                                             const SensorConfig& sensor, int past, int future,
-                                            const std::function<void(int, int)>& progress = {});
+                                            const std::function<void(int, int)>& progress = {},
+                                            PriorKind prior = PriorKind::kNone);
 
   int64_t size() const { return static_cast<int64_t>(index_.size()); }
   WindowSample Get(int64_t i) const;
-  // Stacked samples: past (B, P, H, W), future (B, F, H, W).
-  std::pair<torch::Tensor, torch::Tensor> Batch(const std::vector<int64_t>& indices) const;
+  // Stacked samples (and their priors).
+  WindowBatch Batch(const std::vector<int64_t>& indices) const;
 
  private:
+  absl::Status ComputePriors(const SensorConfig& sensor, const std::vector<KittiSequence>& seqs,
+                             const std::function<void(int, int)>& progress);
+
   int past_ = 0;
   int future_ = 0;
   std::vector<torch::Tensor> frames_;           // per sequence: (N, H, W) float16
   std::vector<std::pair<int, int64_t>> index_;  // (sequence, first frame of the window)
+  torch::Tensor priors_;                        // (windows, F, H, W) float16, or undefined
 };
 
 }  // namespace lidarcast
