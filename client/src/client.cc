@@ -188,4 +188,12 @@ v1::Scan MakeScan(const std::string& sensor_id, uint64_t sequence, int64_t times
   return scan;
 }
 
+void SetScanPose(const Pose& pose, v1::Scan* scan) {
+  v1::Pose* out = scan->mutable_pose();
+  out->clear_matrix();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 4; ++c) out->add_matrix(pose.matrix()(r, c));
+  }
+}
+
 }  // namespace lidarcast::client

@@ -2,6 +2,7 @@
 
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
+#include "lidarcast/kitti_io.h"
 
 ABSL_FLAG(std::string, target, "localhost:50051", "Server address (host:port)");
 ABSL_FLAG(std::string, tls_ca, "", "PEM CA bundle: connect with TLS, checking the server with it");
@@ -10,6 +11,9 @@ ABSL_FLAG(std::string, tls_key, "", "PEM key of --tls_cert");
 ABSL_FLAG(std::string, tls_server_name, "", "Name to check the server certificate against");
 ABSL_FLAG(int, deadline_ms, 10000, "Deadline of each unary call");
 ABSL_FLAG(std::string, predictor, "tcnet", "tcnet, constant_velocity, ray_tracing or identity");
+ABSL_FLAG(bool, send_poses, true,
+          "Attach the sequence's poses (poses.txt) to the scans, as a vehicle's odometry would: "
+          "the server's baselines and a model's prior then skip scan registration");
 ABSL_FLAG(std::string, encoding, "points", "Prediction encoding: points or range (compact)");
 
 namespace lidarcast::client {
@@ -44,6 +48,12 @@ absl::StatusOr<v1::SessionOptions> SessionOptionsFromFlags() {
         absl::StrCat("--encoding is points or range, not '", encoding, "'"));
   }
   return s;
+}
+
+std::vector<Pose> ScanPosesFromFlags(const KittiSequence& sequence) {
+  if (!absl::GetFlag(FLAGS_send_poses) || !sequence.has_poses()) return {};
+  return sequence.has_calib() ? CameraPosesToLidar(sequence.poses(), sequence.calib())
+                              : sequence.poses();
 }
 
 }  // namespace lidarcast::client

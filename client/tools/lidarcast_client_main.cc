@@ -96,6 +96,7 @@ absl::Status Run() {
   const int frames = absl::GetFlag(FLAGS_frames) > 0
                          ? std::min(absl::GetFlag(FLAGS_frames), seq->num_frames())
                          : seq->num_frames();
+  const std::vector<Pose> poses = ScanPosesFromFlags(*seq);
   std::vector<PointCloud> scans;
   for (int i = 0; i < frames; ++i) {
     absl::StatusOr<PointCloud> scan = seq->Scan(i);
@@ -205,8 +206,10 @@ absl::Status Run() {
       while (received.load() < i) std::this_thread::sleep_for(std::chrono::microseconds(200));
     }
     sent[i] = Clock::now();
-    absl::Status pushed = (*stream)->Push(MakeScan(so.sensor_id, static_cast<uint64_t>(i),
-                                                   static_cast<int64_t>(i) * 100000, scans[i]));
+    v1::Scan scan = MakeScan(so.sensor_id, static_cast<uint64_t>(i),
+                             static_cast<int64_t>(i) * 100000, scans[i]);
+    if (i < static_cast<int>(poses.size())) SetScanPose(poses[i], &scan);
+    absl::Status pushed = (*stream)->Push(std::move(scan));
     if (!pushed.ok()) {
       finish_evaluation();
       return pushed;

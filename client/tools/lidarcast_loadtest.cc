@@ -81,10 +81,12 @@ absl::StatusOr<std::vector<std::vector<v1::Scan>>> LoadSequences() {
     if (!seq.ok()) return seq.status();
     std::vector<v1::Scan> scans;
     const int n = std::min(seq->num_frames(), std::max(2, absl::GetFlag(FLAGS_frames_per_sensor)));
+    const std::vector<Pose> poses = ScanPosesFromFlags(*seq);
     for (int i = 0; i < n; ++i) {
       absl::StatusOr<PointCloud> cloud = seq->Scan(i);
       if (!cloud.ok()) return cloud.status();
       scans.push_back(MakeScan("", 0, 0, *cloud));
+      if (i < static_cast<int>(poses.size())) SetScanPose(poses[i], &scans.back());
     }
     out.push_back(std::move(scans));
   }

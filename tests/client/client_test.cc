@@ -6,6 +6,8 @@
 
 #include <future>
 
+#include "lidarcast/chamfer.h"
+#include "lidarcast/kitti_io.h"
 #include "lidarcast/sensor_stream.h"
 #include "synthetic_scan.h"
 #include "test_server.h"
@@ -64,6 +66,34 @@ TEST(Client, UnavailableServersAreRetriedThenReported) {
   absl::StatusOr<v1::ModelInfo> info = c->GetModelInfo();
   EXPECT_EQ(info.status().code(), absl::StatusCode::kUnavailable);
   EXPECT_GE(std::chrono::steady_clock::now() - start, std::chrono::milliseconds(60));  // 20 + 40
+}
+
+// Poses on the scans replace scan registration: a sensor that stands still by its poses gets
+// the last scan back from constant velocity; one that moves by its poses gets it moved.
+TEST(Client, ScanPosesReachTheBaselines) {
+  TestServer s;
+  auto c = ConnectTo(s.port());
+  const v1::ModelInfo info = *c->GetModelInfo();
+  auto predict = [&](const std::string& predictor, double step_m) {
+    v1::PredictRequest req;
+    req.mutable_options()->set_predictor(predictor);
+    for (int i = 0; i < 5; ++i) {
+      v1::Scan scan = client::MakeScan("p", i + 1, 0, Cloud(s.sensor(), 0));
+      Pose pose = Pose::Identity();
+      pose.translation().x() = step_m * i;
+      client::SetScanPose(pose, &scan);
+      *req.add_scans() = scan;
+    }
+    absl::StatusOr<v1::Prediction> p = c->Predict(req);
+    EXPECT_TRUE(p.ok()) << p.status();
+    return *client::PredictionClouds(*p, info);
+  };
+  const std::vector<PointCloud> last = predict("identity", 0.0);
+  const std::vector<PointCloud> still = predict("constant_velocity", 0.0);
+  const std::vector<PointCloud> moving = predict("constant_velocity", 2.0);
+  ASSERT_EQ(still.size(), 5u);
+  EXPECT_LT(ChamferDistance(still[4].points, last[4].points)->distance, 1e-3);
+  EXPECT_GT(ChamferDistance(moving[4].points, last[4].points)->distance, 1.0);
 }
 
 TEST(Client, CompactPredictionsDecodeToThePointPredictions) {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "lidarcast/kitti_io.h"
 #include "lidarcast/point_cloud.h"
 #include "lidarcast/sensor_config.h"
 #include "lidarcast/v1/lidarcast.grpc.pb.h"
@@ -77,5 +78,9 @@ absl::StatusOr<std::vector<PointCloud>> PredictionClouds(const v1::Prediction& p
 // A scan message from a point cloud (xyz, or xyzi when the cloud has intensities).
 v1::Scan MakeScan(const std::string& sensor_id, uint64_t sequence, int64_t timestamp_us,
                   const PointCloud& cloud);
+
+// Attaches the sensor's pose (sensor frame to world, e.g. from odometry) to a scan: with poses on
+// every scan of a window the server's baselines, and a model's prior, skip scan registration.
+void SetScanPose(const Pose& pose, v1::Scan* scan);
 
 }  // namespace lidarcast::client
