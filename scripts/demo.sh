@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The main job on the shipped defaults: lidarcast-server on the shipped model, a simulated drive
 # (a town seed the model never saw) streamed through it at 10 Hz with the online Chamfer
-# distance against the real future scans, the constant-velocity baseline on the same drive for
-# comparison, a short load test, and pictures, all under ${DEMO_OUT:-out/demo}.
+# distance against the real future scans, the constant-velocity and ray-tracing baselines on the
+# same drive for comparison, a short load test, and pictures, all under ${DEMO_OUT:-out/demo}.
+# The scans carry the drive's poses (as a vehicle's odometry would), so no method needs ICP.
 #   DEMO_FRAMES   scans in the drive (default 60: 6 s at 10 Hz)
 #   DEMO_PORT     gRPC port (default 50051; metrics on DEMO_PORT + 1)
 #   DEMO_SENSORS  sensors in the load test (default 2)
@@ -56,6 +57,11 @@ echo "== The same drive, constant-velocity baseline (served by the same server)"
   --rate 10 --predictor constant_velocity --bev_png "$OUT/bev_cv" \
   --json_out "$OUT/client_cv.json" 2>/dev/null
 echo
+echo "== The same drive, ray-tracing baseline (the prediction the shipped model refines)"
+"$BUILD/client/lidarcast-client" --target "127.0.0.1:$PORT" --sequence "$OUT/sim/sequences/00" \
+  --rate 10 --predictor ray_tracing --bev_png "$OUT/bev_rt" \
+  --json_out "$OUT/client_rt.json" 2>/dev/null
+echo
 
 SENSORS=${DEMO_SENSORS:-2}
 echo "== A 5 s open-loop load test: $SENSORS sensors at 10 Hz"
@@ -80,6 +86,6 @@ fi
 
 echo "Outputs in $OUT:"
 echo "  bev_tcnet_step1.png, bev_tcnet_step5.png   prediction (blue) against the real scan (red)"
-echo "  bev_cv_step1.png, bev_cv_step5.png         the same for constant velocity"
+echo "  bev_cv_step*.png, bev_rt_step*.png         the same for constant velocity, ray tracing"
 echo "  predictions/                               predicted clouds per frame and step (.bin)"
 echo "  client_*.json, loadtest.json, server.log   machine-readable reports and the server's log"

@@ -5,6 +5,7 @@
 #include <thread>
 
 #include "lidarcast/caching_cpu_allocator.h"
+#include "lidarcast/engine_predictor.h"
 #include "lidarcast/fast_tcnet.h"
 #include "model_test_util.h"
 
@@ -151,6 +152,32 @@ TEST_F(EngineTest, ModelWithZeroOutputLayerReturnsItsPrior) {
     EXPECT_TRUE(torch::allclose(y->range.masked_select(has_point), prior.masked_select(has_point)));
     EXPECT_TRUE(torch::equal(y->mask_prob >= 0.5, has_point)) << "fast path " << fast_path;
   }
+}
+
+// A window ICP cannot register (almost no points, no poses) still gets a prediction: the prior
+// then assumes a sensor standing still, the same as identity poses would say.
+TEST_F(EngineTest, PriorOfAWindowWithoutStructureAssumesAStillSensor) {
+  LoadedModel m = Model();
+  m.metadata.network.prior = PriorKind::kRayTracing;
+  m.net = TCNet(m.metadata.network);
+  testing::RandomizeNet(m.net, 14);
+  auto engine = Engine::FromModel(std::move(m), {});
+  ASSERT_TRUE(engine.ok()) << engine.status();
+  const NetworkConfig& c = (*engine)->metadata().network;
+  PredictorInput sparse;
+  for (int p = 0; p < c.past_frames; ++p) {
+    std::vector<float> r(static_cast<size_t>(c.height) * c.width, -1.0f);
+    r[100] = r[101] = 12.0f;
+    sparse.past_ranges.push_back(r);
+  }
+  const EnginePredictor predictor(engine->get());
+  absl::StatusOr<PredictorOutput> unposed = predictor.Predict(sparse);
+  ASSERT_TRUE(unposed.ok()) << unposed.status();
+  PredictorInput posed = sparse;
+  posed.past_poses.assign(c.past_frames, Pose::Identity());
+  absl::StatusOr<PredictorOutput> still = predictor.Predict(posed);
+  ASSERT_TRUE(still.ok()) << still.status();
+  EXPECT_EQ(unposed->ranges, still->ranges);
 }
 
 TEST_F(EngineTest, ConcurrentCallersGetTheirOwnAnswers) {
