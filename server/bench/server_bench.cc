@@ -28,6 +28,9 @@ ABSL_FLAG(int, max_batch_size, 8, "Server batch limit");
 ABSL_FLAG(int, max_queue_delay_us, 0, "Server batching delay");
 ABSL_FLAG(std::string, encoding, "points", "Prediction encoding: points or range");
 ABSL_FLAG(std::string, json_out, "server_bench.json", "Where the JSON goes");
+ABSL_FLAG(bool, poses, false,
+          "Attach (identity) poses to the scans, as odometry would: a model's prior then needs "
+          "no ICP");
 
 namespace lidarcast::server {
 namespace {
@@ -68,6 +71,9 @@ StreamResult RunSensor(v1::LidarCast::Stub& stub, const std::vector<std::string>
     scan->set_sequence(i + 1);
     scan->set_encoding(v1::SCAN_ENCODING_POINTS_XYZ_F32);
     scan->set_data(scans[i % scans.size()]);
+    if (absl::GetFlag(FLAGS_poses)) {
+      for (int k = 0; k < 12; ++k) scan->mutable_pose()->add_matrix(k % 5 == 0 ? 1.0 : 0.0);
+    }
     if (i == 0)
       req.mutable_options()->set_prediction_encoding(static_cast<v1::PredictionEncoding>(encoding));
     const auto sent = SteadyClock::now();
@@ -148,6 +154,7 @@ absl::Status Main() {
   nlohmann::json out = {{"network", NetworkConfigToJson(m.network)},
                         {"points_per_scan", scans[0].size() / 12},
                         {"encoding", absl::GetFlag(FLAGS_encoding)},
+                        {"poses", absl::GetFlag(FLAGS_poses)},
                         {"end_to_end_ms", Median(one.end_to_end) * 1e3},
                         {"engine_ms", engine_s * 1e3},
                         {"overhead_ms", overhead_s * 1e3},
