@@ -138,8 +138,7 @@ absl::Status Run() {
       fr.ranges.push_back(projector.Project(c, {false}).range);
     }
     if (fr.seq.has_poses() && !absl::GetFlag(FLAGS_icp)) {
-      fr.poses =
-          fr.seq.has_calib() ? CameraPosesToLidar(fr.seq.poses(), fr.seq.calib()) : fr.seq.poses();
+      fr.poses = fr.seq.lidar_poses();
     }
     for (int t = 0; t + past + future <= fr.seq.num_frames(); ++t)
       windows.emplace_back(data.size(), t);

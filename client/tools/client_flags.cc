@@ -2,7 +2,6 @@
 
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
-#include "lidarcast/kitti_io.h"
 
 ABSL_FLAG(std::string, target, "localhost:50051", "Server address (host:port)");
 ABSL_FLAG(std::string, tls_ca, "", "PEM CA bundle: connect with TLS, checking the server with it");
@@ -52,8 +51,7 @@ absl::StatusOr<v1::SessionOptions> SessionOptionsFromFlags() {
 
 std::vector<Pose> ScanPosesFromFlags(const KittiSequence& sequence) {
   if (!absl::GetFlag(FLAGS_send_poses) || !sequence.has_poses()) return {};
-  return sequence.has_calib() ? CameraPosesToLidar(sequence.poses(), sequence.calib())
-                              : sequence.poses();
+  return sequence.lidar_poses();
 }
 
 }  // namespace lidarcast::client

@@ -6,7 +6,6 @@
 #include <filesystem>
 
 #include "lidarcast/baselines.h"
-#include "lidarcast/kitti_io.h"
 #include "lidarcast/kitti_sequence.h"
 #include "lidarcast/sim/sequence_simulation.h"
 
@@ -32,8 +31,7 @@ const Drive& TownDrive() {
     (void)sim::SimulateSequence(config, dir);
     const KittiSequence seq = *KittiSequence::Open(dir);
     auto* d = new Drive{*RangeProjector::Create(config.sensor), {}, {}};
-    const std::vector<Pose> poses =
-        seq.has_calib() ? CameraPosesToLidar(seq.poses(), seq.calib()) : seq.poses();
+    const std::vector<Pose> poses = seq.lidar_poses();
     for (int f = 0; f < 5; ++f) {
       d->with_poses.past_ranges.push_back(d->projector.Project(*seq.Scan(f), {false}).range);
       d->with_poses.past_poses.push_back(poses[f]);

@@ -79,6 +79,10 @@ absl::StatusOr<KittiSequence> KittiSequence::Open(const fs::path& dataset_root,
   return Open(dataset_root / "sequences" / std::string(sequence_id));
 }
 
+std::vector<Pose> KittiSequence::lidar_poses() const {
+  return has_calib_ ? CameraPosesToLidar(poses_, calib_) : poses_;
+}
+
 absl::StatusOr<PointCloud> KittiSequence::Scan(int frame) const {
   if (frame < 0 || frame >= num_frames()) {
     return absl::OutOfRangeError(

@@ -5,7 +5,6 @@
 
 #include "absl/strings/str_cat.h"
 #include "lidarcast/baselines.h"
-#include "lidarcast/kitti_io.h"
 #include "lidarcast/kitti_sequence.h"
 #include "lidarcast/range_projector.h"
 #include "parallel_for.h"
@@ -68,7 +67,7 @@ absl::Status WindowDataset::ComputePriors(const SensorConfig& sensor,
   const BaselinePredictor ray_tracing(BaselineKind::kRayTracing, *projector, future_);
   std::vector<std::vector<Pose>> poses;
   for (const KittiSequence& s : seqs) {
-    poses.push_back(s.has_calib() ? CameraPosesToLidar(s.poses(), s.calib()) : s.poses());
+    poses.push_back(s.lidar_poses());
   }
   const int64_t pixels = static_cast<int64_t>(sensor.height) * sensor.width;
   priors_ = torch::empty({size(), future_, sensor.height, sensor.width}, torch::kHalf);

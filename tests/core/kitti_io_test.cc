@@ -137,6 +137,17 @@ TEST_F(KittiIoTest, SequenceOpensScansPosesAndTimes) {
   EXPECT_EQ(*ListSequences(dir()), std::vector<std::string>{"04"});
 }
 
+TEST_F(KittiIoTest, SequenceGivesLidarPosesWithAndWithoutCalib) {
+  const fs::path seq = MakeSequence("05", 1);
+  Pose cam = Pose::Identity();
+  cam.translation() = Eigen::Vector3d(0, 0, 2);
+  ASSERT_TRUE(WritePoses(seq / "poses.txt", {cam}).ok());
+  EXPECT_TRUE(KittiSequence::Open(dir(), "05")->lidar_poses()[0].isApprox(cam));
+  WriteText(seq / "calib.txt", "Tr: 0 -1 0 0 0 0 -1 0 1 0 0 0\n");
+  const std::vector<Pose> lidar = KittiSequence::Open(dir(), "05")->lidar_poses();
+  EXPECT_TRUE(lidar[0].translation().isApprox(Eigen::Vector3d(2, 0, 0), 1e-12));
+}
+
 TEST_F(KittiIoTest, SequenceReadsOfficialPosesFolder) {
   MakeSequence("07", 2);
   fs::create_directories(dir() / "poses");

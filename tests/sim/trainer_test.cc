@@ -7,7 +7,6 @@
 
 #include "lidarcast/baselines.h"
 #include "lidarcast/engine_predictor.h"
-#include "lidarcast/kitti_io.h"
 #include "lidarcast/kitti_sequence.h"
 #include "lidarcast/model_file.h"
 #include "lidarcast/range_projector.h"
@@ -114,8 +113,7 @@ TEST_F(TrainerTest, APriorModelStartsAsItsBaselineAndLearns) {
   EXPECT_EQ((*engine)->metadata().network.prior, PriorKind::kRayTracing);
 
   const KittiSequence seq = *KittiSequence::Open(config_.dataset, "00");
-  const std::vector<Pose> poses =
-      seq.has_calib() ? CameraPosesToLidar(seq.poses(), seq.calib()) : seq.poses();
+  const std::vector<Pose> poses = seq.lidar_poses();
   const RangeProjector projector = *RangeProjector::Create(config_.sensor);
   PredictorInput window;
   for (int f = 0; f < 5; ++f) {

@@ -30,6 +30,8 @@ class KittiSequence {
   bool has_poses() const { return !poses_.empty(); }
   // As stored in the file (for real KITTI: camera-0 poses; see CameraPosesToLidar).
   const std::vector<Pose>& poses() const { return poses_; }
+  // The LiDAR's poses: the stored ones moved into the LiDAR frame with calib.txt when there is one.
+  std::vector<Pose> lidar_poses() const;
   bool has_times() const { return !times_.empty(); }
   const std::vector<double>& times() const { return times_; }
   bool has_calib() const { return has_calib_; }
