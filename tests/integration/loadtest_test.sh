@@ -8,6 +8,10 @@ work=$(mktemp -d)
 pids=()
 cleanup() {
   for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
+  # The servers are not this shell's children (started in a subshell): poll until they drained.
+  for p in "${pids[@]}"; do
+    for _ in $(seq 1 100); do kill -0 "$p" 2>/dev/null || break; sleep 0.2; done
+  done
   wait 2>/dev/null || true
   rm -rf "$work"
 }
@@ -19,23 +23,26 @@ fail() { echo "FAIL: $*"; for f in "$work"/*.log; do echo "== $f"; tail -20 "$f"
   --sensor_height 16 --sensor_width 128 > "$work/sim.log" 2>&1
 free_port() { /usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
 
+# Prints "port metrics_port pid": it runs in a subshell, so the caller records the pid.
 start_server() {  # name, extra flags...
   local name=$1; shift
-  local port metrics
+  local port metrics pid
   port=$(free_port); metrics=$(free_port)
   "$build/server/lidarcast-server" --model "$work/small.lcm" --address "127.0.0.1:$port" \
     --metrics_address 127.0.0.1 --metrics_port "$metrics" --threads 1 "$@" \
     > "$work/$name.log" 2>&1 &
-  pids+=($!)
+  pid=$!
   for _ in $(seq 1 100); do
     "$build/client/lidarcast-client" --target "127.0.0.1:$port" --health > /dev/null 2>&1 && break
     sleep 0.2
   done
-  "$build/client/lidarcast-client" --target "127.0.0.1:$port" --health > /dev/null || fail "$name did not start"
-  echo "$port $metrics"
+  "$build/client/lidarcast-client" --target "127.0.0.1:$port" --health > /dev/null ||
+    { kill "$pid" 2>/dev/null; fail "$name did not start"; }
+  echo "$port $metrics $pid"
 }
 
-read -r port metrics < <(start_server normal)
+read -r port metrics pid < <(start_server normal)
+pids+=("$pid")
 "$build/client/lidarcast-loadtest" --target "127.0.0.1:$port" --dataset "$work/data" --sensors 2 \
   --rate 10 --duration_s 3 --warmup_s 1 --metrics_url "http://127.0.0.1:$metrics/metrics" \
   --json_out "$work/normal.json" > "$work/loadtest_normal.log" 2>&1 || fail "loadtest failed"
@@ -52,8 +59,9 @@ print("normal: sent", r["sent"], "predictions", r["predictions"], "p99 ms", r["l
 PY
 
 # Overload: a one-window queue, batches of one and a short per-scan timeout, 24 sensors at 50 Hz.
-read -r port metrics < <(start_server overloaded --max_queue_size 1 --max_batch_size 1 \
+read -r port metrics pid < <(start_server overloaded --max_queue_size 1 --max_batch_size 1 \
   --stream_scan_timeout_ms 20)
+pids+=("$pid")
 "$build/client/lidarcast-loadtest" --target "127.0.0.1:$port" --dataset "$work/data" --sensors 24 \
   --rate 50 --duration_s 3 --warmup_s 0.5 --json_out "$work/overload.json" \
   > "$work/loadtest_overload.log" 2>&1 || fail "overload loadtest failed"
