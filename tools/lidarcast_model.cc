@@ -161,7 +161,7 @@ absl::Status Predict(const std::vector<std::string>& args) {
       const float* r = window[t].contiguous().data_ptr<float>();
       in.past_ranges.emplace_back(r, r + pixels);
     }
-    LIDARCAST_ASSIGN_OR_RETURN(PredictorOutput o, prior_predictor->Predict(in));
+    LIDARCAST_ASSIGN_OR_RETURN(PredictorOutput o, PredictPrior(*prior_predictor, in));
     prior = StackRangeImages({&o.ranges}, m.network.height, m.network.width);
   }
   LIDARCAST_ASSIGN_OR_RETURN(EnginePrediction p, engine->Predict(window.unsqueeze(0), po, prior));

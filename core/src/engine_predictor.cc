@@ -37,14 +37,12 @@ EnginePredictor::EnginePredictor(const Engine* engine, PredictOptions options)
   options_.reproject = false;
 }
 
-absl::StatusOr<PredictorOutput> EnginePredictor::PredictPrior(const PredictorInput& input) const {
-  absl::StatusOr<PredictorOutput> prior = (*prior_)->Predict(input);
-  if (prior.ok() || !input.past_poses.empty()) return prior;
-  // Scan registration failed (too few points, no structure): assume the sensor stands still
-  // rather than fail the window and the batch it is in.
+absl::StatusOr<PredictorOutput> PredictPrior(const Predictor& prior, const PredictorInput& input) {
+  absl::StatusOr<PredictorOutput> out = prior.Predict(input);
+  if (out.ok() || !input.past_poses.empty()) return out;
   PredictorInput still = input;
   still.past_poses.assign(input.past_ranges.size(), Pose::Identity());
-  return (*prior_)->Predict(still);
+  return prior.Predict(still);
 }
 
 absl::StatusOr<PredictorOutput> EnginePredictor::Predict(const PredictorInput& input) const {
@@ -81,7 +79,7 @@ absl::StatusOr<std::vector<PredictorOutput>> EnginePredictor::PredictBatch(
   if (*prior_ != nullptr) {
     std::vector<absl::StatusOr<PredictorOutput>> priors(batch, absl::UnknownError("not run"));
     internal::ParallelFor(batch, 0, 1, [&](int64_t begin, int64_t end, int) {
-      for (int64_t b = begin; b < end; ++b) priors[b] = PredictPrior(*inputs[b]);
+      for (int64_t b = begin; b < end; ++b) priors[b] = PredictPrior(**prior_, *inputs[b]);
     });
     std::vector<const std::vector<std::vector<float>>*> prior_ranges;
     for (const auto& p : priors) {

@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "lidarcast/baselines.h"
+#include "lidarcast/engine_predictor.h"
 #include "lidarcast/kitti_sequence.h"
 #include "lidarcast/range_projector.h"
 #include "parallel_for.h"
@@ -84,7 +85,7 @@ absl::Status WindowDataset::ComputePriors(const SensorConfig& sensor,
       }
       if (static_cast<int64_t>(poses[q].size()) >= t + past_)
         in.past_poses.assign(poses[q].begin() + t, poses[q].begin() + t + past_);
-      absl::StatusOr<PredictorOutput> out = ray_tracing.Predict(in);
+      absl::StatusOr<PredictorOutput> out = PredictPrior(ray_tracing, in);
       if (!out.ok()) {
         status[block] = out.status();
         break;

@@ -18,6 +18,10 @@ namespace lidarcast {
 // models without one.
 absl::StatusOr<std::unique_ptr<Predictor>> MakePriorPredictor(const ModelMetadata& metadata);
 
+// The prior of one window; where scan registration fails (too few points, no structure) and the
+// window has no poses, the sensor is assumed to stand still rather than the window failing.
+absl::StatusOr<PredictorOutput> PredictPrior(const Predictor& prior, const PredictorInput& input);
+
 // Windows' range images stacked into one (B, N, H, W) float32 tensor.
 torch::Tensor StackRangeImages(const std::vector<const std::vector<std::vector<float>>*>& images,
                                int height, int width);
@@ -33,8 +37,6 @@ class EnginePredictor : public Predictor {
       absl::Span<const PredictorInput* const> inputs) const;
 
  private:
-  absl::StatusOr<PredictorOutput> PredictPrior(const PredictorInput& input) const;
-
   const Engine* engine_;
   PredictOptions options_;
   absl::StatusOr<std::unique_ptr<Predictor>> prior_;
