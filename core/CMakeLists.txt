@@ -18,6 +18,7 @@ add_library(lidarcast_geometry
   src/point_kd_tree.cc
   src/range_image.cc
   src/range_projector.cc
+  src/scan_statistics.cc
   src/sensor_config.cc
   src/wire_format.cc
 )

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/flags/flag.h"
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "common/json_output.h"
@@ -31,8 +32,11 @@ ABSL_FLAG(std::string, dataset, "", "Dataset root holding sequences/ (required)"
 ABSL_FLAG(std::string, sequences, "08-10", "Test sequences");
 ABSL_FLAG(int, samples, 200, "Windows at most, spread evenly over the split");
 ABSL_FLAG(int, future, 5, "Prediction steps for the baselines when there is no model");
-ABSL_FLAG(bool, sampled, true,
-          "Also the Chamfer distance on clouds sampled to 32,768 and 65,536 points");
+ABSL_FLAG(bool, sampled, false,
+          "Also the Chamfer distance on clouds sampled to 32,768 and 65,536 points (slower)");
+ABSL_FLAG(std::string, truth_resolution, "model",
+          "model: truth and baselines at the model's range-image size; full: at the sensor "
+          "preset's full size (64 x 2048 for hdl64e), the model's answer as it is");
 ABSL_FLAG(bool, icp, false, "Baselines estimate the motion by ICP even where poses exist");
 ABSL_FLAG(std::string, out_dir, "eval-out", "Table (Markdown), JSON and pictures");
 
@@ -43,9 +47,36 @@ namespace fs = std::filesystem;
 
 struct Frames {
   KittiSequence seq;
-  std::vector<std::vector<float>> ranges;
-  std::vector<Pose> poses;  // LiDAR poses, or empty
+  std::vector<std::vector<float>> ranges;        // at the model's size: its input
+  std::vector<std::vector<float>> truth_ranges;  // at the evaluation's size: truth, baselines
+  std::vector<Pose> poses;                       // LiDAR poses, or empty
 };
+
+// The sensor the truth and the baselines are evaluated at.
+absl::StatusOr<SensorConfig> TruthSensor(const SensorConfig& model_sensor) {
+  const std::string mode = absl::GetFlag(FLAGS_truth_resolution);
+  if (mode == "model") return model_sensor;
+  if (mode != "full") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--truth_resolution must be model or full, got '", mode, "'"));
+  }
+  // A sensor whose size was overridden is named after its preset: "hdl64e-custom",
+  // "hdl64e-16x128". The longest preset name it starts with is its preset.
+  std::string name;
+  for (const std::string& p : SensorPresetNames()) {
+    const bool match = model_sensor.name == p || absl::StartsWith(model_sensor.name, p + "-");
+    if (match && p.size() > name.size()) name = p;
+  }
+  absl::StatusOr<SensorConfig> preset = SensorPreset(name);
+  if (!preset.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("--truth_resolution full: the sensor '",
+                                                   model_sensor.name, "' is not a preset"));
+  }
+  SensorConfig full = model_sensor;
+  full.height = preset->height;
+  full.width = preset->width;
+  return full;
+}
 
 struct Stats {
   std::vector<std::vector<double>> full;  // [step][sample]
@@ -125,17 +156,21 @@ absl::Status Run() {
   } else {
     LIDARCAST_ASSIGN_OR_RETURN(sensor, tools::SensorFromFlags());
   }
+  LIDARCAST_ASSIGN_OR_RETURN(const SensorConfig truth_sensor, TruthSensor(sensor));
+  const bool same_size = truth_sensor == sensor;
   LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(sensor));
+  LIDARCAST_ASSIGN_OR_RETURN(RangeProjector truth_projector, RangeProjector::Create(truth_sensor));
   LIDARCAST_ASSIGN_OR_RETURN(std::vector<std::string> ids,
                              ParseSequenceList(absl::GetFlag(FLAGS_sequences)));
   std::vector<Frames> data;
   std::vector<std::pair<size_t, int>> windows;
   for (const std::string& id : ids) {
     LIDARCAST_ASSIGN_OR_RETURN(KittiSequence seq, KittiSequence::Open(dataset, id));
-    Frames fr{std::move(seq), {}, {}};
+    Frames fr{std::move(seq), {}, {}, {}};
     for (int f = 0; f < fr.seq.num_frames(); ++f) {
       LIDARCAST_ASSIGN_OR_RETURN(PointCloud c, fr.seq.Scan(f));
-      fr.ranges.push_back(projector.Project(c, {false}).range);
+      if (engine) fr.ranges.push_back(projector.Project(c, {false}).range);
+      fr.truth_ranges.push_back(truth_projector.Project(c, {false}).range);
     }
     if (fr.seq.has_poses() && !absl::GetFlag(FLAGS_icp)) {
       fr.poses = fr.seq.lidar_poses();
@@ -150,8 +185,11 @@ absl::Status Run() {
   std::vector<std::unique_ptr<Predictor>> baselines;
   for (BaselineKind k :
        {BaselineKind::kIdentity, BaselineKind::kConstantVelocity, BaselineKind::kRayTracing}) {
-    baselines.push_back(std::make_unique<BaselinePredictor>(k, projector, future));
+    baselines.push_back(std::make_unique<BaselinePredictor>(k, truth_projector, future));
   }
+  // A model with a prior refines the ray-tracing baseline at its own size.
+  const bool has_prior = engine && engine->metadata().network.prior == PriorKind::kRayTracing;
+  const BaselinePredictor model_prior(BaselineKind::kRayTracing, projector, future);
   std::vector<std::string> methods;
   if (engine) methods.push_back("tcnet");
   for (const auto& b : baselines) methods.push_back(b->name());
@@ -167,19 +205,26 @@ absl::Status Run() {
     const auto [q, t] = windows[k * windows.size() / n];
     const Frames& fr = data[q];
     PredictorInput in;
-    in.past_ranges.assign(fr.ranges.begin() + t, fr.ranges.begin() + t + past);
+    in.past_ranges.assign(fr.truth_ranges.begin() + t, fr.truth_ranges.begin() + t + past);
     if (!fr.poses.empty()) in.past_poses.assign(fr.poses.begin() + t, fr.poses.begin() + t + past);
     std::map<std::string, PredictorOutput> outputs;
     for (const auto& b : baselines) {
       LIDARCAST_ASSIGN_OR_RETURN(outputs[b->name()], b->Predict(in));
     }
     if (engine) {
-      const torch::Tensor x = StackRangeImages({&in.past_ranges}, sensor.height, sensor.width);
-      // A model with a prior refines the ray-tracing baseline's prediction, computed just above.
-      const torch::Tensor prior =
-          engine->metadata().network.prior == PriorKind::kRayTracing
-              ? StackRangeImages({&outputs["ray_tracing"].ranges}, sensor.height, sensor.width)
-              : torch::Tensor();
+      PredictorInput model_in = in;
+      model_in.past_ranges.assign(fr.ranges.begin() + t, fr.ranges.begin() + t + past);
+      const torch::Tensor x =
+          StackRangeImages({&model_in.past_ranges}, sensor.height, sensor.width);
+      torch::Tensor prior;
+      if (has_prior) {
+        PredictorOutput computed;
+        if (!same_size) {
+          LIDARCAST_ASSIGN_OR_RETURN(computed, model_prior.Predict(model_in));
+        }
+        prior = StackRangeImages({same_size ? &outputs["ray_tracing"].ranges : &computed.ranges},
+                                 sensor.height, sensor.width);
+      }
       LIDARCAST_ASSIGN_OR_RETURN(EnginePrediction y, engine->Predict(x, {}, prior));
       PredictorOutput o;
       torch::Tensor gt = torch::empty({1, future, sensor.height, sensor.width});
@@ -195,45 +240,51 @@ absl::Status Run() {
       stats["tcnet"].mask_loss.push_back(MaskLoss(y.mask_logits.cpu(), gt).item<double>());
       outputs["tcnet"] = std::move(o);
     }
-    for (const auto& m : methods) {
-      const PredictorOutput& o = outputs[m];
-      for (int f = 0; f < future; ++f) {
-        ReprojectionOptions ro;
-        ro.mask_threshold = engine ? engine->metadata().network.mask_threshold : 0.5f;
-        const PointCloud pred = projector.Reproject(o.ranges[f], o.mask_prob[f], ro);
-        const PointCloud truth = projector.Reproject(fr.ranges[t + past + f]);
+    ReprojectionOptions ro;
+    ro.mask_threshold = engine ? engine->metadata().network.mask_threshold : 0.5f;
+    for (int f = 0; f < future; ++f) {
+      // One KD-tree of the truth per step, shared by every method.
+      const std::vector<float>& truth_range = fr.truth_ranges[t + past + f];
+      const ChamferTarget truth(truth_projector.Reproject(truth_range).points);
+      for (const auto& m : methods) {
+        const PredictorOutput& o = outputs[m];
+        const bool model_size = m == "tcnet";
+        const RangeProjector& own = model_size ? projector : truth_projector;
+        const PointCloud pred = own.Reproject(o.ranges[f], o.mask_prob[f], ro);
         if (k == 0 && f == future - 1) {
-          LIDARCAST_RETURN_IF_ERROR(
-              WritePng(out / ("bev_" + m + ".png"), RenderBirdsEye(truth, &pred)));
+          LIDARCAST_RETURN_IF_ERROR(WritePng(
+              out / ("bev_" + m + ".png"), RenderBirdsEye(PointCloud{truth.points(), {}}, &pred)));
+          const std::vector<float>& own_truth = model_size ? fr.ranges[t + past + f] : truth_range;
+          const int64_t own_pixels = static_cast<int64_t>(own.height()) * own.width();
           RangeRenderOptions rr;
           rr.max_range = static_cast<float>(sensor.max_range_m);
-          std::vector<float> masked(pixels);
-          for (int64_t i = 0; i < pixels; ++i)
-            masked[i] = o.mask_prob[f][i] >= ro.mask_threshold ? o.ranges[f][i] : -1.0f;
-          std::vector<float> gt_mask(pixels), pred_mask(pixels);
-          for (int64_t i = 0; i < pixels; ++i) {
-            gt_mask[i] = fr.ranges[t + past + f][i] > 0 ? rr.max_range : 0.1f;
-            pred_mask[i] = o.mask_prob[f][i] >= ro.mask_threshold ? rr.max_range : 0.1f;
+          std::vector<float> masked(own_pixels), gt_mask(own_pixels), pred_mask(own_pixels);
+          for (int64_t i = 0; i < own_pixels; ++i) {
+            const bool kept = o.mask_prob[f][i] >= ro.mask_threshold;
+            masked[i] = kept ? o.ranges[f][i] : -1.0f;
+            gt_mask[i] = own_truth[i] > 0 ? rr.max_range : 0.1f;
+            pred_mask[i] = kept ? rr.max_range : 0.1f;
           }
           // Strip: true range, masked prediction, predicted range, true mask, predicted mask.
           std::vector<float> strip;
           for (const std::vector<float>* img : std::initializer_list<const std::vector<float>*>{
-                   &fr.ranges[t + past + f], &masked, &o.ranges[f], &gt_mask, &pred_mask})
+                   &own_truth, &masked, &o.ranges[f], &gt_mask, &pred_mask})
             strip.insert(strip.end(), img->begin(), img->end());
           LIDARCAST_RETURN_IF_ERROR(
               WritePng(out / ("strip_" + m + ".png"),
-                       RenderRangeImage(strip, 5 * sensor.height, sensor.width, rr)));
+                       RenderRangeImage(strip, 5 * own.height(), own.width(), rr)));
         }
-        absl::StatusOr<ChamferResult> c = ChamferDistance(pred.points, truth.points);
+        if (pred.points.empty()) continue;
+        absl::StatusOr<ChamferResult> c = ChamferDistance(pred.points, truth);
         if (!c.ok()) continue;
         stats[m].full[f].push_back(c->distance);
         if (absl::GetFlag(FLAGS_sampled)) {
           // Clouds no larger than the sample are taken whole: the full result is the answer.
           auto sampled = [&](int64_t n) {
-            const bool whole =
-                static_cast<int64_t>(pred.size()) <= n && static_cast<int64_t>(truth.size()) <= n;
+            const bool whole = static_cast<int64_t>(pred.size()) <= n &&
+                               static_cast<int64_t>(truth.points().size()) <= n;
             return whole ? c->distance
-                         : SampledChamferDistance(pred.points, truth.points, n, k)->distance;
+                         : SampledChamferDistance(pred.points, truth.points(), n, k)->distance;
           };
           stats[m].sampled32.push_back(sampled(32768));
           stats[m].sampled65.push_back(sampled(65536));
@@ -247,9 +298,13 @@ absl::Status Run() {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   LIDARCAST_RETURN_IF_ERROR(WritePng(out / "boxplot_chamfer.png", BoxPlot(methods, stats, future)));
 
-  std::string md =
-      absl::StrFormat("Chamfer distance [m^2], %lld windows of %s, full-scale clouds\n\n| method |",
-                      static_cast<long long>(n), absl::GetFlag(FLAGS_sequences));
+  std::string md = absl::StrFormat(
+      "Chamfer distance [m^2], %lld windows of %s, full-scale clouds, truth and "
+      "baselines at %d x %d%s\n\n| method |",
+      static_cast<long long>(n), absl::GetFlag(FLAGS_sequences), truth_sensor.height,
+      truth_sensor.width,
+      engine ? absl::StrFormat(", the model at %d x %d", sensor.height, sensor.width)
+             : std::string());
   for (int f = 0; f < future; ++f) absl::StrAppendFormat(&md, " step %d |", f + 1);
   md += " mean (std) | sampled 32,768 | sampled 65,536 |\n|---|";
   for (int f = 0; f < future + 3; ++f) md += "---|";
@@ -268,8 +323,12 @@ absl::Status Run() {
                        {"std", StdDev(s.full[f])},
                        {"samples", s.full[f].size()}});
     }
-    absl::StrAppendFormat(&md, " %.3f (%.3f) | %.3f | %.3f |\n", Mean(all), StdDev(all),
-                          Mean(s.sampled32), Mean(s.sampled65));
+    if (absl::GetFlag(FLAGS_sampled)) {
+      absl::StrAppendFormat(&md, " %.3f (%.3f) | %.3f | %.3f |\n", Mean(all), StdDev(all),
+                            Mean(s.sampled32), Mean(s.sampled65));
+    } else {
+      absl::StrAppendFormat(&md, " %.3f (%.3f) | - | - |\n", Mean(all), StdDev(all));
+    }
     nlohmann::json row = {{"method", m},
                           {"steps", steps},
                           {"mean", Mean(all)},
@@ -289,6 +348,8 @@ absl::Status Run() {
   return tools::WriteJsonFile(out / "eval.json", {{"model", absl::GetFlag(FLAGS_model)},
                                                   {"sequences", absl::GetFlag(FLAGS_sequences)},
                                                   {"windows", n},
+                                                  {"truth_height", truth_sensor.height},
+                                                  {"truth_width", truth_sensor.width},
                                                   {"seconds_per_window", seconds / n},
                                                   {"methods", rows}});
 }

@@ -40,6 +40,10 @@ ABSL_FLAG(int, max_val_batches, 0, "Validation batches at most (0: all)");
 ABSL_FLAG(bool, resume, false, "Continue from <out>/checkpoint.*");
 ABSL_FLAG(uint64_t, seed, 0, "Seed of the initial weights and the shuffling");
 ABSL_FLAG(int, threads, 0, "CPU threads (0: all cores)");
+ABSL_FLAG(
+    bool, zero_output, false,
+    "With --init: the output layer starts at zero (a model with a prior begins as its prior)");
+ABSL_FLAG(bool, mirror, false, "Mirror half of the training batches left-right (augmentation)");
 
 namespace lidarcast {
 namespace {
@@ -81,6 +85,10 @@ absl::Status Run() {
   c.max_val_batches = absl::GetFlag(FLAGS_max_val_batches);
   c.resume = absl::GetFlag(FLAGS_resume);
   c.seed = absl::GetFlag(FLAGS_seed);
+  c.zero_output = absl::GetFlag(FLAGS_zero_output);
+  c.mirror_augment = absl::GetFlag(FLAGS_mirror);
+  if (c.zero_output && c.network.prior == PriorKind::kNone)
+    return absl::InvalidArgumentError("--zero_output needs a model with a prior (--prior)");
   c.data_note = absl::StrCat(c.dataset.string(), " train ", absl::GetFlag(FLAGS_train), " val ",
                              absl::GetFlag(FLAGS_val));
   if (absl::GetFlag(FLAGS_threads) > 0) torch::set_num_threads(absl::GetFlag(FLAGS_threads));

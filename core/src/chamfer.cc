@@ -52,7 +52,20 @@ ChamferResult MakeResult(double pred_to_gt, double gt_to_pred, const Points& pre
   return r;
 }
 
+auto ExactTo(const Points& cloud, const PointKdTree& tree) {
+  return [&cloud, &tree](const Eigen::Vector3f& q) {
+    return SquaredDistance(q, cloud[tree.Nearest(q).index]);
+  };
+}
+
 }  // namespace
+
+ChamferTarget::ChamferTarget(Points points)
+    : points_(std::make_unique<Points>(std::move(points))),
+      tree_(std::make_unique<PointKdTree>(*points_)) {}
+ChamferTarget::~ChamferTarget() = default;
+ChamferTarget::ChamferTarget(ChamferTarget&&) noexcept = default;
+ChamferTarget& ChamferTarget::operator=(ChamferTarget&&) noexcept = default;
 
 absl::StatusOr<ChamferResult> ChamferDistance(const Points& pred, const Points& gt,
                                               const ChamferOptions& options) {
@@ -62,14 +75,18 @@ absl::StatusOr<ChamferResult> ChamferDistance(const Points& pred, const Points& 
   std::thread builder([&] { pred_tree = std::make_unique<PointKdTree>(pred); });
   PointKdTree gt_tree(gt);
   builder.join();
-  auto exact_to = [](const Points& cloud, const PointKdTree& tree) {
-    return [&cloud, &tree](const Eigen::Vector3f& q) {
-      return SquaredDistance(q, cloud[tree.Nearest(q).index]);
-    };
-  };
-  const double p2g = MeanNearest(pred, options.threads, exact_to(gt, gt_tree));
-  const double g2p = MeanNearest(gt, options.threads, exact_to(pred, *pred_tree));
+  const double p2g = MeanNearest(pred, options.threads, ExactTo(gt, gt_tree));
+  const double g2p = MeanNearest(gt, options.threads, ExactTo(pred, *pred_tree));
   return MakeResult(p2g, g2p, pred, gt);
+}
+
+absl::StatusOr<ChamferResult> ChamferDistance(const Points& pred, const ChamferTarget& gt,
+                                              const ChamferOptions& options) {
+  if (absl::Status s = CheckNonEmpty(pred, gt.points()); !s.ok()) return s;
+  const PointKdTree pred_tree(pred);
+  const double p2g = MeanNearest(pred, options.threads, ExactTo(gt.points(), *gt.tree_));
+  const double g2p = MeanNearest(gt.points(), options.threads, ExactTo(pred, pred_tree));
+  return MakeResult(p2g, g2p, pred, gt.points());
 }
 
 absl::StatusOr<ChamferResult> BruteForceChamferDistance(const Points& pred, const Points& gt,

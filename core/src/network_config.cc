@@ -29,7 +29,8 @@ std::vector<int> NetworkConfig::input_channels() const {
 }
 
 int NetworkConfig::network_inputs() const {
-  return static_cast<int>(input_channels().size()) + (prior == PriorKind::kNone ? 0 : 1);
+  return (static_cast<int>(input_channels().size()) + (prior == PriorKind::kNone ? 0 : 1)) *
+         column_fold;
 }
 
 bool NetworkConfig::has_skip(int stage) const {
@@ -57,12 +58,13 @@ absl::Status NetworkConfig::Validate() const {
     }
   }
   if (stride_h < 1 || stride_w < 1) return Bad("strides must be at least 1");
-  int64_t h_div = 1, w_div = 1;
+  if (column_fold < 1 || column_fold > 16) return Bad("column_fold must be in [1, 16]");
+  int64_t h_div = 1, w_div = column_fold;
   for (int s = 0; s < stages(); ++s) h_div *= stride_h, w_div *= stride_w;
   if (height < 1 || width < 1 || height % h_div != 0 || width % w_div != 0) {
     return Bad(absl::StrCat("height ", height, " and width ", width, " must be multiples of ",
                             h_div, " and ", w_div, " (", stages(), " stages of stride ", stride_h,
-                            " x ", stride_w, ")"));
+                            " x ", stride_w, ", column fold ", column_fold, ")"));
   }
   if (norm == NormKind::kGroup) {
     for (int c : channels) {
@@ -95,12 +97,12 @@ int64_t NetworkConfig::ParameterCount() const {
     if (has_skip(s)) n += 2 * co * co * 27 + norm_params(co);
     n += co * co * t * k_spatial + norm_params(co) + co * ci * 27 + norm_params(ci);
   }
-  return n + channels[0] * 2 + 2;
+  return n + channels[0] * network_outputs() + network_outputs();
 }
 
 int64_t NetworkConfig::Macs() const {
   const int64_t k_spatial = static_cast<int64_t>(stride_h) * stride_w;
-  int64_t t = past_frames, h = height, w = width;
+  int64_t t = past_frames, h = height, w = network_width();
   int64_t macs = ConvMacs(t * h * w * channels[0], network_inputs(), 1);
   std::vector<std::array<int64_t, 3>> sizes;  // (t, h, w) at the input of each stage
   for (int s = 0; s < stages(); ++s) {
@@ -118,7 +120,7 @@ int64_t NetworkConfig::Macs() const {
     t = sizes[s][0], h = sizes[s][1], w = sizes[s][2];
     macs += ConvMacs(t * h * w * co, ci, 27);
   }
-  return macs + ConvMacs(t * h * w * 2, channels[0], 1);
+  return macs + ConvMacs(t * h * w * network_outputs(), channels[0], 1);
 }
 
 absl::string_view NormKindName(NormKind kind) {
@@ -172,7 +174,8 @@ std::string NetworkConfigToJson(const NetworkConfig& c) {
                       {"min_range_m", c.min_range_m},
                       {"max_range_m", c.max_range_m},
                       {"mask_threshold", c.mask_threshold},
-                      {"prior", std::string(PriorKindName(c.prior))}};
+                      {"prior", std::string(PriorKindName(c.prior))},
+                      {"column_fold", c.column_fold}};
   return j.dump();
 }
 
@@ -208,6 +211,8 @@ absl::StatusOr<NetworkConfig> NetworkConfigFromJson(absl::string_view json_text)
       if (!prior.ok()) return prior.status();
       c.prior = *prior;
     }
+    // Optional: model files written before folding existed run at their full width.
+    if (j.contains("column_fold")) c.column_fold = j.at("column_fold").get<int>();
   } catch (const nlohmann::json::exception& e) {
     return Bad(e.what());
   }

@@ -127,8 +127,9 @@ TCNetImpl::TCNetImpl(const NetworkConfig& c) : config_(c) {
   for (int s = 0; s < c.stages(); ++s) DownLayers->push_back(DownBlock(c, s));
   UpLayers = register_module("UpLayers", torch::nn::ModuleList());
   for (int s = c.stages() - 1; s >= 0; --s) UpLayers->push_back(UpBlock(c, s));
-  output_layer = register_module("output_layer", MakeConv(c.channels[0], 2, {1, 1, 1}, {1, 1, 1},
-                                                          {0, 0, 0}, true, c.circular_padding));
+  output_layer =
+      register_module("output_layer", MakeConv(c.channels[0], c.network_outputs(), {1, 1, 1},
+                                               {1, 1, 1}, {0, 0, 0}, true, c.circular_padding));
   mean = register_buffer("mean", torch::tensor(std::vector<float>(c.mean.begin(), c.mean.end())));
   std = register_buffer("std", torch::tensor(std::vector<float>(c.std.begin(), c.std.end())));
 }
@@ -141,11 +142,29 @@ torch::Tensor TCNetImpl::Standardize(const torch::Tensor& past, const torch::Ten
   const torch::Tensor s = std.index_select(0, index).view({1, -1, 1, 1, 1});
   const torch::Tensor valid = past != -1.0;
   torch::Tensor x = torch::where(valid, (past - m) / s, torch::zeros({}, past.options()));
-  if (config_.prior == PriorKind::kNone) return x;
-  const torch::Tensor p =
-      torch::where(prior > 0, (prior - mean[kRangeChannel]) / std[kRangeChannel],
-                   torch::zeros({}, prior.options()));
-  return torch::cat({x, p.unsqueeze(1)}, 1);
+  if (config_.prior != PriorKind::kNone) {
+    const torch::Tensor p =
+        torch::where(prior > 0, (prior - mean[kRangeChannel]) / std[kRangeChannel],
+                     torch::zeros({}, prior.options()));
+    x = torch::cat({x, p.unsqueeze(1)}, 1);
+  }
+  return FoldColumns(x, config_.column_fold);
+}
+
+torch::Tensor FoldColumns(const torch::Tensor& x, int fold) {
+  if (fold == 1) return x;
+  const int64_t b = x.size(0), c = x.size(1), t = x.size(2), h = x.size(3), w = x.size(4);
+  return x.reshape({b, c, t, h, w / fold, fold})
+      .permute({0, 1, 5, 2, 3, 4})
+      .reshape({b, c * fold, t, h, w / fold});
+}
+
+torch::Tensor UnfoldColumns(const torch::Tensor& x, int fold) {
+  if (fold == 1) return x;
+  const int64_t b = x.size(0), c = x.size(1) / fold, t = x.size(2), h = x.size(3), w = x.size(4);
+  return x.reshape({b, c, fold, t, h, w})
+      .permute({0, 1, 3, 4, 5, 2})
+      .reshape({b, c, t, h, w * fold});
 }
 
 torch::Tensor TCNetImpl::Logits(const torch::Tensor& standardized) {
@@ -172,8 +191,9 @@ TCNetOutput TCNetImpl::forward(const torch::Tensor& past, const torch::Tensor& p
   return MapOutputs(Logits(Standardize(past, prior)), config_, prior, past);
 }
 
-TCNetOutput MapOutputs(const torch::Tensor& logits, const NetworkConfig& c,
+TCNetOutput MapOutputs(const torch::Tensor& folded_logits, const NetworkConfig& c,
                        const torch::Tensor& prior, const torch::Tensor& past) {
+  const torch::Tensor logits = UnfoldColumns(folded_logits, c.column_fold);
   TCNetOutput out;
   const torch::Tensor c0 = logits.select(1, 0);
   out.mask_logits = logits.select(1, 1);

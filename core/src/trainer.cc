@@ -48,23 +48,6 @@ void ZeroOutputLayer(TCNet& net) {
   if (net->output_layer->conv->bias.defined()) net->output_layer->conv->bias.zero_();
 }
 
-// Weights from `init`; a model without a prior can start one with a prior: the prior's input
-// channel starts at zero weight and the output layer at zero, so that it begins as the prior.
-absl::Status InitFrom(TCNet& net, LoadedModel& init) {
-  StateDict dict = GetStateDict(init.net);
-  const bool adding_prior =
-      init.metadata.network.prior == PriorKind::kNone && net->config().prior != PriorKind::kNone;
-  if (adding_prior) {
-    const torch::Tensor old_in = dict["input_layer.conv.weight"];
-    torch::Tensor in = torch::zeros_like(net->input_layer->conv->weight);
-    in.narrow(1, 0, old_in.size(1)).copy_(old_in);
-    dict["input_layer.conv.weight"] = in;
-  }
-  LIDARCAST_RETURN_IF_ERROR(SetStateDict(net, dict));
-  if (adding_prior) ZeroOutputLayer(net);
-  return absl::OkStatus();
-}
-
 std::vector<int64_t> Shuffled(int64_t n, uint64_t seed) {
   std::vector<int64_t> order(n);
   std::iota(order.begin(), order.end(), 0);
@@ -173,6 +156,37 @@ absl::StatusOr<Checkpoint> LoadCheckpoint(const fs::path& dir, TCNet& net,
 
 }  // namespace
 
+absl::Status InitFromModel(TCNet& net, LoadedModel& init) {
+  StateDict dict = GetStateDict(init.net);
+  const NetworkConfig& from = init.metadata.network;
+  const NetworkConfig& to = net->config();
+  const bool adding_prior = from.prior == PriorKind::kNone && to.prior != PriorKind::kNone;
+  const int fold = to.column_fold;
+  if (from.column_fold != 1 && from.column_fold != fold) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "cannot start a column fold of ", fold, " from a model with a fold of ", from.column_fold));
+  }
+  const bool folding = from.column_fold == 1 && fold > 1;
+  if (adding_prior || folding) {
+    torch::NoGradGuard no_grad;
+    torch::Tensor in = dict["input_layer.conv.weight"];  // (C0, inputs, 1, 1, 1)
+    if (adding_prior) {
+      in = torch::cat({in, torch::zeros_like(in.narrow(1, 0, 1))}, 1);
+    }
+    if (folding) {
+      in = (in / fold).repeat_interleave(fold, 1);
+      dict["output_layer.conv.weight"] =
+          dict["output_layer.conv.weight"].repeat_interleave(fold, 0).contiguous();
+      dict["output_layer.conv.bias"] =
+          dict["output_layer.conv.bias"].repeat_interleave(fold, 0).contiguous();
+    }
+    dict["input_layer.conv.weight"] = in.contiguous();
+  }
+  LIDARCAST_RETURN_IF_ERROR(SetStateDict(net, dict));
+  if (adding_prior) ZeroOutputLayer(net);
+  return absl::OkStatus();
+}
+
 absl::StatusOr<TrainResult> Train(const TrainConfig& c,
                                   const std::function<void(const TrainProgress&)>& progress,
                                   const std::atomic<bool>* stop) {
@@ -209,7 +223,8 @@ absl::StatusOr<TrainResult> Train(const TrainConfig& c,
   if (c.network.prior != PriorKind::kNone) ZeroOutputLayer(net);
   if (!c.init_model.empty()) {
     LIDARCAST_ASSIGN_OR_RETURN(LoadedModel init, LoadModel(c.init_model));
-    LIDARCAST_RETURN_IF_ERROR(InitFrom(net, init));
+    LIDARCAST_RETURN_IF_ERROR(InitFromModel(net, init));
+    if (c.zero_output) ZeroOutputLayer(net);
   }
   torch::optim::Adam optimizer(net->parameters(), torch::optim::AdamOptions(c.learning_rate));
   Checkpoint ck;
@@ -238,7 +253,13 @@ absl::StatusOr<TrainResult> Train(const TrainConfig& c,
       std::vector<int64_t> idx(
           order.begin() + b * c.batch_size,
           order.begin() + std::min<int64_t>(train.size(), (b + 1) * c.batch_size));
-      const Losses l = ComputeLosses(net, train.Batch(idx), directions, c, c.chamfer_weight > 0);
+      WindowBatch batch = train.Batch(idx);
+      if (c.mirror_augment &&
+          sim::Rng(sim::HashSeed(c.seed, static_cast<uint64_t>(epoch) * 1000003 + b))
+              .Bernoulli(0.5)) {
+        batch = MirroredBatch(batch);
+      }
+      const Losses l = ComputeLosses(net, batch, directions, c, c.chamfer_weight > 0);
       (l.total / c.accumulation).backward();
       if ((b + 1) % c.accumulation == 0 || b + 1 == batches) {
         optimizer.step();

@@ -123,4 +123,12 @@ WindowBatch WindowDataset::Batch(const std::vector<int64_t>& indices) const {
   return b;
 }
 
+WindowBatch MirroredBatch(const WindowBatch& batch) {
+  WindowBatch out;
+  out.past = batch.past.flip({-1});
+  out.future = batch.future.flip({-1});
+  if (batch.prior.defined()) out.prior = batch.prior.flip({-1});
+  return out;
+}
+
 }  // namespace lidarcast

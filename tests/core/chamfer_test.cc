@@ -115,5 +115,24 @@ TEST(PointKdTree, NearestIsExact) {
   EXPECT_EQ(empty.Nearest({0, 0, 0}).index, -1);
 }
 
+TEST(ChamferTarget, ReusedTreeGivesTheSameDistance) {
+  std::vector<Eigen::Vector3f> a, b;
+  for (int i = 0; i < 500; ++i) {
+    a.emplace_back(std::sin(i * 0.37f) * 10, std::cos(i * 0.11f) * 5, i * 0.01f);
+    b.emplace_back(std::sin(i * 0.23f) * 9, std::cos(i * 0.19f) * 6, i * 0.012f);
+  }
+  const ChamferTarget target(b);
+  for (int round = 0; round < 2; ++round) {
+    const ChamferResult direct = *ChamferDistance(a, b);
+    const ChamferResult reused = *ChamferDistance(a, target);
+    EXPECT_DOUBLE_EQ(direct.distance, reused.distance);
+    EXPECT_DOUBLE_EQ(direct.pred_to_gt, reused.pred_to_gt);
+    EXPECT_EQ(reused.gt_points, 500);
+  }
+  ChamferTarget moved = ChamferTarget(a);
+  EXPECT_NEAR(ChamferDistance(a, moved)->distance, 0.0, 1e-12);
+  EXPECT_FALSE(ChamferDistance({}, target).ok());
+}
+
 }  // namespace
 }  // namespace lidarcast

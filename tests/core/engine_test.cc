@@ -38,6 +38,49 @@ TEST(FastTCNet, EqualsThePlainForward) {
   }
 }
 
+// Column fold: channel c * fold + phase holds column w * fold + phase, and unfolding inverts it.
+TEST(ColumnFold, ChannelsHoldNeighbouringColumnsAndUnfoldInverts) {
+  const torch::Tensor x = torch::arange(2 * 3 * 2 * 4 * 8, torch::kFloat).view({2, 3, 2, 4, 8});
+  const torch::Tensor folded = FoldColumns(x, 4);
+  ASSERT_EQ(folded.sizes().vec(), (std::vector<int64_t>{2, 12, 2, 4, 2}));
+  for (int c = 0; c < 3; ++c)
+    for (int phase = 0; phase < 4; ++phase)
+      for (int w = 0; w < 2; ++w)
+        EXPECT_EQ(folded[1][c * 4 + phase][1][2][w].item<float>(),
+                  x[1][c][1][2][w * 4 + phase].item<float>());
+  EXPECT_TRUE(torch::equal(UnfoldColumns(folded, 4), x));
+  EXPECT_TRUE(torch::equal(FoldColumns(x, 1), x));
+}
+
+TEST(ColumnFold, FastPathEqualsPlainForwardAndAnswersAtFullWidth) {
+  NetworkConfig c = SmallNetworkConfig();
+  c.column_fold = 2;
+  c.prior = PriorKind::kRayTracing;
+  ASSERT_TRUE(c.Validate().ok());
+  TCNet net(c);
+  testing::RandomizeNet(net, 8);
+  torch::NoGradGuard no_grad;
+  const torch::Tensor past = testing::RandomWindow(2, c, 9);
+  const torch::Tensor prior = past.select(1, 0) + 0.5;
+  const torch::Tensor x = net->Standardize(past, prior);
+  EXPECT_EQ(x.size(1), 4);
+  EXPECT_EQ(x.size(4), c.width / 2);
+  const TCNetOutput y = net->forward(past, prior);
+  EXPECT_EQ(y.range.sizes().vec(), (std::vector<int64_t>{2, c.future_frames(), c.height, c.width}));
+  absl::StatusOr<FastTCNet> fast = FastTCNet::Build(net, torch::kCPU);
+  ASSERT_TRUE(fast.ok()) << fast.status();
+  EXPECT_LT(MaxRelative(fast->Logits(x), net->Logits(x)), 1e-4);
+  NetworkConfig bad = c;
+  bad.width = 144;  // not a multiple of fold x 16
+  EXPECT_FALSE(bad.Validate().ok());
+  bad = c;
+  bad.column_fold = 0;
+  EXPECT_FALSE(bad.Validate().ok());
+  absl::StatusOr<NetworkConfig> back = NetworkConfigFromJson(NetworkConfigToJson(c));
+  ASSERT_TRUE(back.ok());
+  EXPECT_EQ(back->column_fold, 2);
+}
+
 TEST(FastTCNet, FoldingBatchNormLeavesOutputsUnchanged) {
   // The default architecture's stage shapes, at a size a test can run.
   NetworkConfig c = DefaultNetworkConfig();

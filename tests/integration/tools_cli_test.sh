@@ -44,6 +44,26 @@ for f in table.md eval.json boxplot_chamfer.png bev_tcnet.png strip_ray_tracing.
 done
 grep -q "| constant_velocity |" "$T/eval/table.md"
 grep -q '"method": "tcnet"' "$T/eval/eval.json"
+# At the sensor's full resolution: truth and baselines at 64 x 2048, the model's answer as it is.
+"$BIN/lidarcast-eval" --model "$T/m.lcm" --dataset "$T/sim" --sequences 00 --samples 1 \
+  --truth_resolution full --out_dir "$T/evalfull" >/dev/null 2>&1
+grep -q "truth and baselines at 64 x 2048, the model at 16 x 128" "$T/evalfull/table.md"
+grep -Eq '"truth_width": ?2048' "$T/evalfull/eval.json"
+set +e
+"$BIN/lidarcast-eval" --model "$T/m.lcm" --dataset "$T/sim" --truth_resolution half 2>"$T/err"; rc=$?
+set -e
+test $rc -eq 1 && grep -q "truth_resolution must be model or full" "$T/err"
+# lidarcast-compare-scans: a drive against itself passes every check; against statistics taken at
+# another image height it refuses with a clear error.
+"$BIN/lidarcast-compare-scans" --real "$T/sim" --sim "$T/sim" --sensor hdl64e --sensor_height 16 \
+  --sensor_width 128 --frames 3 --out_dir "$T/cmp" >/dev/null 2>&1
+grep -Eq '"passed": ?true' "$T/cmp/compare.json"
+test -s "$T/cmp/side_by_side.png" && test -s "$T/cmp/real_stats.json"
+set +e
+"$BIN/lidarcast-compare-scans" --real_stats "$T/cmp/real_stats.json" --sim "$T/sim" --frames 3 \
+  --out_dir "$T/cmp2" 2>"$T/err"; rc=$?
+set -e
+test $rc -eq 1 && grep -q "another image height" "$T/err"
 # lidarcast-preprocess: the reference's processed layout, one .npy per frame and kind.
 "$BIN/lidarcast-preprocess" --dataset "$T/sim" --sensor hdl64e --sensor_height 16 \
   --sensor_width 128 >/dev/null 2>&1

@@ -5,9 +5,12 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <sstream>
 
 #include "lidarcast/chamfer.h"
 #include "lidarcast/kitti_sequence.h"
+#include "lidarcast/range_projector.h"
+#include "lidarcast/scan_statistics.h"
 #include "lidarcast/sim/lidar_simulator.h"
 #include "lidarcast/sim/sequence_simulation.h"
 #include "lidarcast/sim/town.h"
@@ -103,8 +106,8 @@ TEST_F(SimulatorTest, Hdl64ScansLookLikeKitti) {
   c.sensor = *SensorPreset("hdl64e");
   c.lidar = DefaultLidarModel(c.sensor);
   ASSERT_EQ(c.lidar.beam_elevation_deg.size(), 64u);
-  EXPECT_NEAR(c.lidar.beam_elevation_deg.front(), 2.0f, 1e-4);
-  EXPECT_NEAR(c.lidar.beam_elevation_deg.back(), -24.8f, 1e-4);
+  EXPECT_NEAR(c.lidar.beam_elevation_deg.front(), 2.70f, 1e-4);
+  EXPECT_NEAR(c.lidar.beam_elevation_deg.back(), -23.56f, 1e-4);
   for (uint64_t seed : {3u, 4u}) {
     c.seed = seed;
     ASSERT_TRUE(SimulateSequence(c, dir() / std::to_string(seed)).ok());
@@ -121,7 +124,7 @@ TEST_F(SimulatorTest, Hdl64ScansLookLikeKitti) {
       ASSERT_GE(cloud.intensity[i], 0.0f);
       ASSERT_LE(cloud.intensity[i], 1.0f);
       const float pitch = std::asin(p.z() / r) * 180.0f / static_cast<float>(M_PI);
-      // Noise is along the ray, so every point keeps the elevation of its beam.
+      // Range noise is along the ray; the firing's elevation jitters around its beam's.
       int best = 0;
       for (int b = 1; b < 64; ++b) {
         if (std::abs(c.lidar.beam_elevation_deg[b] - pitch) <
@@ -129,11 +132,63 @@ TEST_F(SimulatorTest, Hdl64ScansLookLikeKitti) {
           best = b;
         }
       }
-      ASSERT_NEAR(c.lidar.beam_elevation_deg[best], pitch, 0.01f);
+      ASSERT_NEAR(c.lidar.beam_elevation_deg[best], pitch, 6 * c.lidar.elevation_jitter_deg);
       beams.insert(best);
     }
     EXPECT_EQ(beams.size(), 64u);
   }
+}
+
+// Statistics of simulated HDL-64E scans against those of the real KITTI scans (the development
+// frames of sequence 00, stored as numbers in tests/data): returns per scan, pixel occupancy and
+// most of the range histogram within tolerance, and the rows far closer to real than the evenly
+// spaced beams without the car's roof of the first sensor model.
+TEST_F(SimulatorTest, Hdl64StatisticsAreCloseToRealKittiScans) {
+  std::ifstream in(std::string(LIDARCAST_SOURCE_DIR) + "/tests/data/kitti00_scan_stats.json");
+  std::stringstream text;
+  text << in.rdbuf();
+  absl::StatusOr<ScanStatistics> real = ScanStatisticsFromJson(text.str());
+  ASSERT_TRUE(real.ok()) << real.status();
+  const SensorConfig sensor = *SensorPreset("hdl64e");
+  const RangeProjector projector = *RangeProjector::Create(sensor);
+  auto simulate = [&](const LidarModel& lidar, const std::string& name) {
+    SimulationConfig c = SmallConfig("town", 11, 4);
+    c.sensor = sensor;
+    c.lidar = lidar;
+    // As `lidarcast-sim --density 1.4`, a street as built-up as KITTI's sequence 00.
+    c.town.building_density = std::min(1.0f, c.town.building_density * 1.4f);
+    c.town.trees_per_100m *= 1.4f;
+    c.town.poles_per_100m *= 1.4f;
+    c.town.parked_cars_per_100m *= 1.4f;
+    EXPECT_TRUE(SimulateSequence(c, dir() / name).ok());
+    std::vector<PointCloud> scans;
+    for (int f = 0; f < 4; ++f) {
+      char file[32];
+      std::snprintf(file, sizeof(file), "%06d.bin", f);
+      scans.push_back(*ReadKittiScan(dir() / name / "velodyne" / file));
+    }
+    return ComputeScanStatistics(scans, projector);
+  };
+  const std::vector<ScanCheck> checks =
+      CompareScanStatistics(*real, simulate(DefaultLidarModel(sensor), "new"));
+  std::map<std::string, ScanCheck> by_name;
+  for (const ScanCheck& c : checks) by_name[c.name] = c;
+  for (const char* name : {"pixel occupancy, |real - sim|", "returns per scan, |sim / real - 1|",
+                           "share of ranges in [10, 20) m, |real - sim|",
+                           "share of ranges in [20, 40) m, |real - sim|",
+                           "share of ranges in [40, 80) m, |real - sim|"}) {
+    ASSERT_TRUE(by_name.count(name)) << name;
+    EXPECT_TRUE(by_name[name].pass)
+        << name << ": " << by_name[name].value << " > " << by_name[name].limit;
+  }
+  const double rows = by_name["row occupancy, mean |real - sim|"].value;
+  EXPECT_LT(rows, 0.15);
+  LidarModel even;
+  for (int i = 0; i < 32; ++i) even.beam_elevation_deg.push_back(2.0f - i * (10.33f / 31));
+  for (int i = 0; i < 32; ++i) even.beam_elevation_deg.push_back(-8.83f - i * (15.97f / 31));
+  even.azimuth_steps = 2083;
+  const std::vector<ScanCheck> old_checks = CompareScanStatistics(*real, simulate(even, "old"));
+  EXPECT_GT(old_checks.front().value, rows + 0.03) << "the first sensor model's rows";
 }
 
 // Points of frame t moved by the true poses into frame t+1 land on the surfaces frame t+1 sees.

@@ -4,13 +4,16 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
+#include "../core/model_test_util.h"
 #include "lidarcast/baselines.h"
 #include "lidarcast/engine_predictor.h"
 #include "lidarcast/kitti_sequence.h"
 #include "lidarcast/model_file.h"
 #include "lidarcast/range_projector.h"
 #include "lidarcast/sim/sequence_simulation.h"
+#include "lidarcast/window_dataset.h"
 #include "test_paths.h"
 
 namespace lidarcast {
@@ -145,6 +148,94 @@ TEST_F(TrainerTest, APriorModelStartsAsItsBaselineAndLearns) {
   absl::StatusOr<LoadedModel> model = LoadModel(with_prior.out_dir / "last.lcm");
   ASSERT_TRUE(model.ok());
   EXPECT_GT(model->net->output_layer->conv->weight.abs().max().item<float>(), 0.0f);
+}
+
+// A folded model started from a narrower one computes exactly that model on the mean of each
+// fold's columns, its answer repeated over the fold.
+TEST_F(TrainerTest, AFoldedModelStartsAsTheNarrowerModelOnThePhaseMean) {
+  LoadedModel narrow;
+  narrow.metadata.network = config_.network;
+  narrow.net = TCNet(config_.network);
+  testing::RandomizeNet(narrow.net, 12);
+  NetworkConfig folded_config = config_.network;
+  folded_config.width *= 2;
+  folded_config.column_fold = 2;
+  TCNet folded(folded_config);
+  ASSERT_TRUE(InitFromModel(folded, narrow).ok());
+  folded->eval();
+  torch::NoGradGuard no_grad;
+  const torch::Tensor past = testing::RandomWindow(1, folded_config, 13).clamp_min(1.0);
+  const torch::Tensor wide = folded->Logits(folded->Standardize(past));
+  const torch::Tensor mean_past =
+      past.view({1, 1, folded_config.past_frames, folded_config.height, -1, 2}).mean(-1);
+  const torch::Tensor narrow_logits = narrow.net->Logits(narrow.net->Standardize(mean_past));
+  const torch::Tensor expected = narrow_logits.repeat_interleave(2, -1);
+  EXPECT_LT((UnfoldColumns(wide, 2) - expected).abs().max().item<float>(), 1e-4);
+
+  LoadedModel other = narrow;
+  other.metadata.network.column_fold = 4;
+  EXPECT_FALSE(InitFromModel(folded, other).ok());
+}
+
+// Mirroring a window (columns reversed, poses seen in a mirror y -> -y) mirrors its ray-tracing
+// prior: the augmentation's mirrored prior is the prior of the mirrored world.
+TEST_F(TrainerTest, MirroredWindowHasTheMirroredPrior) {
+  const KittiSequence seq = *KittiSequence::Open(config_.dataset, "00");
+  const std::vector<Pose> poses = seq.lidar_poses();
+  const RangeProjector projector = *RangeProjector::Create(config_.sensor);
+  const int h = config_.sensor.height, w = config_.sensor.width;
+  Eigen::Isometry3d mirror = Eigen::Isometry3d::Identity();
+  mirror.linear()(1, 1) = -1;
+  PredictorInput window, mirrored;
+  for (int f = 0; f < 5; ++f) {
+    std::vector<float> r = projector.Project(*seq.Scan(f + 3), {false}).range;
+    window.past_ranges.push_back(r);
+    for (int row = 0; row < h; ++row) std::reverse(r.begin() + row * w, r.begin() + (row + 1) * w);
+    mirrored.past_ranges.push_back(r);
+    window.past_poses.push_back(poses[f + 3]);
+    mirrored.past_poses.push_back(mirror * poses[f + 3] * mirror);
+  }
+  const BaselinePredictor rt(BaselineKind::kRayTracing, projector, 5);
+  const PredictorOutput a = *rt.Predict(window), b = *rt.Predict(mirrored);
+  WindowBatch batch;
+  batch.past = torch::zeros({1, 5, h, w});
+  batch.future = torch::zeros({1, 5, h, w});
+  batch.prior = torch::empty({1, 5, h, w});
+  for (int f = 0; f < 5; ++f)
+    std::memcpy(batch.prior[0][f].data_ptr<float>(), a.ranges[f].data(), h * w * sizeof(float));
+  const WindowBatch flipped = MirroredBatch(batch);
+  int64_t differ = 0, points = 0;
+  for (int f = 0; f < 5; ++f) {
+    const torch::Tensor want = flipped.prior[0][f].contiguous();
+    const float* p = want.data_ptr<float>();
+    for (int64_t i = 0; i < h * w; ++i) {
+      points += p[i] > 0;
+      differ += std::abs(p[i] - b.ranges[f][i]) > 1e-3f;
+    }
+  }
+  ASSERT_GT(points, 1000);
+  // Ties at pixel borders may fall either way in float arithmetic; nothing more.
+  EXPECT_LT(static_cast<double>(differ) / points, 0.01);
+  EXPECT_TRUE(torch::equal(MirroredBatch(flipped).prior, batch.prior));
+}
+
+// --zero_output: a refiner fine-tuned from another refiner begins as exactly its prior.
+TEST_F(TrainerTest, ZeroOutputStartsAsThePrior) {
+  TrainConfig first = config_;
+  first.network.prior = PriorKind::kRayTracing;
+  first.epochs = 1;
+  ASSERT_TRUE(Train(first, {}).ok());
+  TrainConfig again = first;
+  again.init_model = first.out_dir / "last.lcm";
+  again.out_dir = dir() / "again";
+  again.zero_output = true;
+  again.learning_rate = 0.0;
+  ASSERT_TRUE(Train(again, {}).ok());
+  absl::StatusOr<LoadedModel> model = LoadModel(again.out_dir / "last.lcm");
+  ASSERT_TRUE(model.ok());
+  EXPECT_EQ(model->net->output_layer->conv->weight.abs().max().item<float>(), 0.0f);
+  absl::StatusOr<LoadedModel> started = LoadModel(first.out_dir / "last.lcm");
+  EXPECT_GT(started->net->output_layer->conv->weight.abs().max().item<float>(), 0.0f);
 }
 
 TEST_F(TrainerTest, RefusesMismatchedSetups) {

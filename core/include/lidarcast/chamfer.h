@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -25,6 +26,31 @@ struct ChamferOptions {
 // Exact, through KD-trees. Both clouds must be non-empty.
 absl::StatusOr<ChamferResult> ChamferDistance(const std::vector<Eigen::Vector3f>& pred,
                                               const std::vector<Eigen::Vector3f>& gt,
+                                              const ChamferOptions& options = {});
+
+class PointKdTree;
+
+// A ground-truth cloud with its KD-tree, built once, so that many predictions can be measured
+// against it (an evaluation compares every method with the same truth).
+class ChamferTarget {
+ public:
+  explicit ChamferTarget(std::vector<Eigen::Vector3f> points);
+  ~ChamferTarget();
+  ChamferTarget(ChamferTarget&&) noexcept;
+  ChamferTarget& operator=(ChamferTarget&&) noexcept;
+  const std::vector<Eigen::Vector3f>& points() const { return *points_; }
+
+ private:
+  friend absl::StatusOr<ChamferResult> ChamferDistance(const std::vector<Eigen::Vector3f>& pred,
+                                                       const ChamferTarget& gt,
+                                                       const ChamferOptions& options);
+  std::unique_ptr<std::vector<Eigen::Vector3f>> points_;  // stable: the tree refers to it
+  std::unique_ptr<PointKdTree> tree_;
+};
+
+// The same as above, with the truth's tree reused.
+absl::StatusOr<ChamferResult> ChamferDistance(const std::vector<Eigen::Vector3f>& pred,
+                                              const ChamferTarget& gt,
                                               const ChamferOptions& options = {});
 
 // The same by comparing every pair: O(N M), for tests and benchmarks.

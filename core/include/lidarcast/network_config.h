@@ -57,14 +57,24 @@ struct NetworkConfig {
   float max_range_m = 85.0f;
   float mask_threshold = 0.5f;
   PriorKind prior = PriorKind::kNone;
+  // Space-to-depth along the width: the network runs at width / column_fold columns and sees
+  // column_fold neighbouring columns as channels of one pixel (channel c * fold + phase); its
+  // output layer gives 2 * column_fold channels that unfold back to the full width. A model that
+  // answers at a sensor's full resolution for the cost of a narrower network.
+  int column_fold = 1;
+  // Columns the network's layers see: width / column_fold.
+  int network_width() const { return width / column_fold; }
 
   int stages() const { return static_cast<int>(channels.size()) - 1; }
   // Frames the decoder produces: the mirrored temporal kernels give back P.
   int future_frames() const;
   // Input channels in order: range, then x, y, z when input_xyz, then intensity.
   std::vector<int> input_channels() const;
-  // Channels of the first layer: the input channels, plus one for the prior when there is one.
+  // Channels of the first layer: the input channels, plus one for the prior when there is one,
+  // times column_fold.
   int network_inputs() const;
+  // Channels of the output layer: range and mask, times column_fold.
+  int network_outputs() const { return 2 * column_fold; }
   bool has_skip(int stage) const;  // whether encoder stage `stage` feeds the decoder
 
   absl::Status Validate() const;

@@ -75,9 +75,9 @@ class TCNetImpl : public torch::nn::Module {
   // with one only): (B, F, H, W) ranges of the prior prediction, -1 where it has no point.
   TCNetOutput forward(const torch::Tensor& past, const torch::Tensor& prior = {});
   // Standardised input with invalid pixels at zero, as the reference feeds its first layer; the
-  // prior, standardised like the range, is the last channel.
+  // prior, standardised like the range, is the last channel; folded by the config's column_fold.
   torch::Tensor Standardize(const torch::Tensor& past, const torch::Tensor& prior = {}) const;
-  // The network's raw two output channels (B, 2, F, H, W) for a standardised input.
+  // The network's raw output channels (B, 2 * fold, F, H, W / fold) for a standardised input.
   torch::Tensor Logits(const torch::Tensor& standardized);
 
   const NetworkConfig& config() const { return config_; }
@@ -90,6 +90,12 @@ class TCNetImpl : public torch::nn::Module {
   NetworkConfig config_;
 };
 TORCH_MODULE(TCNet);
+
+// Space-to-depth along the width (see NetworkConfig::column_fold): (B, C, T, H, W) to
+// (B, C * fold, T, H, W / fold) with channel c * fold + phase holding column w * fold + phase,
+// and back. fold 1 returns the tensor itself.
+torch::Tensor FoldColumns(const torch::Tensor& x, int fold);
+torch::Tensor UnfoldColumns(const torch::Tensor& x, int fold);
 
 // Range and mask logits from the raw output channels, as the reference maps them (or, for a
 // model with a prior, as corrections of the prior: see PriorKind).

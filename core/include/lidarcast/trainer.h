@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "lidarcast/model_file.h"
 #include "lidarcast/network_config.h"
 #include "lidarcast/sensor_config.h"
 
@@ -34,6 +35,12 @@ struct TrainConfig {
   int max_val_batches = 0;        // 0: the whole split
   bool resume = false;
   uint64_t seed = 0;
+  // With init_model: start the output layer at zero, so that a model with a prior begins as
+  // exactly its prior (its other layers keep init_model's weights).
+  bool zero_output = false;
+  // Each training batch mirrored left-right (y to -y) with probability 1/2: the range images'
+  // columns reversed, which is exact for the projection (pixel centres are symmetric in yaw).
+  bool mirror_augment = false;
   std::string data_note;  // provenance: what the data is
 };
 
@@ -60,6 +67,13 @@ struct TrainResult {
 };
 
 // stop, when set (e.g. by SIGINT), ends training after the current batch with a checkpoint.
+// Copies `init`'s weights into net (fine-tuning). A model without a prior can start one with a
+// prior (the prior's input channel and the output layer at zero, so that it begins as the prior);
+// a model with a column fold can start from one without (each input channel's weight shared by
+// its fold phases, divided by the fold, and each output repeated, so that it begins as the
+// narrower model applied to the phases' mean).
+absl::Status InitFromModel(TCNet& net, LoadedModel& init);
+
 absl::StatusOr<TrainResult> Train(const TrainConfig& config,
                                   const std::function<void(const TrainProgress&)>& progress,
                                   const std::atomic<bool>* stop = nullptr);

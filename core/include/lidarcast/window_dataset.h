@@ -27,6 +27,9 @@ struct WindowBatch {
   torch::Tensor prior;   // (B, F, H, W) when the dataset computed priors, else undefined
 };
 
+// The batch seen in a mirror (y to -y): every range image's columns reversed.
+WindowBatch MirroredBatch(const WindowBatch& batch);
+
 class WindowDataset {
  public:
   // Projects every scan of the listed sequences (dataset_root/sequences/NN) with `sensor`;

@@ -69,6 +69,23 @@ Eigen::Isometry3d Interpolate(const Eigen::Isometry3d& a, const Eigen::Isometry3
   return out;
 }
 
+// Whether a ray from the origin along dir (sensor frame) enters the box before max_t.
+bool RayEntersBox(const Eigen::Vector3f& dir, const float lo[3], const float hi[3], float max_t) {
+  float t0 = 0.0f, t1 = max_t;
+  for (int k = 0; k < 3; ++k) {
+    if (std::abs(dir[k]) < 1e-9f) {
+      if (0.0f < lo[k] || 0.0f > hi[k]) return false;
+      continue;
+    }
+    float a = lo[k] / dir[k], b = hi[k] / dir[k];
+    if (a > b) std::swap(a, b);
+    t0 = std::max(t0, a);
+    t1 = std::min(t1, b);
+    if (t0 > t1) return false;
+  }
+  return true;
+}
+
 struct RayResult {
   bool hit = false;
   Eigen::Vector3f point;
@@ -157,9 +174,19 @@ PointCloud LidarSimulator::Scan(const SweepPoses& poses, const std::vector<Agent
       const Eigen::Vector3f origin = fire.translation().cast<float>();
       const Eigen::Matrix3f rot = fire.linear().cast<float>();
       for (int b = first_beam; b < last_beam; ++b) {
-        const float elev = model_.beam_elevation_deg[b] * static_cast<float>(M_PI / 180.0);
+        const size_t ray = static_cast<size_t>(b) * steps + i;
+        Rng rng(HashSeed(seed, ray));
+        const float jitter = model_.elevation_jitter_deg > 0
+                                 ? static_cast<float>(model_.elevation_jitter_deg * rng.Normal())
+                                 : 0.0f;
+        const float elev =
+            (model_.beam_elevation_deg[b] + jitter) * static_cast<float>(M_PI / 180.0);
         const Eigen::Vector3f local(std::cos(elev) * cos_yaw[i], std::cos(elev) * sin_yaw[i],
                                     std::sin(elev));
+        if (model_.ego_vehicle &&
+            RayEntersBox(local, model_.ego_min, model_.ego_max, model_.max_range_m)) {
+          continue;
+        }
         const Eigen::Vector3f dir = rot * local;
         RTCRayHit rh;
         rh.ray.org_x = origin.x();
@@ -177,8 +204,6 @@ PointCloud LidarSimulator::Scan(const SweepPoses& poses, const std::vector<Agent
         rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
         rtcIntersect1(top, &context, &rh);
         if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
-        const size_t ray = static_cast<size_t>(b) * steps + i;
-        Rng rng(HashSeed(seed, ray));
         const unsigned inst = rh.hit.instID[0];
         const MeshScene& object = inst == kStaticInstance
                                       ? embree_->world
@@ -189,7 +214,11 @@ PointCloud LidarSimulator::Scan(const SweepPoses& poses, const std::vector<Agent
         const float reflectivity = Reflectivity(object.materials[rh.hit.primID]);
         const float range = rh.ray.tfar;
         const float signal = reflectivity * cos_incidence * (50.0f / range) * (50.0f / range);
-        if (signal < model_.min_signal || rng.Bernoulli(model_.dropout)) continue;
+        const float far = range / model_.max_range_m;
+        if (signal < model_.min_signal ||
+            rng.Bernoulli(std::min(1.0f, model_.dropout + model_.far_dropout * far * far))) {
+          continue;
+        }
         const float noisy = range + static_cast<float>(model_.range_noise_m * rng.Normal());
         const Eigen::Vector3d world = origin.cast<double>() + dir.cast<double>() * noisy;
         RayResult& r = results[ray];

@@ -16,11 +16,22 @@ struct LidarModel {
   float dropout = 0.02f;         // share of returns lost at random
   float min_signal = 0.01f;      // reflectivity x cos(incidence) x (50 m / range)^2 below: lost
   bool rolling_shutter = false;  // the sensor moves while it turns
+  // Returns lost more often far away: the share dropped grows by far_dropout at max_range_m,
+  // quadratically in range (weak echoes of dark or wet surfaces, glass).
+  float far_dropout = 0.0f;
+  float elevation_jitter_deg =
+      0.0f;  // standard deviation of a firing's elevation around its beam's
+  // The ego vehicle in the sensor's frame (x forward, z up): rays that enter this box give no
+  // return (KITTI's HDL-64E sits on the car's roof, which hides most of its lowest beams).
+  bool ego_vehicle = false;
+  float ego_min[3] = {0, 0, 0};
+  float ego_max[3] = {0, 0, 0};
 };
 
-// For KITTI's HDL-64E ("hdl64e", "apollo"): 64 beams in the sensor's two blocks from +2 to
-// -24.8 deg and 2,083 steps at 10 Hz. For other sensors: `height` beams evenly over the field of
-// view and `width` steps.
+// For KITTI's HDL-64E ("hdl64e", "apollo"): the 64 beam elevations KITTI's scans show (from
+// +2.7 to -23.6 deg, measured per laser ring on real scans of KITTI Odometry 00), 2,083 steps at
+// 10 Hz, the roof of the car, elevation jitter and more dropouts far away. For other sensors:
+// `height` beams evenly over the field of view and `width` steps.
 LidarModel DefaultLidarModel(const SensorConfig& sensor);
 
 }  // namespace lidarcast::sim
