@@ -4,11 +4,14 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "absl/flags/flag.h"
 #include "absl/strings/match.h"
@@ -83,6 +86,19 @@ struct Stats {
   std::vector<double> sampled32, sampled65;
   std::vector<double> range_loss, mask_loss;
 };
+
+// job(0), ..., job(n - 1) on all cores.
+void RunSideBySide(size_t n, const std::function<void(size_t)>& job) {
+  std::atomic<size_t> next{0};
+  auto work = [&] {
+    for (size_t i = next++; i < n; i = next++) job(i);
+  };
+  const size_t threads = std::min<size_t>(n, std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> helpers;
+  for (size_t t = 1; t < threads; ++t) helpers.emplace_back(work);
+  work();
+  for (std::thread& h : helpers) h.join();
+}
 
 double Mean(const std::vector<double>& v) {
   double s = 0;
@@ -208,8 +224,14 @@ absl::Status Run() {
     in.past_ranges.assign(fr.truth_ranges.begin() + t, fr.truth_ranges.begin() + t + past);
     if (!fr.poses.empty()) in.past_poses.assign(fr.poses.begin() + t, fr.poses.begin() + t + past);
     std::map<std::string, PredictorOutput> outputs;
-    for (const auto& b : baselines) {
-      LIDARCAST_ASSIGN_OR_RETURN(outputs[b->name()], b->Predict(in));
+    {
+      std::vector<absl::StatusOr<PredictorOutput>> predicted(baselines.size(),
+                                                             absl::UnknownError("not run"));
+      RunSideBySide(baselines.size(), [&](size_t i) { predicted[i] = baselines[i]->Predict(in); });
+      for (size_t i = 0; i < baselines.size(); ++i) {
+        if (!predicted[i].ok()) return predicted[i].status();
+        outputs[baselines[i]->name()] = *std::move(predicted[i]);
+      }
     }
     if (engine) {
       PredictorInput model_in = in;
@@ -243,14 +265,28 @@ absl::Status Run() {
     ReprojectionOptions ro;
     ro.mask_threshold = engine ? engine->metadata().network.mask_threshold : 0.5f;
     for (int f = 0; f < future; ++f) {
-      // One KD-tree of the truth per step, shared by every method.
+      // One KD-tree of the truth per step, shared by every method; the trees of the truth and of
+      // every method's prediction are built side by side (each build is single-threaded).
       const std::vector<float>& truth_range = fr.truth_ranges[t + past + f];
-      const ChamferTarget truth(truth_projector.Reproject(truth_range).points);
-      for (const auto& m : methods) {
+      std::vector<PointCloud> preds(methods.size());
+      std::vector<std::unique_ptr<ChamferTarget>> trees(methods.size() + 1);
+      RunSideBySide(methods.size() + 1, [&](size_t i) {
+        if (i == methods.size()) {
+          trees[i] = std::make_unique<ChamferTarget>(truth_projector.Reproject(truth_range).points);
+          return;
+        }
+        const PredictorOutput& o = outputs[methods[i]];
+        const RangeProjector& own = methods[i] == "tcnet" ? projector : truth_projector;
+        preds[i] = own.Reproject(o.ranges[f], o.mask_prob[f], ro);
+        trees[i] = std::make_unique<ChamferTarget>(preds[i].points);
+      });
+      const ChamferTarget& truth = *trees.back();
+      for (size_t mi = 0; mi < methods.size(); ++mi) {
+        const std::string& m = methods[mi];
         const PredictorOutput& o = outputs[m];
         const bool model_size = m == "tcnet";
         const RangeProjector& own = model_size ? projector : truth_projector;
-        const PointCloud pred = own.Reproject(o.ranges[f], o.mask_prob[f], ro);
+        const PointCloud& pred = preds[mi];
         if (k == 0 && f == future - 1) {
           LIDARCAST_RETURN_IF_ERROR(WritePng(
               out / ("bev_" + m + ".png"), RenderBirdsEye(PointCloud{truth.points(), {}}, &pred)));
@@ -275,7 +311,7 @@ absl::Status Run() {
                        RenderRangeImage(strip, 5 * own.height(), own.width(), rr)));
         }
         if (pred.points.empty()) continue;
-        absl::StatusOr<ChamferResult> c = ChamferDistance(pred.points, truth);
+        absl::StatusOr<ChamferResult> c = ChamferDistance(*trees[mi], truth);
         if (!c.ok()) continue;
         stats[m].full[f].push_back(c->distance);
         if (absl::GetFlag(FLAGS_sampled)) {

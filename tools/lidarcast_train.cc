@@ -35,6 +35,9 @@ ABSL_FLAG(double, lr_decay, 0.99, "Learning-rate factor per epoch");
 ABSL_FLAG(double, w_range, 1.0, "Range loss weight");
 ABSL_FLAG(double, w_mask, 1.0, "Mask loss weight");
 ABSL_FLAG(double, w_chamfer, 0.0, "Chamfer loss weight (0: pre-training, 1: fine-tuning)");
+ABSL_FLAG(int64_t, chamfer_points, 0,
+          "The Chamfer loss (training and validation) on at most this many points a side, drawn "
+          "at random (0: all; 16384 keeps it affordable at 64 x 2048)");
 ABSL_FLAG(int, max_batches, 0, "Batches per epoch at most (0: all)");
 ABSL_FLAG(int, max_val_batches, 0, "Validation batches at most (0: all)");
 ABSL_FLAG(bool, resume, false, "Continue from <out>/checkpoint.*");
@@ -81,6 +84,7 @@ absl::Status Run() {
   c.range_weight = absl::GetFlag(FLAGS_w_range);
   c.mask_weight = absl::GetFlag(FLAGS_w_mask);
   c.chamfer_weight = absl::GetFlag(FLAGS_w_chamfer);
+  c.chamfer_points = absl::GetFlag(FLAGS_chamfer_points);
   c.max_batches_per_epoch = absl::GetFlag(FLAGS_max_batches);
   c.max_val_batches = absl::GetFlag(FLAGS_max_val_batches);
   c.resume = absl::GetFlag(FLAGS_resume);

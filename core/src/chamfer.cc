@@ -35,7 +35,8 @@ double MeanNearest(const Points& from, int threads, NearestFn nearest) {
   internal::ParallelFor(static_cast<int64_t>(from.size()), blocks, 2048,
                         [&](int64_t begin, int64_t end, int block) {
                           double sum = 0.0;
-                          for (int64_t i = begin; i < end; ++i) sum += nearest(from[i]);
+                          int32_t hint = -1;  // the previous query's neighbour
+                          for (int64_t i = begin; i < end; ++i) sum += nearest(from[i], hint);
                           partial[block] = sum;
                         });
   return std::accumulate(partial.begin(), partial.end(), 0.0) / static_cast<double>(from.size());
@@ -52,9 +53,12 @@ ChamferResult MakeResult(double pred_to_gt, double gt_to_pred, const Points& pre
   return r;
 }
 
+// Scans come in firing or pixel order, so consecutive queries have nearby neighbours: each search
+// starts from the previous one's neighbour (exact either way).
 auto ExactTo(const Points& cloud, const PointKdTree& tree) {
-  return [&cloud, &tree](const Eigen::Vector3f& q) {
-    return SquaredDistance(q, cloud[tree.Nearest(q).index]);
+  return [&cloud, &tree](const Eigen::Vector3f& q, int32_t& hint) {
+    hint = tree.Nearest(q, hint).index;
+    return SquaredDistance(q, cloud[hint]);
   };
 }
 
@@ -89,11 +93,19 @@ absl::StatusOr<ChamferResult> ChamferDistance(const Points& pred, const ChamferT
   return MakeResult(p2g, g2p, pred, gt.points());
 }
 
+absl::StatusOr<ChamferResult> ChamferDistance(const ChamferTarget& pred, const ChamferTarget& gt,
+                                              const ChamferOptions& options) {
+  if (absl::Status s = CheckNonEmpty(pred.points(), gt.points()); !s.ok()) return s;
+  const double p2g = MeanNearest(pred.points(), options.threads, ExactTo(gt.points(), *gt.tree_));
+  const double g2p = MeanNearest(gt.points(), options.threads, ExactTo(pred.points(), *pred.tree_));
+  return MakeResult(p2g, g2p, pred.points(), gt.points());
+}
+
 absl::StatusOr<ChamferResult> BruteForceChamferDistance(const Points& pred, const Points& gt,
                                                         const ChamferOptions& options) {
   if (absl::Status s = CheckNonEmpty(pred, gt); !s.ok()) return s;
   auto brute_to = [](const Points& cloud) {
-    return [&cloud](const Eigen::Vector3f& q) {
+    return [&cloud](const Eigen::Vector3f& q, int32_t& /*hint*/) {
       double best = std::numeric_limits<double>::infinity();
       for (const Eigen::Vector3f& p : cloud) best = std::min(best, SquaredDistance(q, p));
       return best;

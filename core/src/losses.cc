@@ -35,7 +35,15 @@ torch::Tensor MaskLoss(const torch::Tensor& mask_logits, const torch::Tensor& gt
 
 torch::Tensor ChamferLoss(const torch::Tensor& pred_range, const torch::Tensor& mask_logits,
                           const torch::Tensor& gt_range, const torch::Tensor& directions,
-                          float mask_threshold) {
+                          float mask_threshold, int64_t max_points) {
+  // At most max_points of each cloud, drawn at random (0: all): the sampled Chamfer distance,
+  // which keeps the loss affordable at 64 x 2048.
+  auto sampled = [max_points](const torch::Tensor& points) {
+    if (max_points <= 0 || points.size(0) <= max_points) return points;
+    return points.index_select(
+        0,
+        torch::randperm(points.size(0), torch::kLong).narrow(0, 0, max_points).to(points.device()));
+  };
   const torch::Tensor dirs = directions.to(pred_range.device());
   const torch::Tensor keep = torch::sigmoid(mask_logits.detach()) >= mask_threshold;
   std::vector<torch::Tensor> terms;
@@ -44,8 +52,9 @@ torch::Tensor ChamferLoss(const torch::Tensor& pred_range, const torch::Tensor& 
       const torch::Tensor pred_mask = keep[b][f] & (pred_range[b][f].detach() > 0);
       const torch::Tensor gt_mask = gt_range[b][f] > 0;
       if (pred_mask.sum().item<int64_t>() == 0 || gt_mask.sum().item<int64_t>() == 0) continue;
-      const torch::Tensor pred = (pred_range[b][f].unsqueeze(-1) * dirs).index({pred_mask});
-      const torch::Tensor gt = (gt_range[b][f].unsqueeze(-1) * dirs).index({gt_mask});
+      const torch::Tensor pred =
+          sampled((pred_range[b][f].unsqueeze(-1) * dirs).index({pred_mask}));
+      const torch::Tensor gt = sampled((gt_range[b][f].unsqueeze(-1) * dirs).index({gt_mask}));
       const std::vector<Eigen::Vector3f> p = ToPoints(pred), g = ToPoints(gt);
       const torch::Tensor to_gt = NearestIndex(g, p).to(pred.device());
       const torch::Tensor to_pred = NearestIndex(p, g).to(pred.device());

@@ -35,7 +35,7 @@ Losses ComputeLosses(TCNet& net, const WindowBatch& batch, const torch::Tensor& 
   l.range = RangeLoss(y.range, future);
   l.mask = MaskLoss(y.mask_logits, future);
   l.chamfer = with_chamfer ? ChamferLoss(y.range, y.mask_logits, future, directions,
-                                         c.network.mask_threshold)
+                                         c.network.mask_threshold, c.chamfer_points)
                            : torch::zeros({});
   l.total = c.range_weight * l.range + c.mask_weight * l.mask + c.chamfer_weight * l.chamfer;
   return l;

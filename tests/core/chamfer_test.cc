@@ -115,6 +115,22 @@ TEST(PointKdTree, NearestIsExact) {
   EXPECT_EQ(empty.Nearest({0, 0, 0}).index, -1);
 }
 
+TEST(PointKdTree, HintedSearchFindsTheSameNeighbour) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-20.0f, 20.0f);
+  std::vector<Eigen::Vector3f> points(3000);
+  for (auto& p : points) p = Eigen::Vector3f(u(rng), u(rng), u(rng) * 0.1f);
+  const PointKdTree tree(points);
+  for (int q = 0; q < 500; ++q) {
+    const Eigen::Vector3f query(u(rng), u(rng), u(rng) * 0.1f);
+    const Neighbor plain = tree.Nearest(query);
+    for (int32_t hint : {-1, 0, q * 5, 2999, 5000}) {
+      const Neighbor hinted = tree.Nearest(query, hint);
+      ASSERT_DOUBLE_EQ(hinted.squared_distance, plain.squared_distance) << "hint " << hint;
+    }
+  }
+}
+
 TEST(ChamferTarget, ReusedTreeGivesTheSameDistance) {
   std::vector<Eigen::Vector3f> a, b;
   for (int i = 0; i < 500; ++i) {
@@ -128,6 +144,8 @@ TEST(ChamferTarget, ReusedTreeGivesTheSameDistance) {
     EXPECT_DOUBLE_EQ(direct.distance, reused.distance);
     EXPECT_DOUBLE_EQ(direct.pred_to_gt, reused.pred_to_gt);
     EXPECT_EQ(reused.gt_points, 500);
+    const ChamferResult both = *ChamferDistance(ChamferTarget(a), target);
+    EXPECT_DOUBLE_EQ(both.distance, direct.distance);
   }
   ChamferTarget moved = ChamferTarget(a);
   EXPECT_NEAR(ChamferDistance(a, moved)->distance, 0.0, 1e-12);

@@ -50,6 +50,15 @@ TEST(Losses, ChamferLossEqualsTheExactDistanceAndHasGradients) {
   EXPECT_NEAR(loss.item<double>(), expected, 1e-4 * expected);
   loss.backward();
   EXPECT_GT(pred.grad().abs().sum().item<float>(), 0.0f);
+  // Sampled: all points when there are fewer than the cap; a subset (larger distances to a
+  // sparser cloud) with gradients when there are more.
+  EXPECT_NEAR(ChamferLoss(pred, logits, gt, dirs, 0.5f, 4096).item<double>(), expected,
+              1e-4 * expected);
+  const torch::Tensor sampled = ChamferLoss(pred, logits, gt, dirs, 0.5f, 300);
+  EXPECT_GT(sampled.item<double>(), expected);
+  pred.grad().zero_();
+  sampled.backward();
+  EXPECT_GT(pred.grad().abs().sum().item<float>(), 0.0f);
   // Nothing predicted: no term, a zero loss.
   EXPECT_EQ(ChamferLoss(pred, torch::full_like(logits, -5.0), gt, dirs).item<float>(), 0.0f);
 }

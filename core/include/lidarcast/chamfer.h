@@ -44,6 +44,9 @@ class ChamferTarget {
   friend absl::StatusOr<ChamferResult> ChamferDistance(const std::vector<Eigen::Vector3f>& pred,
                                                        const ChamferTarget& gt,
                                                        const ChamferOptions& options);
+  friend absl::StatusOr<ChamferResult> ChamferDistance(const ChamferTarget& pred,
+                                                       const ChamferTarget& gt,
+                                                       const ChamferOptions& options);
   std::unique_ptr<std::vector<Eigen::Vector3f>> points_;  // stable: the tree refers to it
   std::unique_ptr<PointKdTree> tree_;
 };
@@ -51,6 +54,10 @@ class ChamferTarget {
 // The same as above, with the truth's tree reused.
 absl::StatusOr<ChamferResult> ChamferDistance(const std::vector<Eigen::Vector3f>& pred,
                                               const ChamferTarget& gt,
+                                              const ChamferOptions& options = {});
+
+// The same with both trees built beforehand (an evaluation builds them side by side).
+absl::StatusOr<ChamferResult> ChamferDistance(const ChamferTarget& pred, const ChamferTarget& gt,
                                               const ChamferOptions& options = {});
 
 // The same by comparing every pair: O(N M), for tests and benchmarks.

@@ -18,6 +18,6 @@ torch::Tensor MaskLoss(const torch::Tensor& mask_logits, const torch::Tensor& gt
 // Frames where either cloud is empty are skipped; returns zero when all are.
 torch::Tensor ChamferLoss(const torch::Tensor& pred_range, const torch::Tensor& mask_logits,
                           const torch::Tensor& gt_range, const torch::Tensor& directions,
-                          float mask_threshold = 0.5f);
+                          float mask_threshold = 0.5f, int64_t max_points = 0);
 
 }  // namespace lidarcast

@@ -31,6 +31,7 @@ struct TrainConfig {
   double range_weight = 1.0;
   double mask_weight = 1.0;
   double chamfer_weight = 0.0;    // 0 for pre-training, 1 for fine-tuning
+  int64_t chamfer_points = 0;     // the Chamfer loss on at most this many points a side (0: all)
   int max_batches_per_epoch = 0;  // 0: the whole split
   int max_val_batches = 0;        // 0: the whole split
   bool resume = false;
