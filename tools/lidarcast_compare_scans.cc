@@ -146,6 +146,7 @@ int main(int argc, char** argv) {
       "  lidarcast-compare-scans --real ROOT [--real_sequence 00] --sim ROOT [--sim_sequence 00]\n"
       "  lidarcast-compare-scans --real_stats FILE --sim ROOT\n"
       "Writes table.md, compare.json, real_stats.json, sim_stats.json and side_by_side.png\n"
-      "(top: real range image, bottom: simulated; dark: no return; brighter: nearer).");
+      "(top: real range image, bottom: simulated; purple near, yellow 60 m and beyond, black no "
+      "return).");
   return lidarcast::tools::ExitWith(lidarcast::Run());
 }

@@ -173,10 +173,11 @@ TEST_F(SimulatorTest, Hdl64StatisticsAreCloseToRealKittiScans) {
       CompareScanStatistics(*real, simulate(DefaultLidarModel(sensor), "new"));
   std::map<std::string, ScanCheck> by_name;
   for (const ScanCheck& c : checks) by_name[c.name] = c;
-  for (const char* name : {"pixel occupancy, |real - sim|", "returns per scan, |sim / real - 1|",
-                           "share of ranges in [10, 20) m, |real - sim|",
-                           "share of ranges in [20, 40) m, |real - sim|",
-                           "share of ranges in [40, 80) m, |real - sim|"}) {
+  for (const char* name :
+       {"pixel occupancy, |real - sim|", "returns per scan, |sim / real - 1|",
+        "share of ranges in [10, 20) m, |real - sim|",
+        "share of ranges in [20, 40) m, |real - sim|",
+        "share of ranges in [40, 80) m, |real - sim|", "intensity histogram, total variation"}) {
     ASSERT_TRUE(by_name.count(name)) << name;
     EXPECT_TRUE(by_name[name].pass)
         << name << ": " << by_name[name].value << " > " << by_name[name].limit;

@@ -22,6 +22,10 @@ LidarModel DefaultLidarModel(const SensorConfig& sensor) {
     model.far_dropout = 0.25f;
     // The roof of the car below the sensor (1.73 m above the road).
     model.ego_vehicle = true;
+    model.intensity_offset = 0.19f;
+    model.intensity_gain = 0.6f;
+    model.intensity_cos_weight = 0.6f;
+    model.intensity_noise = 0.05f;
     const float lo[3] = {-1.2f, -0.6f, -1.73f}, hi[3] = {0.7f, 0.6f, -0.38f};
     for (int k = 0; k < 3; ++k) model.ego_min[k] = lo[k], model.ego_max[k] = hi[k];
     return model;

@@ -224,8 +224,14 @@ PointCloud LidarSimulator::Scan(const SweepPoses& poses, const std::vector<Agent
         RayResult& r = results[ray];
         r.hit = true;
         r.point = (to_sensor * world).cast<float>();
-        r.intensity = std::clamp(
-            reflectivity * cos_incidence + static_cast<float>(0.02 * rng.Normal()), 0.0f, 1.0f);
+        // KITTI's intensities sit mostly at 0.2-0.4 and depend on the angle of incidence far
+        // less than a Lambertian echo would: an offset, the reflectivity, a weak cosine term.
+        r.intensity = std::clamp(model_.intensity_offset +
+                                     model_.intensity_gain * reflectivity *
+                                         (1.0f - model_.intensity_cos_weight +
+                                          model_.intensity_cos_weight * cos_incidence) +
+                                     static_cast<float>(model_.intensity_noise * rng.Normal()),
+                                 0.0f, 1.0f);
       }
     }
   };

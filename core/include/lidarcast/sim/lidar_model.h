@@ -24,6 +24,12 @@ struct LidarModel {
   // The ego vehicle in the sensor's frame (x forward, z up): rays that enter this box give no
   // return (KITTI's HDL-64E sits on the car's roof, which hides most of its lowest beams).
   bool ego_vehicle = false;
+  // Intensity = offset + gain x reflectivity x (1 - w + w cos(incidence)) + noise, in [0, 1]
+  // (w: intensity_cos_weight; the defaults are the first model's Lambertian echo).
+  float intensity_offset = 0.0f;
+  float intensity_gain = 1.0f;
+  float intensity_cos_weight = 1.0f;
+  float intensity_noise = 0.02f;
   float ego_min[3] = {0, 0, 0};
   float ego_max[3] = {0, 0, 0};
 };
