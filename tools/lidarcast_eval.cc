@@ -37,6 +37,8 @@ ABSL_FLAG(int, samples, 200, "Windows at most, spread evenly over the split");
 ABSL_FLAG(int, future, 5, "Prediction steps for the baselines when there is no model");
 ABSL_FLAG(bool, sampled, false,
           "Also the Chamfer distance on clouds sampled to 32,768 and 65,536 points (slower)");
+ABSL_FLAG(double, mask_threshold, -1,
+          "Keep the model's pixels whose mask probability reaches this (-1: the model's own)");
 ABSL_FLAG(std::string, truth_resolution, "model",
           "model: truth and baselines at the model's range-image size; full: at the sensor "
           "preset's full size (64 x 2048 for hdl64e), the model's answer as it is");
@@ -264,6 +266,8 @@ absl::Status Run() {
     }
     ReprojectionOptions ro;
     ro.mask_threshold = engine ? engine->metadata().network.mask_threshold : 0.5f;
+    if (absl::GetFlag(FLAGS_mask_threshold) > 0)
+      ro.mask_threshold = static_cast<float>(absl::GetFlag(FLAGS_mask_threshold));
     for (int f = 0; f < future; ++f) {
       // One KD-tree of the truth per step, shared by every method; the trees of the truth and of
       // every method's prediction are built side by side (each build is single-threaded).

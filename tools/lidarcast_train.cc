@@ -102,15 +102,17 @@ absl::Status Run() {
   std::unique_ptr<tools::ProgressBar> bar;
   std::string phase;
   int epoch = -1;
+  int64_t bar_total = -1;
   LIDARCAST_ASSIGN_OR_RETURN(
       TrainResult result,
       Train(
           c,
           [&](const TrainProgress& p) {
-            if (p.phase != phase || p.epoch != epoch) {
+            if (p.phase != phase || p.epoch != epoch || !bar || p.batches != bar_total) {
               if (bar) bar->Finish();
               phase = p.phase;
               epoch = p.epoch;
+              bar_total = p.batches;
               bar = std::make_unique<tools::ProgressBar>(
                   p.epoch > 0 ? absl::StrCat(phase, " epoch ", p.epoch) : std::string("load"),
                   p.batches);

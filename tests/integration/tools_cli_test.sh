@@ -64,6 +64,14 @@ set +e
   --out_dir "$T/cmp2" 2>"$T/err"; rc=$?
 set -e
 test $rc -eq 1 && grep -q "another image height" "$T/err"
+# lidarcast-train: one tiny epoch of a refiner, validated on a longer drive than it trains on (its
+# progress bar once overflowed there and aborted the process).
+"$BIN/lidarcast-sim" --out "$T/sim" --sequences 01 --frames 16 --sensor hdl64e --sensor_height 16 \
+  --sensor_width 128 >/dev/null 2>&1
+"$BIN/lidarcast-train" --dataset "$T/sim" --train 00 --val 01 --network small --prior ray_tracing \
+  --sensor hdl64e --sensor_height 16 --sensor_width 128 --epochs 1 --max_batches 1 \
+  --max_val_batches 1 --mirror --out "$T/train" >/dev/null 2>&1
+test -s "$T/train/best.lcm" && test -s "$T/train/log.csv"
 # lidarcast-preprocess: the reference's processed layout, one .npy per frame and kind.
 "$BIN/lidarcast-preprocess" --dataset "$T/sim" --sensor hdl64e --sensor_height 16 \
   --sensor_width 128 >/dev/null 2>&1
