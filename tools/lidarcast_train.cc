@@ -38,6 +38,9 @@ ABSL_FLAG(double, w_chamfer, 0.0, "Chamfer loss weight (0: pre-training, 1: fine
 ABSL_FLAG(int64_t, chamfer_points, 0,
           "The Chamfer loss (training and validation) on at most this many points a side, drawn "
           "at random (0: all; 16384 keeps it affordable at 64 x 2048)");
+ABSL_FLAG(double, mask_distance_weight, 0,
+          "With a prior: weight each pixel's mask loss by 1 + this x the squared distance (m^2, "
+          "capped at 9) of its point to the other cloud (prior to truth, truth to prior)");
 ABSL_FLAG(int, max_batches, 0, "Batches per epoch at most (0: all)");
 ABSL_FLAG(int, max_val_batches, 0, "Validation batches at most (0: all)");
 ABSL_FLAG(bool, resume, false, "Continue from <out>/checkpoint.*");
@@ -85,6 +88,9 @@ absl::Status Run() {
   c.mask_weight = absl::GetFlag(FLAGS_w_mask);
   c.chamfer_weight = absl::GetFlag(FLAGS_w_chamfer);
   c.chamfer_points = absl::GetFlag(FLAGS_chamfer_points);
+  c.mask_distance_weight = absl::GetFlag(FLAGS_mask_distance_weight);
+  if (c.mask_distance_weight > 0 && c.network.prior == PriorKind::kNone)
+    return absl::InvalidArgumentError("--mask_distance_weight needs a model with a prior");
   c.max_batches_per_epoch = absl::GetFlag(FLAGS_max_batches);
   c.max_val_batches = absl::GetFlag(FLAGS_max_val_batches);
   c.resume = absl::GetFlag(FLAGS_resume);

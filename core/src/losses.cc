@@ -33,6 +33,12 @@ torch::Tensor MaskLoss(const torch::Tensor& mask_logits, const torch::Tensor& gt
                                                  (gt_range > 0).to(mask_logits.dtype()));
 }
 
+torch::Tensor WeightedMaskLoss(const torch::Tensor& mask_logits, const torch::Tensor& gt_range,
+                               const torch::Tensor& weight) {
+  return torch::binary_cross_entropy_with_logits(
+      mask_logits, (gt_range > 0).to(mask_logits.dtype()), weight.to(mask_logits.device()));
+}
+
 torch::Tensor ChamferLoss(const torch::Tensor& pred_range, const torch::Tensor& mask_logits,
                           const torch::Tensor& gt_range, const torch::Tensor& directions,
                           float mask_threshold, int64_t max_points) {

@@ -33,7 +33,10 @@ Losses ComputeLosses(TCNet& net, const WindowBatch& batch, const torch::Tensor& 
   const TCNetOutput y = net->forward(batch.past.unsqueeze(1), batch.prior);
   Losses l;
   l.range = RangeLoss(y.range, future);
-  l.mask = MaskLoss(y.mask_logits, future);
+  l.mask = c.mask_distance_weight > 0 && batch.prior_distance.defined()
+               ? WeightedMaskLoss(y.mask_logits, future,
+                                  1.0 + c.mask_distance_weight * batch.prior_distance)
+               : MaskLoss(y.mask_logits, future);
   l.chamfer = with_chamfer ? ChamferLoss(y.range, y.mask_logits, future, directions,
                                          c.network.mask_threshold, c.chamfer_points)
                            : torch::zeros({});
@@ -208,7 +211,7 @@ absl::StatusOr<TrainResult> Train(const TrainConfig& c,
         [&](int done, int total) {
           if (progress) progress({0, done, total, 0.0, "load"});
         },
-        c.network.prior);
+        c.network.prior, c.mask_distance_weight > 0);
   };
   LIDARCAST_ASSIGN_OR_RETURN(WindowDataset train, load(c.train_sequences));
   LIDARCAST_ASSIGN_OR_RETURN(WindowDataset val, load(c.val_sequences));

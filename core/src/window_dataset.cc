@@ -1,5 +1,6 @@
 #include "lidarcast/window_dataset.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cstring>
 
@@ -7,6 +8,7 @@
 #include "lidarcast/baselines.h"
 #include "lidarcast/engine_predictor.h"
 #include "lidarcast/kitti_sequence.h"
+#include "lidarcast/point_kd_tree.h"
 #include "lidarcast/range_projector.h"
 #include "parallel_for.h"
 
@@ -16,7 +18,7 @@ absl::StatusOr<WindowDataset> WindowDataset::Load(const std::filesystem::path& r
                                                   const std::vector<std::string>& sequences,
                                                   const SensorConfig& sensor, int past, int future,
                                                   const std::function<void(int, int)>& progress,
-                                                  PriorKind prior) {
+                                                  PriorKind prior, bool prior_distances) {
   absl::StatusOr<RangeProjector> projector = RangeProjector::Create(sensor);
   if (!projector.ok()) return projector.status();
   if (past < 1 || future < 1) return absl::InvalidArgumentError("past and future must be >= 1");
@@ -55,14 +57,16 @@ absl::StatusOr<WindowDataset> WindowDataset::Load(const std::filesystem::path& r
         absl::StrCat("no sequence has the ", past + future, " frames one window needs"));
   }
   if (prior != PriorKind::kNone) {
-    if (absl::Status s = data.ComputePriors(sensor, seqs, progress); !s.ok()) return s;
+    if (absl::Status s = data.ComputePriors(sensor, seqs, progress, prior_distances); !s.ok())
+      return s;
   }
   return data;
 }
 
 absl::Status WindowDataset::ComputePriors(const SensorConfig& sensor,
                                           const std::vector<KittiSequence>& seqs,
-                                          const std::function<void(int, int)>& progress) {
+                                          const std::function<void(int, int)>& progress,
+                                          bool distances) {
   absl::StatusOr<RangeProjector> projector = RangeProjector::Create(sensor);
   if (!projector.ok()) return projector.status();
   const BaselinePredictor ray_tracing(BaselineKind::kRayTracing, *projector, future_);
@@ -72,6 +76,9 @@ absl::Status WindowDataset::ComputePriors(const SensorConfig& sensor,
   }
   const int64_t pixels = static_cast<int64_t>(sensor.height) * sensor.width;
   priors_ = torch::empty({size(), future_, sensor.height, sensor.width}, torch::kHalf);
+  if (distances) {
+    prior_distances_ = torch::zeros({size(), future_, sensor.height, sensor.width}, torch::kHalf);
+  }
   std::atomic<int> done{0};
   std::vector<absl::Status> status(internal::ResolveThreads(0));
   internal::ParallelFor(size(), 0, 16, [&](int64_t begin, int64_t end, int block) {
@@ -93,6 +100,14 @@ absl::Status WindowDataset::ComputePriors(const SensorConfig& sensor,
       for (int f = 0; f < future_; ++f) {
         priors_[i][f].copy_(
             torch::from_blob(out->ranges[f].data(), {sensor.height, sensor.width}, torch::kFloat));
+        if (!distances) continue;
+        const torch::Tensor truth_image = frames_[q][t + past_ + f].to(torch::kFloat).contiguous();
+        const float* truth_range = truth_image.data_ptr<float>();
+        std::vector<float> weight =
+            PixelChamferWeights(*projector, out->ranges[f],
+                                absl::MakeConstSpan(truth_range, static_cast<size_t>(pixels)));
+        prior_distances_[i][f].copy_(
+            torch::from_blob(weight.data(), {sensor.height, sensor.width}, torch::kFloat));
       }
       if (progress && block == 0) progress(done.load(), static_cast<int>(size()));
       ++done;
@@ -118,8 +133,13 @@ WindowBatch WindowDataset::Batch(const std::vector<int64_t>& indices) const {
     future.push_back(s.future);
     if (priors_.defined()) prior.push_back(priors_[i].to(torch::kFloat));
   }
-  WindowBatch b{torch::stack(past), torch::stack(future), {}};
+  WindowBatch b{torch::stack(past), torch::stack(future), {}, {}};
   if (!prior.empty()) b.prior = torch::stack(prior);
+  if (prior_distances_.defined()) {
+    std::vector<torch::Tensor> d;
+    for (int64_t i : indices) d.push_back(prior_distances_[i].to(torch::kFloat));
+    b.prior_distance = torch::stack(d);
+  }
   return b;
 }
 
@@ -128,7 +148,29 @@ WindowBatch MirroredBatch(const WindowBatch& batch) {
   out.past = batch.past.flip({-1});
   out.future = batch.future.flip({-1});
   if (batch.prior.defined()) out.prior = batch.prior.flip({-1});
+  if (batch.prior_distance.defined()) out.prior_distance = batch.prior_distance.flip({-1});
   return out;
+}
+
+std::vector<float> PixelChamferWeights(const RangeProjector& projector,
+                                       absl::Span<const float> prior,
+                                       absl::Span<const float> truth) {
+  std::vector<float> weight(prior.size(), 0.0f);
+  std::vector<int32_t> prior_pixels, truth_pixels;
+  const PointCloud p = projector.Reproject(prior, {}, {}, &prior_pixels);
+  const PointCloud g = projector.Reproject(truth, {}, {}, &truth_pixels);
+  if (p.points.empty() || g.points.empty()) return weight;
+  const PointKdTree to_truth(g.points), to_prior(p.points);
+  for (size_t k = 0; k < p.points.size(); ++k) {
+    weight[prior_pixels[k]] = static_cast<float>(
+        std::min<double>(kMaxPriorDistance, to_truth.Nearest(p.points[k]).squared_distance));
+  }
+  for (size_t k = 0; k < g.points.size(); ++k) {
+    if (prior[truth_pixels[k]] > 0) continue;
+    weight[truth_pixels[k]] = static_cast<float>(
+        std::min<double>(kMaxPriorDistance, to_prior.Nearest(g.points[k]).squared_distance));
+  }
+  return weight;
 }
 
 }  // namespace lidarcast

@@ -219,6 +219,31 @@ TEST_F(TrainerTest, MirroredWindowHasTheMirroredPrior) {
   EXPECT_TRUE(torch::equal(MirroredBatch(flipped).prior, batch.prior));
 }
 
+// The Chamfer weight of a pixel: a prior point on the truth weighs 0, one 2 m off weighs 4, one
+// far off is capped; a true point the prior misses weighs its squared distance to the prior.
+TEST(PixelChamferWeights, AreSquaredDistancesToTheOtherCloud) {
+  SensorConfig s = *SensorPreset("hdl64e");
+  s.height = 16;
+  s.width = 128;
+  const RangeProjector projector = *RangeProjector::Create(s);
+  std::vector<float> prior(16 * 128, -1.0f), truth(16 * 128, -1.0f);
+  const int a = 5 * 128 + 10, b = 5 * 128 + 40, c = 9 * 128 + 70, d = 9 * 128 + 71;
+  prior[a] = truth[a] = 10.0f;  // the same point
+  prior[b] = 12.0f;             // 2 m behind the truth's point
+  truth[b] = 10.0f;
+  prior[c] = 80.0f;  // far from everything
+  truth[d] = 10.0f;  // missed by the prior
+  const std::vector<float> w = PixelChamferWeights(projector, prior, truth);
+  EXPECT_NEAR(w[a], 0.0f, 1e-6);
+  EXPECT_NEAR(w[b], 4.0f, 1e-3);
+  EXPECT_EQ(w[c], kMaxPriorDistance);
+  EXPECT_GT(w[d], 1.0f);
+  EXPECT_LE(w[d], kMaxPriorDistance);
+  EXPECT_EQ(w[0], 0.0f);
+  EXPECT_EQ(PixelChamferWeights(projector, std::vector<float>(prior.size(), -1.0f), truth)[d],
+            0.0f);  // nothing to measure against
+}
+
 // --zero_output: a refiner fine-tuned from another refiner begins as exactly its prior.
 TEST_F(TrainerTest, ZeroOutputStartsAsThePrior) {
   TrainConfig first = config_;

@@ -25,8 +25,7 @@ void ProgressBar::Finish(const std::string& note) {
 void ProgressBar::Draw(int64_t done, const std::string& note) {
   constexpr int kWidth = 30;
   // A caller that reports more than it announced must not break the bar (or the process).
-  const double frac =
-      total_ > 0 ? std::clamp(static_cast<double>(done) / total_, 0.0, 1.0) : 1.0;
+  const double frac = total_ > 0 ? std::clamp(static_cast<double>(done) / total_, 0.0, 1.0) : 1.0;
   const int filled = static_cast<int>(frac * kWidth);
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();

@@ -11,6 +11,9 @@ torch::Tensor RangeLoss(const torch::Tensor& pred_range, const torch::Tensor& gt
 
 // Binary cross-entropy of the mask logits against "the pixel holds a true point", mean over all.
 torch::Tensor MaskLoss(const torch::Tensor& mask_logits, const torch::Tensor& gt_range);
+// The same with a weight per pixel (same shape), averaged over all pixels.
+torch::Tensor WeightedMaskLoss(const torch::Tensor& mask_logits, const torch::Tensor& gt_range,
+                               const torch::Tensor& weight);
 
 // Chamfer distance per (sample, step) between the masked, re-projected prediction and the true
 // points, averaged; differentiable in the predicted ranges (nearest neighbours are found on

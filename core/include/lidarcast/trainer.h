@@ -30,8 +30,12 @@ struct TrainConfig {
   double lr_decay = 0.99;  // per epoch
   double range_weight = 1.0;
   double mask_weight = 1.0;
-  double chamfer_weight = 0.0;    // 0 for pre-training, 1 for fine-tuning
-  int64_t chamfer_points = 0;     // the Chamfer loss on at most this many points a side (0: all)
+  double chamfer_weight = 0.0;  // 0 for pre-training, 1 for fine-tuning
+  int64_t chamfer_points = 0;   // the Chamfer loss on at most this many points a side (0: all)
+  // With a prior: the mask loss of each pixel weighted by 1 + this x its prior distance
+  // (WindowBatch::prior_distance, m^2), so that the mask learns first where the Chamfer
+  // distance is made: points far from the truth, true points far from the prior. 0: plain BCE.
+  double mask_distance_weight = 0.0;
   int max_batches_per_epoch = 0;  // 0: the whole split
   int max_val_batches = 0;        // 0: the whole split
   bool resume = false;
