@@ -4,6 +4,7 @@ README's "Real scans": constant velocity, ray tracing, hole filling and two orac
 what a better mask alone could give. Needs NumPy and SciPy (python3-scipy).
 
   python3 tools/real_scan_prototypes.py [--sequence DIR] [--windows 14-41:3]
+  python3 tools/real_scan_prototypes.py --ring_spread [--sequence DIR]
 
 DIR is a KITTI sequence folder (velodyne/, poses.txt, calib.txt). Windows are first past frames
 (P = F = 5), "a-b:step". Prints the mean Chamfer distance (m^2) per step and method.
@@ -74,11 +75,39 @@ def fill_between(image, axis, rel=0.1):
     return out
 
 
+def ring_spread(sequence, frames=(5, 20, 35), min_range=8.0):
+    """How far a KITTI laser's returns stray from its ring's median elevation (rings split where
+    the azimuth wraps, as KITTI's scans are ordered), beyond min_range where parallax is small."""
+    median_dev, p90_dev = [], []
+    for f in frames:
+        p = np.fromfile(f"{sequence}/velodyne/{f:06d}.bin", np.float32).reshape(-1, 4)
+        az = np.arctan2(p[:, 1], p[:, 0])
+        ring = np.zeros(len(p), int)
+        ring[np.where((az[:-1] < 0) & (az[1:] >= 0))[0] + 1] = 1
+        ring = np.cumsum(ring)
+        r = np.linalg.norm(p[:, :3], axis=1)
+        el = np.degrees(np.arcsin(p[:, 2] / np.maximum(r, 1e-6)))
+        for i in range(ring.max() + 1):
+            m = (ring == i) & (r > min_range)
+            if m.sum() > 100:
+                dev = np.abs(el[m] - np.median(el[m]))
+                median_dev.append(np.median(dev))
+                p90_dev.append(np.percentile(dev, 90))
+    print(f"{len(median_dev)} rings of frames {list(frames)} beyond {min_range} m: "
+          f"|elevation - ring median| median {np.median(median_dev):.3f} deg, "
+          f"90th percentile {np.median(p90_dev):.3f} deg (medians over rings)")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sequence", default="../shared/data/kitti_odometry_00_0-50/sequences/00")
     ap.add_argument("--windows", default="14-41:3")
+    ap.add_argument("--ring_spread", action="store_true",
+                    help="only the spread of each laser ring's elevations")
     args = ap.parse_args()
+    if args.ring_spread:
+        ring_spread(args.sequence)
+        return
     span, step = (args.windows.split(":") + ["1"])[:2]
     first, last = (int(x) for x in span.split("-"))
     starts = list(range(first, last + 1, int(step)))
