@@ -71,6 +71,7 @@ absl::Status WindowDataset::ComputePriors(const SensorConfig& sensor,
   if (!projector.ok()) return projector.status();
   const BaselinePredictor ray_tracing(BaselineKind::kRayTracing, *projector, future_);
   std::vector<std::vector<Pose>> poses;
+  poses.reserve(seqs.size());
   for (const KittiSequence& s : seqs) {
     poses.push_back(s.lidar_poses());
   }
@@ -137,6 +138,7 @@ WindowBatch WindowDataset::Batch(const std::vector<int64_t>& indices) const {
   if (!prior.empty()) b.prior = torch::stack(prior);
   if (prior_distances_.defined()) {
     std::vector<torch::Tensor> d;
+    d.reserve(indices.size());
     for (int64_t i : indices) d.push_back(prior_distances_[i].to(torch::kFloat));
     b.prior_distance = torch::stack(d);
   }
