@@ -2,9 +2,7 @@
 // intensity histograms and returns per scan of two KITTI-layout sequences (or of one against
 // stored statistics), checked against stated tolerances, with both range images side by side.
 #include <cstdio>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "absl/flags/flag.h"
 #include "absl/strings/str_format.h"
@@ -69,12 +67,7 @@ absl::Status Run() {
     real = ComputeScanStatistics(scans, projector);
     real_image = projector.Project(scans.front(), {false}).range;
   } else {
-    std::ifstream in(absl::GetFlag(FLAGS_real_stats));
-    std::stringstream text;
-    text << in.rdbuf();
-    if (!in)
-      return absl::NotFoundError(absl::StrCat("cannot read ", absl::GetFlag(FLAGS_real_stats)));
-    LIDARCAST_ASSIGN_OR_RETURN(real, ScanStatisticsFromJson(text.str()));
+    LIDARCAST_ASSIGN_OR_RETURN(real, ReadScanStatistics(absl::GetFlag(FLAGS_real_stats)));
   }
   LIDARCAST_ASSIGN_OR_RETURN(
       std::vector<PointCloud> sim_scans,
@@ -115,8 +108,8 @@ absl::Status Run() {
   std::printf("%s", md.c_str());
   std::FILE* f = std::fopen((out / "table.md").c_str(), "w");
   if (f != nullptr) std::fputs(md.c_str(), f), std::fclose(f);
-  std::ofstream(out / "real_stats.json") << ScanStatisticsToJson(real) << "\n";
-  std::ofstream(out / "sim_stats.json") << ScanStatisticsToJson(sim) << "\n";
+  LIDARCAST_RETURN_IF_ERROR(WriteScanStatistics(out / "real_stats.json", real));
+  LIDARCAST_RETURN_IF_ERROR(WriteScanStatistics(out / "sim_stats.json", sim));
   // Side by side: the first real scan's range image above the first simulated one's.
   const std::vector<float> sim_image = projector.Project(sim_scans.front(), {false}).range;
   std::vector<float> both =

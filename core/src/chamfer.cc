@@ -35,8 +35,7 @@ double MeanNearest(const Points& from, int threads, NearestFn nearest) {
   internal::ParallelFor(static_cast<int64_t>(from.size()), blocks, 2048,
                         [&](int64_t begin, int64_t end, int block) {
                           double sum = 0.0;
-                          int32_t hint = -1;  // the previous query's neighbour
-                          for (int64_t i = begin; i < end; ++i) sum += nearest(from[i], hint);
+                          for (int64_t i = begin; i < end; ++i) sum += nearest(from[i]);
                           partial[block] = sum;
                         });
   return std::accumulate(partial.begin(), partial.end(), 0.0) / static_cast<double>(from.size());
@@ -53,12 +52,9 @@ ChamferResult MakeResult(double pred_to_gt, double gt_to_pred, const Points& pre
   return r;
 }
 
-// Scans come in firing or pixel order, so consecutive queries have nearby neighbours: each search
-// starts from the previous one's neighbour (exact either way).
 auto ExactTo(const Points& cloud, const PointKdTree& tree) {
-  return [&cloud, &tree](const Eigen::Vector3f& q, int32_t& hint) {
-    hint = tree.Nearest(q, hint).index;
-    return SquaredDistance(q, cloud[hint]);
+  return [&cloud, &tree](const Eigen::Vector3f& q) {
+    return SquaredDistance(q, cloud[tree.Nearest(q).index]);
   };
 }
 
@@ -71,28 +67,6 @@ ChamferTarget::~ChamferTarget() = default;
 ChamferTarget::ChamferTarget(ChamferTarget&&) noexcept = default;
 ChamferTarget& ChamferTarget::operator=(ChamferTarget&&) noexcept = default;
 
-absl::StatusOr<ChamferResult> ChamferDistance(const Points& pred, const Points& gt,
-                                              const ChamferOptions& options) {
-  if (absl::Status s = CheckNonEmpty(pred, gt); !s.ok()) return s;
-  // Build both trees at once; each build is single-threaded inside nanoflann.
-  std::unique_ptr<PointKdTree> pred_tree;
-  std::thread builder([&] { pred_tree = std::make_unique<PointKdTree>(pred); });
-  PointKdTree gt_tree(gt);
-  builder.join();
-  const double p2g = MeanNearest(pred, options.threads, ExactTo(gt, gt_tree));
-  const double g2p = MeanNearest(gt, options.threads, ExactTo(pred, *pred_tree));
-  return MakeResult(p2g, g2p, pred, gt);
-}
-
-absl::StatusOr<ChamferResult> ChamferDistance(const Points& pred, const ChamferTarget& gt,
-                                              const ChamferOptions& options) {
-  if (absl::Status s = CheckNonEmpty(pred, gt.points()); !s.ok()) return s;
-  const PointKdTree pred_tree(pred);
-  const double p2g = MeanNearest(pred, options.threads, ExactTo(gt.points(), *gt.tree_));
-  const double g2p = MeanNearest(gt.points(), options.threads, ExactTo(pred, pred_tree));
-  return MakeResult(p2g, g2p, pred, gt.points());
-}
-
 absl::StatusOr<ChamferResult> ChamferDistance(const ChamferTarget& pred, const ChamferTarget& gt,
                                               const ChamferOptions& options) {
   if (absl::Status s = CheckNonEmpty(pred.points(), gt.points()); !s.ok()) return s;
@@ -101,11 +75,28 @@ absl::StatusOr<ChamferResult> ChamferDistance(const ChamferTarget& pred, const C
   return MakeResult(p2g, g2p, pred.points(), gt.points());
 }
 
+absl::StatusOr<ChamferResult> ChamferDistance(const Points& pred, const ChamferTarget& gt,
+                                              const ChamferOptions& options) {
+  if (absl::Status s = CheckNonEmpty(pred, gt.points()); !s.ok()) return s;
+  return ChamferDistance(ChamferTarget(pred), gt, options);
+}
+
+absl::StatusOr<ChamferResult> ChamferDistance(const Points& pred, const Points& gt,
+                                              const ChamferOptions& options) {
+  if (absl::Status s = CheckNonEmpty(pred, gt); !s.ok()) return s;
+  // Build both trees at once; each build is single-threaded inside nanoflann.
+  std::unique_ptr<ChamferTarget> pred_target;
+  std::thread builder([&] { pred_target = std::make_unique<ChamferTarget>(pred); });
+  const ChamferTarget gt_target(gt);
+  builder.join();
+  return ChamferDistance(*pred_target, gt_target, options);
+}
+
 absl::StatusOr<ChamferResult> BruteForceChamferDistance(const Points& pred, const Points& gt,
                                                         const ChamferOptions& options) {
   if (absl::Status s = CheckNonEmpty(pred, gt); !s.ok()) return s;
   auto brute_to = [](const Points& cloud) {
-    return [&cloud](const Eigen::Vector3f& q, int32_t& /*hint*/) {
+    return [&cloud](const Eigen::Vector3f& q) {
       double best = std::numeric_limits<double>::infinity();
       for (const Eigen::Vector3f& p : cloud) best = std::min(best, SquaredDistance(q, p));
       return best;

@@ -53,20 +53,6 @@ Neighbor PointKdTree::Nearest(const Eigen::Vector3f& query) const {
   return result;
 }
 
-Neighbor PointKdTree::Nearest(const Eigen::Vector3f& query, int32_t hint) const {
-  if (hint < 0 || static_cast<size_t>(hint) >= size()) return Nearest(query);
-  uint32_t index = 0;
-  double distance = 0.0;
-  nanoflann::KNNResultSet<double, uint32_t> set(1);
-  set.init(&index, &distance);
-  // The hint bounds the search radius; a closer point found by the search replaces it.
-  const Eigen::Vector3f& p = impl_->adaptor.points[hint];
-  const double seeded = (query.cast<double>() - p.cast<double>()).squaredNorm();
-  set.addPoint(seeded, static_cast<uint32_t>(hint));
-  impl_->tree.findNeighbors(set, query.data(), nanoflann::SearchParams());
-  return {static_cast<int32_t>(index), distance};
-}
-
 std::vector<Neighbor> PointKdTree::Knn(const Eigen::Vector3f& query, int k) const {
   const size_t n = std::min<size_t>(static_cast<size_t>(std::max(0, k)), size());
   std::vector<uint32_t> index(n);

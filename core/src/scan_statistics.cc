@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "file_util.h"
 
 namespace lidarcast {
 
@@ -120,6 +121,20 @@ absl::StatusOr<ScanStatistics> ScanStatisticsFromJson(const std::string& text) {
   if (s.range_share.size() != s.range_edges_m.size())
     return absl::InvalidArgumentError("scan statistics: one range share per bin edge");
   return s;
+}
+
+absl::StatusOr<ScanStatistics> ReadScanStatistics(const std::filesystem::path& path) {
+  absl::StatusOr<std::string> text = internal::ReadFileBytes(path);
+  if (!text.ok()) return text.status();
+  absl::StatusOr<ScanStatistics> stats = ScanStatisticsFromJson(*text);
+  if (!stats.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat(path.string(), ": ", stats.status().message()));
+  }
+  return stats;
+}
+
+absl::Status WriteScanStatistics(const std::filesystem::path& path, const ScanStatistics& stats) {
+  return internal::WriteFileBytes(path, ScanStatisticsToJson(stats) + "\n");
 }
 
 }  // namespace lidarcast

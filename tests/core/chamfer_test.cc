@@ -115,22 +115,6 @@ TEST(PointKdTree, NearestIsExact) {
   EXPECT_EQ(empty.Nearest({0, 0, 0}).index, -1);
 }
 
-TEST(PointKdTree, HintedSearchFindsTheSameNeighbour) {
-  std::mt19937 rng(5);
-  std::uniform_real_distribution<float> u(-20.0f, 20.0f);
-  std::vector<Eigen::Vector3f> points(3000);
-  for (auto& p : points) p = Eigen::Vector3f(u(rng), u(rng), u(rng) * 0.1f);
-  const PointKdTree tree(points);
-  for (int q = 0; q < 500; ++q) {
-    const Eigen::Vector3f query(u(rng), u(rng), u(rng) * 0.1f);
-    const Neighbor plain = tree.Nearest(query);
-    for (int32_t hint : {-1, 0, q * 5, 2999, 5000}) {
-      const Neighbor hinted = tree.Nearest(query, hint);
-      ASSERT_DOUBLE_EQ(hinted.squared_distance, plain.squared_distance) << "hint " << hint;
-    }
-  }
-}
-
 TEST(ChamferTarget, ReusedTreeGivesTheSameDistance) {
   std::vector<Eigen::Vector3f> a, b;
   for (int i = 0; i < 500; ++i) {

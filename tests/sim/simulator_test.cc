@@ -5,7 +5,6 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
-#include <sstream>
 
 #include "lidarcast/chamfer.h"
 #include "lidarcast/kitti_sequence.h"
@@ -144,10 +143,8 @@ TEST_F(SimulatorTest, Hdl64ScansLookLikeKitti) {
 // most of the range histogram within tolerance, and the rows far closer to real than the evenly
 // spaced beams without the car's roof of the first sensor model.
 TEST_F(SimulatorTest, Hdl64StatisticsAreCloseToRealKittiScans) {
-  std::ifstream in(std::string(LIDARCAST_SOURCE_DIR) + "/tests/data/kitti00_scan_stats.json");
-  std::stringstream text;
-  text << in.rdbuf();
-  absl::StatusOr<ScanStatistics> real = ScanStatisticsFromJson(text.str());
+  absl::StatusOr<ScanStatistics> real =
+      ReadScanStatistics(std::string(LIDARCAST_SOURCE_DIR) + "/tests/data/kitti00_scan_stats.json");
   ASSERT_TRUE(real.ok()) << real.status();
   const SensorConfig sensor = *SensorPreset("hdl64e");
   const RangeProjector projector = *RangeProjector::Create(sensor);

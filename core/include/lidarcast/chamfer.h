@@ -41,9 +41,6 @@ class ChamferTarget {
   const std::vector<Eigen::Vector3f>& points() const { return *points_; }
 
  private:
-  friend absl::StatusOr<ChamferResult> ChamferDistance(const std::vector<Eigen::Vector3f>& pred,
-                                                       const ChamferTarget& gt,
-                                                       const ChamferOptions& options);
   friend absl::StatusOr<ChamferResult> ChamferDistance(const ChamferTarget& pred,
                                                        const ChamferTarget& gt,
                                                        const ChamferOptions& options);

@@ -25,9 +25,6 @@ class PointKdTree {
   size_t size() const;
   // The closest point to query; index -1 when the tree is empty.
   Neighbor Nearest(const Eigen::Vector3f& query) const;
-  // The same, with the search started from a point known to be near (for example the previous
-  // query's neighbour when queries come in scan order): exact, and faster the nearer `hint` is.
-  Neighbor Nearest(const Eigen::Vector3f& query, int32_t hint) const;
   // The k closest points, nearest first (fewer when the tree holds fewer).
   std::vector<Neighbor> Knn(const Eigen::Vector3f& query, int k) const;
   // Nearest() for every query, on up to `threads` threads (0: all cores).

@@ -2,6 +2,7 @@
 // how full each range-image row is, how ranges and intensities are spread, returns per scan.
 #pragma once
 
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -47,5 +48,8 @@ std::vector<ScanCheck> CompareScanStatistics(const ScanStatistics& real, const S
 
 std::string ScanStatisticsToJson(const ScanStatistics& stats);
 absl::StatusOr<ScanStatistics> ScanStatisticsFromJson(const std::string& json_text);
+// The same through a JSON file, with errors that name it.
+absl::StatusOr<ScanStatistics> ReadScanStatistics(const std::filesystem::path& path);
+absl::Status WriteScanStatistics(const std::filesystem::path& path, const ScanStatistics& stats);
 
 }  // namespace lidarcast
