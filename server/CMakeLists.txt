@@ -1,6 +1,7 @@
 # lidarcast-server: the gRPC service over the core engine and baselines.
 add_library(lidarcast_server_lib STATIC
   src/batcher.cc
+  src/caller_identity.cc
   src/grpc_status.cc
   src/prediction_service.cc
   src/scan_codec.cc

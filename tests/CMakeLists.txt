@@ -52,6 +52,7 @@ endif()
 if(LIDARCAST_BUILD_SERVER)
   add_executable(lidarcast_server_tests
     server/batcher_test.cc
+    server/hostile_client_test.cc
     server/server_process_test.cc
     server/service_test.cc
     server/session_store_test.cc

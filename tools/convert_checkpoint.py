@@ -24,7 +24,11 @@ def main():
     parser.add_argument("input", help="state dict (.pt/.pth) or Lightning checkpoint (.ckpt)")
     parser.add_argument("output", help="plain state dict for lidarcast-model import")
     args = parser.parse_args()
-    data = torch.load(args.input, map_location="cpu")
+    # weights_only: a checkpoint from elsewhere must not run code while it is unpickled.
+    try:
+        data = torch.load(args.input, map_location="cpu", weights_only=True)
+    except TypeError:  # PyTorch before 1.13 has no weights_only
+        sys.exit("convert_checkpoint.py needs PyTorch 1.13 or newer (torch.load weights_only)")
     if isinstance(data, dict) and "state_dict" in data:
         data = data["state_dict"]
     if not isinstance(data, dict):

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """NumPy prototypes of baseline variants on real KITTI windows at 64 x 2048, as measured for the
 README's "Real scans": constant velocity, ray tracing, hole filling and two oracles that bound
-what a better mask alone could give. Needs NumPy and SciPy (python3-scipy).
+what a better mask alone could give, hole filling and its oracle.
+Needs NumPy and SciPy (python3-scipy).
 
   python3 tools/real_scan_prototypes.py [--sequence DIR] [--windows 14-41:3]
   python3 tools/real_scan_prototypes.py --ring_spread [--sequence DIR]
@@ -75,6 +76,17 @@ def fill_between(image, axis, rel=0.1):
     return out
 
 
+def ground_ranges(newest, max_range=10.0):
+    """Range of each pixel's ray to a flat ground at the median height of the newest scan's low
+    points 4-15 m away; -1 above the horizon or beyond max_range."""
+    horizontal = np.linalg.norm(newest[:, :2], axis=1)
+    low = newest[(horizontal > 4) & (horizontal < 15) & (newest[:, 2] < -1.2), 2]
+    height = np.median(low) if len(low) > 50 else -1.73
+    sin_elevation = DIRS[..., 2]
+    ranges = np.where(sin_elevation < -0.02, height / np.minimum(sin_elevation, -1e-3), -1)
+    return np.where((ranges > 0) & (ranges < max_range), ranges, -1)
+
+
 def ring_spread(sequence, frames=(5, 20, 35), min_range=8.0):
     """How far a KITTI laser's returns stray from its ring's median elevation (rings split where
     the azimuth wraps, as KITTI's scans are ordered), beyond min_range where parallax is small."""
@@ -133,6 +145,8 @@ def main():
         past = list(range(t, t + 5))
         newest = past[-1]
         motion = np.linalg.inv(poses[newest - 1]) @ poses[newest]
+        raw = project(cloud(newest))
+        ground = ground_ranges(cloud(newest))
         for k in range(1, 6):
             truth = cloud(newest + k)
             truth_image = project(truth)
@@ -148,6 +162,7 @@ def main():
                 recent[take] = img[take]
             rt_points = reproject(rt)
             far = cKDTree(truth).query(rt_points)[0] >= 1.0
+            seen_now = raw > 0
             methods = {
                 "constant_velocity": cv,
                 "ray_tracing": rt,
@@ -155,7 +170,10 @@ def main():
                 "newest_scan_first": recent,
                 "rt_filled_along_rows": fill_between(rt, 1),
                 "rt_filled_rows_then_columns": fill_between(fill_between(rt, 1), 0),
+                "rt_holes_from_newest_scan_unmoved": np.where((rt <= 0) & seen_now, raw, rt),
+                "cv_holes_on_flat_ground": np.where((cv <= 0) & seen_now & (ground > 0), ground, cv),
                 "oracle: rt where the truth has a point": np.where(truth_image > 0, rt, -1),
+                "oracle: cv, its empty pixels from the truth": np.where(cv > 0, cv, truth_image),
             }
             for name, image in methods.items():
                 results.setdefault(name, {}).setdefault(k, []).append(

@@ -59,6 +59,9 @@ Client::Client(ClientOptions options, std::shared_ptr<grpc::Channel> channel)
 void Client::PrepareContext(grpc::ClientContext* context, const std::string& sensor_id) const {
   context->set_deadline(std::chrono::system_clock::now() + options_.deadline);
   if (!sensor_id.empty()) context->AddMetadata(kSensorIdHeader, sensor_id);
+  if (!options_.bearer_token.empty()) {
+    context->AddMetadata("authorization", "Bearer " + options_.bearer_token);
+  }
 }
 
 template <typename Call>

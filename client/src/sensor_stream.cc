@@ -42,6 +42,9 @@ SensorStream::~SensorStream() { Close(std::chrono::milliseconds(0)).IgnoreError(
 absl::Status SensorStream::OpenCallLocked() {
   auto call = std::make_shared<Call>();
   call->context.AddMetadata(kSensorIdHeader, options_.sensor_id);
+  if (!client_->options().bearer_token.empty()) {
+    call->context.AddMetadata("authorization", "Bearer " + client_->options().bearer_token);
+  }
   call->rpc = client_->stub().StreamPredict(&call->context);
   if (call->rpc == nullptr) return absl::UnavailableError("cannot open the stream");
   call_ = call;

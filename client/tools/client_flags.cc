@@ -1,6 +1,7 @@
 #include "client_flags.h"
 
 #include "absl/flags/flag.h"
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 
 ABSL_FLAG(std::string, target, "localhost:50051", "Server address (host:port)");
@@ -8,6 +9,8 @@ ABSL_FLAG(std::string, tls_ca, "", "PEM CA bundle: connect with TLS, checking th
 ABSL_FLAG(std::string, tls_cert, "", "PEM client certificate (mTLS)");
 ABSL_FLAG(std::string, tls_key, "", "PEM key of --tls_cert");
 ABSL_FLAG(std::string, tls_server_name, "", "Name to check the server certificate against");
+ABSL_FLAG(std::string, auth_token_file, "",
+          "File holding the bearer token to send (servers run with --auth_tokens)");
 ABSL_FLAG(int, deadline_ms, 10000, "Deadline of each unary call");
 ABSL_FLAG(std::string, predictor, "tcnet", "tcnet, constant_velocity, ray_tracing or identity");
 ABSL_FLAG(bool, send_poses, true,
@@ -30,6 +33,12 @@ absl::StatusOr<ClientOptions> ClientOptionsFromFlags() {
     if (!pem.ok()) return pem.status();
     *out = *pem;
     o.tls = true;
+  }
+  if (const std::string path = absl::GetFlag(FLAGS_auth_token_file); !path.empty()) {
+    absl::StatusOr<std::string> token = ReadPemFile(path);
+    if (!token.ok()) return token.status();
+    o.bearer_token = std::string(absl::StripAsciiWhitespace(*token));
+    if (o.bearer_token.empty()) return absl::InvalidArgumentError(path + " holds no token");
   }
   return o;
 }

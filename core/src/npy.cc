@@ -136,8 +136,27 @@ absl::StatusOr<NpyArray> ReadNpy(const std::filesystem::path& path) {
   }
   absl::StatusOr<std::vector<int64_t>> shape = ParseShape(*shape_text);
   if (!shape.ok()) return Malformed(path, shape.status().message());
+  // The element count, checked against the file's size dimension by dimension so that a forged
+  // shape cannot overflow the product into a size that matches.
+  const size_t max_count = (b.size() - std::min(b.size(), header_start + header_len)) / item;
+  size_t checked_count = 1;
+  for (int64_t d : *shape) {
+    if (d < 0) return Malformed(path, "a negative dimension");
+    if (d != 0 && checked_count > max_count / static_cast<size_t>(d)) {
+      checked_count = max_count + 1;  // more elements than the file could hold
+      break;
+    }
+    checked_count *= static_cast<size_t>(d);
+  }
+  for (int64_t d : *shape) {
+    if (d == 0) checked_count = 0;
+  }
+  if (checked_count > max_count) {
+    return Malformed(path, absl::StrCat("shape ", *shape_text, " needs more data bytes than the ",
+                                        max_count * item, " the file has"));
+  }
   array.shape = std::move(*shape);
-  const size_t count = static_cast<size_t>(array.element_count());
+  const size_t count = checked_count;
   const size_t data_start = header_start + header_len;
   if (b.size() - data_start != count * item) {
     return Malformed(path, absl::StrCat("shape needs ", count * item, " data bytes, file has ",

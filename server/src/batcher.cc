@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "absl/strings/str_cat.h"
+#include "structured_log.h"
 
 namespace lidarcast::server {
 namespace {
@@ -132,12 +133,12 @@ std::vector<std::shared_ptr<WorkItem>> Batcher::DropStale(
   for (auto& item : batch) {
     if (item->cancelled && item->cancelled()) {
       if (metrics_) metrics_->RecordDropped("cancelled");
-      item->done(absl::CancelledError("the caller cancelled the request"));
+      Deliver(*item, absl::CancelledError("the caller cancelled the request"));
     } else if (now > item->deadline) {
       if (metrics_) metrics_->RecordDropped("expired");
-      item->done(absl::DeadlineExceededError(
-          absl::StrCat("the deadline passed after ", SecondsBetween(item->submitted, now) * 1e3,
-                       " ms in the queue, before the window was computed")));
+      Deliver(*item, absl::DeadlineExceededError(absl::StrCat(
+                         "the deadline passed after ", SecondsBetween(item->submitted, now) * 1e3,
+                         " ms in the queue, before the window was computed")));
     } else {
       live.push_back(std::move(item));
     }
@@ -149,24 +150,56 @@ void Batcher::Run(std::vector<std::shared_ptr<WorkItem>> batch) {
   batch = DropStale(std::move(batch));
   if (batch.empty()) return;
   const Clock::time_point start = Clock::now();
-  absl::StatusOr<std::vector<PredictorOutput>> outputs = Compute(batch);
-  const double inference = SecondsBetween(start, Clock::now());
   const int size = static_cast<int>(batch.size());
+  std::vector<absl::StatusOr<PredictorOutput>> results;
+  results.reserve(size);
+  absl::StatusOr<std::vector<PredictorOutput>> outputs = Compute(batch);
+  if (outputs.ok()) {
+    for (PredictorOutput& o : *outputs) results.emplace_back(std::move(o));
+  } else if (size == 1) {
+    results.emplace_back(outputs.status());
+  } else {
+    // One window's failure fails only that window: the batch's windows are computed one by one.
+    for (const auto& item : batch) {
+      absl::StatusOr<std::vector<PredictorOutput>> one = Compute({item});
+      if (one.ok()) {
+        results.emplace_back(std::move(one->front()));
+      } else {
+        results.emplace_back(one.status());
+      }
+    }
+  }
+  const double inference = SecondsBetween(start, Clock::now());
   if (metrics_) metrics_->RecordInference(batch[0]->predictor, size, inference);
   for (int i = 0; i < size; ++i) {
     WorkItem& item = *batch[i];
     const double queued = SecondsBetween(item.submitted, start);
     if (metrics_) metrics_->RecordQueueWait(queued);
-    if (!outputs.ok()) {
-      item.done(outputs.status());
+    if (!results[i].ok()) {
+      Deliver(item, results[i].status());
       continue;
     }
     WorkResult result;
-    result.output = std::move((*outputs)[i]);
+    result.output = std::move(*results[i]);
     result.queue_seconds = queued;
     result.inference_seconds = inference;
     result.batch_size = size;
+    Deliver(item, std::move(result));
+  }
+}
+
+void Batcher::Deliver(WorkItem& item, absl::StatusOr<WorkResult> result) {
+  try {
     item.done(std::move(result));
+  } catch (const std::exception& e) {
+    // The answer could not be built (out of memory while encoding it, say): the caller still
+    // gets one answer, an error.
+    LogEvent(LogLevel::kError, "answer_failed", {{"error", e.what()}});
+    try {
+      item.done(absl::InternalError(absl::StrCat("the answer could not be built: ", e.what())));
+    } catch (const std::exception&) {
+      LogEvent(LogLevel::kError, "answer_lost", {{"error", e.what()}});
+    }
   }
 }
 

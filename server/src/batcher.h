@@ -72,6 +72,8 @@ class Batcher {
   void CollectNetworkItems(std::vector<std::shared_ptr<WorkItem>>* batch);
   std::vector<std::shared_ptr<WorkItem>> DropStale(std::vector<std::shared_ptr<WorkItem>> batch);
   void Run(std::vector<std::shared_ptr<WorkItem>> batch);
+  // Calls the item's `done`; an exception from it becomes one error answer, never a terminate.
+  static void Deliver(WorkItem& item, absl::StatusOr<WorkResult> result);
   absl::StatusOr<std::vector<PredictorOutput>> Compute(
       const std::vector<std::shared_ptr<WorkItem>>& batch);
   absl::StatusOr<std::vector<PredictorOutput>> ComputeUnguarded(

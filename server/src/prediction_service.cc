@@ -12,6 +12,28 @@ ScanMeta MetaOf(const v1::Scan& scan) {
   return {scan.sensor_id(), scan.sequence(), scan.timestamp_us()};
 }
 
+// Whether `identity` may feed or close `session` through the unary calls.
+absl::Status CheckUnaryAccess(const SensorSession& session, const std::string& identity) {
+  if (session.settings().stream_owned) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("sensor '", session.sensor_id(),
+                     "' is served by an open StreamPredict stream; only that stream may feed or "
+                     "end its session"));
+  }
+  if (session.settings().owner != identity) {
+    return absl::PermissionDeniedError(absl::StrCat("the session of sensor '", session.sensor_id(),
+                                                    "' belongs to another caller"));
+  }
+  return absl::OkStatus();
+}
+
+// A window the queue refused, or that waited past its deadline, leaves the session as it was
+// before its scan, so that the client's retry of the same scan is accepted.
+bool Retryable(const absl::Status& status) {
+  return absl::IsResourceExhausted(status) || absl::IsDeadlineExceeded(status) ||
+         absl::IsUnavailable(status);
+}
+
 }  // namespace
 
 void PredictionService::Finish(grpc::ServerUnaryReactor* reactor, const char* rpc,
@@ -41,20 +63,27 @@ grpc::ServerUnaryReactor* PredictionService::CloseSession(grpc::CallbackServerCo
                                                           v1::CloseSessionResponse* response) {
   const Clock::time_point start = Clock::now();
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  absl::Status status = ValidateSensorId(request->sensor_id());
-  if (status.ok()) {
-    std::shared_ptr<SensorSession> session = state_->sessions().Remove(request->sensor_id());
-    if (session == nullptr) {
-      status = absl::NotFoundError(
-          absl::StrCat("there is no session for sensor '", request->sensor_id(), "'"));
-    } else {
-      response->set_scans_accepted(session->scans_accepted());
-      state_->SessionsChanged();
-      LogEvent(LogLevel::kInfo, "session_closed", {{"sensor_id", request->sensor_id()}});
-    }
-  }
-  Finish(reactor, "CloseSession", start, status);
+  Finish(reactor, "CloseSession", start, CloseSessionOf(*context, request->sensor_id(), response));
   return reactor;
+}
+
+absl::Status PredictionService::CloseSessionOf(const grpc::CallbackServerContext& context,
+                                               const std::string& sensor_id,
+                                               v1::CloseSessionResponse* response) {
+  if (absl::Status s = ValidateSensorId(sensor_id); !s.ok()) return s;
+  absl::StatusOr<std::string> identity = state_->Authorize(context, sensor_id);
+  if (!identity.ok()) return identity.status();
+  std::shared_ptr<SensorSession> session = state_->sessions().Find(sensor_id);
+  if (session != nullptr) {
+    if (absl::Status access = CheckUnaryAccess(*session, *identity); !access.ok()) return access;
+  }
+  if (session == nullptr || state_->sessions().Remove(sensor_id, session.get()) == nullptr) {
+    return absl::NotFoundError(absl::StrCat("there is no session for sensor '", sensor_id, "'"));
+  }
+  response->set_scans_accepted(session->scans_accepted());
+  state_->SessionsChanged();
+  LogEvent(LogLevel::kInfo, "session_closed", {{"sensor_id", sensor_id}});
+  return absl::OkStatus();
 }
 
 grpc::ServerUnaryReactor* PredictionService::PredictNext(grpc::CallbackServerContext* context,
@@ -78,12 +107,16 @@ absl::Status PredictionService::StartPredictNext(grpc::CallbackServerContext* co
   absl::StatusOr<DecodedScan> scan = state_->Decode(request->scan());
   if (!scan.ok()) return scan.status();
   const std::string& id = request->scan().sensor_id();
+  absl::StatusOr<std::string> identity = state_->Authorize(*context, id);
+  if (!identity.ok()) return identity.status();
+  settings->owner = *identity;
   bool created = false;
   absl::StatusOr<std::shared_ptr<SensorSession>> session = state_->sessions().GetOrCreate(id, [&] {
     created = true;
     return state_->NewSession(id, *settings);
   });
   if (!session.ok()) return session.status();
+  if (absl::Status access = CheckUnaryAccess(**session, *identity); !access.ok()) return access;
   if (created) {
     state_->SessionsChanged();
     LogEvent(LogLevel::kInfo, "session_opened",
@@ -99,13 +132,20 @@ absl::Status PredictionService::StartPredictNext(grpc::CallbackServerContext* co
     Finish(reactor, "PredictNext", start, absl::OkStatus());
     return absl::OkStatus();
   }
+  const uint64_t sequence = request->scan().sequence();
   absl::StatusOr<std::shared_ptr<WorkItem>> item = state_->SubmitWindow(
       std::move(window), (*session)->settings(), MetaOf(request->scan()), start,
       SteadyDeadline(context->deadline()), [context] { return context->IsCancelled(); },
-      [this, reactor, response, start](absl::StatusOr<v1::Prediction> p) {
-        if (p.ok()) *response->mutable_prediction() = std::move(*p);
+      [this, reactor, response, start, session = *session,
+       sequence](absl::StatusOr<v1::Prediction> p) {
+        if (p.ok()) {
+          *response->mutable_prediction() = std::move(*p);
+        } else if (Retryable(p.status())) {
+          session->Revert(sequence);
+        }
         Finish(reactor, "PredictNext", start, p.status());
       });
+  if (!item.ok() && Retryable(item.status())) (*session)->Revert(sequence);
   return item.status();
 }
 
@@ -150,6 +190,10 @@ grpc::ServerUnaryReactor* PredictionService::Predict(grpc::CallbackServerContext
   ScanMeta meta;
   absl::StatusOr<PredictorInput> window =
       settings.ok() ? DecodeWindow(*request, &meta) : settings.status();
+  if (window.ok()) {
+    absl::StatusOr<std::string> identity = state_->Authorize(*context, meta.sensor_id);
+    if (!identity.ok()) window = identity.status();
+  }
   if (!window.ok()) {
     Finish(reactor, "Predict", start, window.status());
     return reactor;

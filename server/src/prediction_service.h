@@ -35,6 +35,8 @@ class PredictionService final : public v1::LidarCast::CallbackService {
                                 const v1::PredictNextRequest* request,
                                 v1::PredictNextResponse* response,
                                 grpc::ServerUnaryReactor* reactor, Clock::time_point start);
+  absl::Status CloseSessionOf(const grpc::CallbackServerContext& context,
+                              const std::string& sensor_id, v1::CloseSessionResponse* response);
   absl::StatusOr<PredictorInput> DecodeWindow(const v1::PredictRequest& request, ScanMeta* last);
 
   ServiceState* state_;

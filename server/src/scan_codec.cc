@@ -7,6 +7,9 @@
 namespace lidarcast::server {
 namespace {
 
+// Poses are in a local map frame: 10 km from its origin is beyond any drive a session sees.
+constexpr double kMaxPoseTranslationM = 10000.0;
+
 bool SensorIdChar(char c) {
   return absl::ascii_isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == ':' ||
          c == '/' || c == '-';
@@ -26,9 +29,17 @@ absl::StatusOr<Pose> DecodePose(const v1::Pose& pose) {
     }
   }
   const double det = p.linear().determinant();
-  if (std::abs(det - 1.0) > 1e-3) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("the pose's rotation is not a rotation (determinant ", det, ")"));
+  const double orthogonality =
+      (p.linear().transpose() * p.linear() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (std::abs(det - 1.0) > 1e-3 || orthogonality > 1e-3) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "the pose's rotation is not a rotation (determinant ", det, ", largest entry of R^T R - I ",
+        orthogonality, "; both must be within 1e-3)"));
+  }
+  if (p.translation().norm() > kMaxPoseTranslationM) {
+    return absl::InvalidArgumentError(absl::StrCat("the pose's translation is ",
+                                                   p.translation().norm(), " m long, more than ",
+                                                   kMaxPoseTranslationM, " m"));
   }
   return p;
 }

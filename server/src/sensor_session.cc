@@ -30,7 +30,17 @@ absl::StatusOr<int> SensorSession::Accept(uint64_t sequence, const std::vector<f
                                                    "' is out of order or a duplicate: the last ",
                                                    "accepted scan is ", last_sequence_));
   }
+  if (accepted_ > 0 && sequence - last_sequence_ > settings_.max_sequence_jump) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("scan ", sequence, " of sensor '", sensor_id_, "' jumps more than ",
+                     settings_.max_sequence_jump, " sequence numbers past the last accepted scan ",
+                     last_sequence_));
+  }
   const int slot = static_cast<int>(accepted_ % past_frames_);
+  overwritten_ranges_ = std::move(ring_[slot]);
+  overwritten_pose_ = poses_[slot];
+  overwritten_sequence_ = last_sequence_;
+  revertible_ = true;
   ring_[slot] = QuantizeRanges(ranges);
   poses_[slot] = pose;
   ++accepted_;
@@ -59,6 +69,18 @@ PredictorInput SensorSession::WindowLocked() const {
     }
   }
   return in;
+}
+
+bool SensorSession::Revert(uint64_t sequence) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!revertible_ || accepted_ == 0 || last_sequence_ != sequence) return false;
+  --accepted_;
+  const int slot = static_cast<int>(accepted_ % past_frames_);
+  ring_[slot] = std::move(overwritten_ranges_);
+  poses_[slot] = overwritten_pose_;
+  last_sequence_ = overwritten_sequence_;
+  revertible_ = false;
+  return true;
 }
 
 uint64_t SensorSession::scans_accepted() const {

@@ -23,6 +23,11 @@ struct SessionSettings {
   int prediction_encoding = 1;  // lidarcast.v1.PredictionEncoding
   bool latest_wins = false;
   bool stream_owned = false;  // a stream's session lives as long as the stream, never idles out
+  // Who opened the session: the caller's authenticated identity ("" when auth is off). Only the
+  // same identity may feed, take over or close it.
+  std::string owner;
+  // A scan's sequence number may be at most this far above the last accepted one.
+  uint64_t max_sequence_jump = 1000000;
 };
 
 class SensorSession {
@@ -40,6 +45,11 @@ class SensorSession {
   absl::StatusOr<int> Accept(uint64_t sequence, const std::vector<float>& ranges,
                              const std::optional<Pose>& pose, PredictorInput* window);
 
+  // Takes back the scan of `sequence` when it is still the last one accepted (its window was
+  // refused by a full queue or missed its deadline before it was computed), so that the client's
+  // retry of the same scan is accepted. False when a newer scan came since or it was not accepted.
+  bool Revert(uint64_t sequence);
+
   uint64_t scans_accepted() const;
   Clock::time_point last_active() const;
   // A closed session accepts nothing more (its sensor was closed, expired or taken over).
@@ -56,6 +66,11 @@ class SensorSession {
   mutable std::mutex mutex_;
   std::vector<std::vector<uint16_t>> ring_;  // past_frames_ slots
   std::vector<std::optional<Pose>> poses_;
+  // What the last Accept overwrote, for Revert.
+  std::vector<uint16_t> overwritten_ranges_;
+  std::optional<Pose> overwritten_pose_;
+  uint64_t overwritten_sequence_ = 0;
+  bool revertible_ = false;
   uint64_t accepted_ = 0;
   uint64_t last_sequence_ = 0;
   Clock::time_point last_active_;

@@ -2,11 +2,13 @@
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/resource_quota.h>
 #include <prometheus/exposer.h>
 #include <signal.h>
 
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -46,6 +48,23 @@ ABSL_FLAG(std::string, tls_cert, "", "PEM server certificate chain (TLS when set
 ABSL_FLAG(std::string, tls_key, "", "PEM private key of --tls_cert");
 ABSL_FLAG(std::string, tls_client_ca, "",
           "PEM CA bundle; when set, clients must present a certificate it signed (mTLS)");
+ABSL_FLAG(std::string, auth_tokens, "",
+          "File of bearer tokens, one `IDENTITY TOKEN PREFIX[,PREFIX...]` a line: every call must "
+          "then carry `authorization: Bearer TOKEN` and may use only sensor ids with those "
+          "prefixes (`*`: any); sessions belong to the identity that opened them");
+ABSL_FLAG(uint64_t, max_sequence_jump, 1000000,
+          "A scan's sequence number may be at most this far above its session's last one");
+ABSL_FLAG(int, max_unanswered_per_stream, 32,
+          "Scans a stream may have unanswered (queued, computing or unwritten) before the server "
+          "stops reading from it");
+ABSL_FLAG(int, max_concurrent_streams, 100, "Calls at once per HTTP/2 connection (0: gRPC's)");
+ABSL_FLAG(int, keepalive_time_ms, 30000,
+          "Ping an idle connection this often, closing it when unanswered (0: off)");
+ABSL_FLAG(int, keepalive_timeout_ms, 10000, "How long a keepalive ping may go unanswered");
+ABSL_FLAG(int, max_connection_age_s, 0,
+          "Close connections after this long so clients reconnect and rebalance (0: never)");
+ABSL_FLAG(int, resource_quota_mb, 0,
+          "gRPC's memory for its buffers and calls; beyond it new work is refused (0: no limit)");
 ABSL_FLAG(double, drain_grace_s, 10, "On SIGTERM/SIGINT: seconds in-flight calls get to finish");
 ABSL_FLAG(std::string, log_level, "info", "debug, info, warning or error");
 
@@ -82,8 +101,17 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials() {
   return grpc::SslServerCredentials(options);
 }
 
-ServiceOptions OptionsFromFlags() {
+absl::StatusOr<ServiceOptions> OptionsFromFlags() {
   ServiceOptions o;
+  if (const std::string path = absl::GetFlag(FLAGS_auth_tokens); !path.empty()) {
+    absl::StatusOr<std::string> text = ReadFile(path);
+    if (!text.ok()) return text.status();
+    absl::StatusOr<TokenTable> tokens = TokenTable::Parse(*text);
+    if (!tokens.ok()) return tokens.status();
+    o.auth_tokens = std::move(*tokens);
+  }
+  o.max_sequence_jump = std::max<uint64_t>(1, absl::GetFlag(FLAGS_max_sequence_jump));
+  o.max_unanswered_per_stream = std::max(1, absl::GetFlag(FLAGS_max_unanswered_per_stream));
   o.model_path = absl::GetFlag(FLAGS_model);
   o.precision = absl::GetFlag(FLAGS_precision);
   o.max_points_per_scan =
@@ -116,7 +144,9 @@ int Run() {
     return Fail(absl::InvalidArgumentError("--log_level is debug, info, warning or error"));
   }
   SetMinLogLevel(level);
-  ServiceOptions options = OptionsFromFlags();
+  absl::StatusOr<ServiceOptions> parsed_options = OptionsFromFlags();
+  if (!parsed_options.ok()) return Fail(parsed_options.status());
+  ServiceOptions options = std::move(*parsed_options);
   std::unique_ptr<Engine> engine;
   ModelMetadata metadata;
   if (absl::GetFlag(FLAGS_baselines_only)) {
@@ -162,6 +192,26 @@ int Run() {
   builder.AddListeningPort(absl::GetFlag(FLAGS_address), *credentials, &bound_port);
   builder.SetMaxReceiveMessageSize(absl::GetFlag(FLAGS_max_message_bytes));
   builder.SetMaxSendMessageSize(absl::GetFlag(FLAGS_max_message_bytes));
+  if (const int n = absl::GetFlag(FLAGS_max_concurrent_streams); n > 0) {
+    builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS, n);
+  }
+  if (const int ms = absl::GetFlag(FLAGS_keepalive_time_ms); ms > 0) {
+    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, ms);
+    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS,
+                               std::max(1, absl::GetFlag(FLAGS_keepalive_timeout_ms)));
+    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  }
+  if (const int s = absl::GetFlag(FLAGS_max_connection_age_s); s > 0) {
+    builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_MS, s * 1000);
+    builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS,
+                               static_cast<int>(absl::GetFlag(FLAGS_drain_grace_s) * 1000));
+  }
+  std::optional<grpc::ResourceQuota> quota;
+  if (const int mb = absl::GetFlag(FLAGS_resource_quota_mb); mb > 0) {
+    quota.emplace("lidarcast-server");
+    quota->Resize(static_cast<size_t>(mb) << 20);
+    builder.SetResourceQuota(*quota);
+  }
   builder.RegisterService(&service);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (server == nullptr || bound_port == 0) {

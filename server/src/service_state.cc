@@ -26,6 +26,12 @@ absl::StatusOr<std::unique_ptr<ServiceState>> ServiceState::Create(ServiceOption
       metadata.sensor.width != metadata.network.width) {
     return absl::FailedPreconditionError("the model's sensor and network sizes differ");
   }
+  if (metadata.sensor.max_range_m > kWireMaxRangeM) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("the model's sensor reaches ", metadata.sensor.max_range_m,
+                     " m; the wire format's uint16 ranges end at ", kWireMaxRangeM,
+                     " m, so farther returns would vanish from sessions and answers"));
+  }
   absl::StatusOr<RangeProjector> projector = RangeProjector::Create(metadata.sensor);
   if (!projector.ok()) return projector.status();
   const bool warm_up = options.warm_up;
@@ -90,14 +96,15 @@ absl::StatusOr<SessionSettings> ServiceState::ResolveSettings(
   SessionSettings s;
   s.predictor = PredictorName(options.predictor());
   if (!batcher_->Serves(s.predictor)) {
-    return absl::InvalidArgumentError(absl::StrCat("unknown predictor '", options.predictor(),
-                                                   "'; this server has ",
-                                                   absl::StrJoin(predictors(), ", ")));
+    return absl::InvalidArgumentError(
+        absl::StrCat("unknown predictor '", BoundedEcho(options.predictor()), "'; this server has ",
+                     absl::StrJoin(predictors(), ", ")));
   }
   absl::StatusOr<v1::PredictionEncoding> encoding = ResolveEncoding(options.prediction_encoding());
   if (!encoding.ok()) return encoding.status();
   s.prediction_encoding = *encoding;
   s.latest_wins = options.latest_wins();
+  s.max_sequence_jump = options_.max_sequence_jump;
   return s;
 }
 

@@ -9,6 +9,7 @@
 
 #include "absl/status/statusor.h"
 #include "batcher.h"
+#include "caller_identity.h"
 #include "lidarcast/engine.h"
 #include "lidarcast/engine_predictor.h"
 #include "lidarcast/model_file.h"
@@ -31,6 +32,10 @@ struct ServiceOptions {
   int stream_scan_timeout_ms = 1000;
   // Unanswered scans a stream may have before the server stops reading from it.
   int max_unanswered_per_stream = 32;
+  // A scan's sequence number may jump at most this far past the session's last one.
+  uint64_t max_sequence_jump = 1000000;
+  // Bearer tokens (--auth_tokens); empty: callers are told apart by their mTLS identity only.
+  TokenTable auth_tokens;
   BatcherOptions batcher;
   // Run the network once per batch size up to max_batch_size before serving: oneDNN builds its
   // kernels per shape, and the first call of each size is several times slower.
@@ -58,6 +63,11 @@ class ServiceState {
   std::vector<std::string> predictors() const;
 
   absl::StatusOr<SessionSettings> ResolveSettings(const v1::SessionOptions& options) const;
+  // The caller's identity for the sensor (see AuthorizeCaller).
+  absl::StatusOr<std::string> Authorize(const grpc::ServerContextBase& context,
+                                        const std::string& sensor_id) const {
+    return AuthorizeCaller(context, options_.auth_tokens, sensor_id);
+  }
   absl::StatusOr<DecodedScan> Decode(const v1::Scan& scan);
   std::shared_ptr<SensorSession> NewSession(const std::string& sensor_id,
                                             const SessionSettings& settings) const;

@@ -39,6 +39,11 @@ absl::Status SessionStore::Replace(const std::shared_ptr<SensorSession>& session
   std::lock_guard<std::mutex> lock(shard.mutex);
   auto it = shard.sessions.find(session->sensor_id());
   if (it != shard.sessions.end()) {
+    if (it->second->settings().owner != session->settings().owner) {
+      return absl::PermissionDeniedError(
+          absl::StrCat("the session of sensor '", session->sensor_id(),
+                       "' belongs to another caller; it may not be taken over"));
+    }
     it->second->Close();
     it->second = session;
     return absl::OkStatus();

@@ -23,7 +23,8 @@ class SessionStore {
   absl::StatusOr<std::shared_ptr<SensorSession>> GetOrCreate(const std::string& sensor_id,
                                                              const Factory& make);
   // Installs a new session for the sensor, closing the one it replaces (a reconnecting stream
-  // takes its sensor over). RESOURCE_EXHAUSTED when the sensor is new and the store is full.
+  // takes its sensor over). RESOURCE_EXHAUSTED when the sensor is new and the store is full,
+  // PERMISSION_DENIED when the sensor's session belongs to another owner.
   absl::Status Replace(const std::shared_ptr<SensorSession>& session);
   std::shared_ptr<SensorSession> Find(const std::string& sensor_id) const;
   // Removes and closes the sensor's session; with `only`, only if it is still that session.

@@ -8,29 +8,46 @@ namespace lidarcast::server {
 
 StreamSession::StreamSession(ServiceState* state, grpc::CallbackServerContext* context)
     : state_(state), context_(context) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  PumpLocked();
+  Pump();
+}
+
+void StreamSession::Pump() {
+  std::optional<grpc::Status> finish;
+  {
+    absl::MutexLock lock(&mutex_);
+    finish = PumpLocked();
+  }
+  if (finish) Finish(*finish);  // the reactor may be gone from here on
 }
 
 void StreamSession::OnReadDone(bool ok) {
   const Clock::time_point accepted = Clock::now();
-  std::unique_lock<std::mutex> lock(mutex_);
+  uint64_t slot = 0;
+  {
+    absl::MutexLock lock(&mutex_);
+    if (!ok) {
+      reading_ = false;
+      reads_done_ = true;
+    } else {
+      slot = next_slot_++;
+      answers_.emplace_back();
+    }
+  }
   if (!ok) {
-    reading_ = false;
-    reads_done_ = true;
-    PumpLocked();
+    Pump();
     return;
   }
-  const uint64_t slot = next_slot_++;
-  answers_.emplace_back();
   // reading_ stays set while the scan is handled, so that no answer starts the next read into
-  // request_ before HandleScan is done with it.
-  lock.unlock();
+  // request_ before HandleScan is done with it, and the stream cannot finish meanwhile.
   absl::Status fatal = HandleScan(slot, accepted);
-  lock.lock();
-  reading_ = false;
-  if (!fatal.ok() && !stream_error_) stream_error_ = fatal;
-  PumpLocked();
+  std::optional<grpc::Status> finish;
+  {
+    absl::MutexLock lock(&mutex_);
+    reading_ = false;
+    if (!fatal.ok() && !stream_error_) stream_error_ = fatal;
+    finish = PumpLocked();
+  }
+  if (finish) Finish(*finish);
 }
 
 absl::Status StreamSession::HandleScan(uint64_t slot, Clock::time_point accepted) {
@@ -79,6 +96,9 @@ absl::Status StreamSession::EnsureSession(const v1::Scan& scan) {
     }
     return absl::OkStatus();
   }
+  absl::StatusOr<std::string> identity = state_->Authorize(*context_, scan.sensor_id());
+  if (!identity.ok()) return identity.status();
+  settings_.owner = *identity;
   auto session = state_->NewSession(scan.sensor_id(), settings_);
   if (absl::Status s = state_->sessions().Replace(session); !s.ok()) return s;
   session_ = std::move(session);
@@ -97,53 +117,68 @@ void StreamSession::SubmitWindow(uint64_t slot, PredictorInput window, const v1:
     deadline = std::min(
         deadline, accepted + std::chrono::milliseconds(state_->options().stream_scan_timeout_ms));
   }
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    ++in_flight_;
-  }
   const uint64_t sequence = scan.sequence();
-  absl::StatusOr<std::shared_ptr<WorkItem>> item = state_->SubmitWindow(
-      std::move(window), settings_, {scan.sensor_id(), sequence, scan.timestamp_us()}, accepted,
-      deadline, [this] { return cancelled_.load(); },
-      [this, slot, sequence, accepted](absl::StatusOr<v1::Prediction> p) {
-        if (p.ok()) {
-          v1::StreamPredictResponse r;
-          *r.mutable_prediction() = std::move(*p);
-          Answer(slot, std::move(r), absl::StatusCode::kOk, accepted);
-        } else {
-          AnswerError(slot, sequence, p.status(), accepted);
-        }
-        std::lock_guard<std::mutex> lock(mutex_);
-        --in_flight_;
-        PumpLocked();
-      });
+  // Latest wins: the older queued window is withdrawn before the newer one is submitted, so
+  // that under a full queue the newer one takes its place.
   std::shared_ptr<WorkItem> superseded;
   uint64_t superseded_slot = 0, superseded_sequence = 0;
   Clock::time_point superseded_accepted;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (!item.ok()) --in_flight_;
-    if (item.ok() && settings_.latest_wins) {
-      if (pending_ && state_->batcher().Withdraw(pending_)) {
-        superseded = pending_;
-        superseded_slot = pending_slot_;
-        superseded_sequence = pending_sequence_;
-        superseded_accepted = pending_accepted_;
-        --in_flight_;
-      }
-      pending_ = *item;
-      pending_slot_ = slot;
-      pending_sequence_ = sequence;
-      pending_accepted_ = accepted;
+    absl::MutexLock lock(&mutex_);
+    if (settings_.latest_wins && pending_ && state_->batcher().Withdraw(pending_)) {
+      superseded = std::move(pending_);
+      superseded_slot = pending_slot_;
+      superseded_sequence = pending_sequence_;
+      superseded_accepted = pending_accepted_;
+      --in_flight_;
     }
+    pending_ = nullptr;
+    ++in_flight_;
   }
-  if (!item.ok()) AnswerError(slot, sequence, item.status(), accepted);
   if (superseded) {
     state_->metrics().RecordDropped("superseded");
     AnswerError(superseded_slot, superseded_sequence,
                 absl::AbortedError(absl::StrCat("superseded by the newer scan ", sequence,
                                                 " before it was computed (latest wins)")),
                 superseded_accepted);
+  }
+  absl::StatusOr<std::shared_ptr<WorkItem>> item = state_->SubmitWindow(
+      std::move(window), settings_, {scan.sensor_id(), sequence, scan.timestamp_us()}, accepted,
+      deadline, [this] { return cancelled_.load(); },
+      [this, slot, sequence, accepted, session = session_](absl::StatusOr<v1::Prediction> p) {
+        if (p.ok()) {
+          v1::StreamPredictResponse r;
+          *r.mutable_prediction() = std::move(*p);
+          Answer(slot, std::move(r), absl::StatusCode::kOk, accepted);
+        } else {
+          if (absl::IsDeadlineExceeded(p.status())) session->Revert(sequence);
+          AnswerError(slot, sequence, p.status(), accepted);
+        }
+        std::optional<grpc::Status> finish;
+        {
+          absl::MutexLock lock(&mutex_);
+          --in_flight_;
+          finish = PumpLocked();
+        }
+        if (finish) Finish(*finish);  // the last touch of this reactor
+      });
+  {
+    absl::MutexLock lock(&mutex_);
+    if (!item.ok()) {
+      --in_flight_;
+    } else if (settings_.latest_wins) {
+      pending_ = *item;
+      pending_slot_ = slot;
+      pending_sequence_ = sequence;
+      pending_accepted_ = accepted;
+    }
+  }
+  if (!item.ok()) {
+    // A refused window leaves the session as before its scan: a retry of it is accepted.
+    if (absl::IsResourceExhausted(item.status()) || absl::IsUnavailable(item.status())) {
+      session_->Revert(sequence);
+    }
+    AnswerError(slot, sequence, item.status(), accepted);
   }
 }
 
@@ -157,17 +192,23 @@ void StreamSession::AnswerError(uint64_t slot, uint64_t sequence, const absl::St
   Answer(slot, std::move(r), status.code(), accepted);
 }
 
+// Answers come from the read path or from a window's callback, while reading_ or in_flight_
+// holds the stream open, so they never finish it.
 void StreamSession::Answer(uint64_t slot, v1::StreamPredictResponse response, absl::StatusCode code,
                            Clock::time_point accepted) {
   state_->metrics().RecordRequest("StreamPredict", StatusCodeName(code),
                                   std::chrono::duration<double>(Clock::now() - accepted).count());
-  std::lock_guard<std::mutex> lock(mutex_);
-  answers_[slot - first_slot_] = std::move(response);
-  PumpLocked();
+  std::optional<grpc::Status> finish;
+  {
+    absl::MutexLock lock(&mutex_);
+    answers_[slot - first_slot_] = std::move(response);
+    finish = PumpLocked();
+  }
+  if (finish) Finish(*finish);
 }
 
-void StreamSession::PumpLocked() {
-  if (finished_) return;
+std::optional<grpc::Status> StreamSession::PumpLocked() {
+  if (finished_) return std::nullopt;
   const bool cancelled = cancelled_.load();
   if (!writing_ && !cancelled && !answers_.empty() && answers_.front().has_value()) {
     writing_response_ = std::move(*answers_.front());
@@ -185,25 +226,24 @@ void StreamSession::PumpLocked() {
   const bool all_answered = answers_.empty() || cancelled;
   if ((stop_reading || cancelled) && !reading_ && !writing_ && in_flight_ == 0 && all_answered) {
     finished_ = true;
-    if (cancelled) {
-      Finish(grpc::Status(grpc::StatusCode::CANCELLED, "the stream was cancelled"));
-    } else {
-      Finish(stream_error_ ? ToGrpcStatus(*stream_error_) : grpc::Status::OK);
-    }
+    if (cancelled) return grpc::Status(grpc::StatusCode::CANCELLED, "the stream was cancelled");
+    return stream_error_ ? ToGrpcStatus(*stream_error_) : grpc::Status::OK;
   }
+  return std::nullopt;
 }
 
 void StreamSession::OnWriteDone(bool ok) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  writing_ = false;
-  if (!ok) cancelled_ = true;  // the client is gone: nothing more can be written
-  PumpLocked();
+  {
+    absl::MutexLock lock(&mutex_);
+    writing_ = false;
+    if (!ok) cancelled_ = true;  // the client is gone: nothing more can be written
+  }
+  Pump();
 }
 
 void StreamSession::OnCancel() {
   cancelled_ = true;
-  std::lock_guard<std::mutex> lock(mutex_);
-  PumpLocked();
+  Pump();
 }
 
 void StreamSession::OnDone() {

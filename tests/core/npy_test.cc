@@ -87,6 +87,10 @@ TEST_F(NpyTest, RejectsWhatItCannotRead) {
                  std::string(12, '\0'));
   EXPECT_NE(ReadNpy(dir() / "t.npy").status().message().find("data bytes"), std::string::npos);
   EXPECT_EQ(ReadNpy(dir() / "missing.npy").status().code(), absl::StatusCode::kNotFound);
+  // 2^62 x 4 elements: the product wraps to 0 in 64 bits, which an empty file would match.
+  WriteBytes(dir() / "o.npy", NumpyHeader("{'descr': '<f4', 'fortran_order': False, "
+                                          "'shape': (4611686018427387904, 4), }"));
+  EXPECT_NE(ReadNpy(dir() / "o.npy").status().message().find("data bytes"), std::string::npos);
 }
 
 TEST_F(NpyTest, WriteChecksTheShape) {

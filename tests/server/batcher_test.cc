@@ -141,4 +141,36 @@ TEST(Batcher, StopFinishesQueuedWorkThenRefuses) {
 }
 
 }  // namespace
+TEST(Batcher, OneBadWindowFailsOnlyItselfNotItsBatch) {
+  BatcherOptions o;
+  o.max_batch_size = 3;
+  o.max_queue_delay_us = 200000;
+  Fixture f(o);
+  std::vector<std::promise<absl::StatusOr<WorkResult>>> results(3);
+  for (int i = 0; i < 3; ++i) {
+    auto item = f.Item("tcnet", &results[i]);
+    if (i == 1) item->input.past_ranges.back().resize(7);  // the network refuses this window
+    ASSERT_TRUE(f.batcher->Submit(item).ok());
+  }
+  EXPECT_TRUE(results[0].get_future().get().ok());
+  EXPECT_FALSE(results[1].get_future().get().ok());
+  EXPECT_TRUE(results[2].get_future().get().ok());
+}
+
+TEST(Batcher, AThrowingAnswerBecomesAnErrorAndTheWorkerGoesOn) {
+  Fixture f(BatcherOptions{});
+  std::promise<absl::StatusOr<WorkResult>> second;
+  std::atomic<int> calls{0};
+  std::promise<absl::Status> first;
+  auto item = f.Item("identity", &second);
+  item->done = [&](absl::StatusOr<WorkResult> r) {
+    if (++calls == 1 && r.ok()) throw std::bad_alloc();
+    first.set_value(r.status());
+  };
+  ASSERT_TRUE(f.batcher->Submit(item).ok());
+  EXPECT_EQ(first.get_future().get().code(), absl::StatusCode::kInternal);
+  ASSERT_TRUE(f.batcher->Submit(f.Item("identity", &second)).ok());
+  EXPECT_TRUE(second.get_future().get().ok());
+}
+
 }  // namespace lidarcast::server

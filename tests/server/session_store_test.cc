@@ -113,4 +113,54 @@ TEST(SessionStore, ConcurrentCreatesOfOneSensorShareOneSession) {
 }
 
 }  // namespace
+TEST(SensorSession, RevertTakesBackOnlyTheLastScanSoThatItsRetryIsAccepted) {
+  SensorSession s("car-1", 2, 4, {});
+  PredictorInput window;
+  ASSERT_TRUE(s.Accept(5, Image(4, 1.0f), std::nullopt, &window).ok());
+  ASSERT_TRUE(s.Accept(6, Image(4, 2.0f), std::nullopt, &window).ok());
+  ASSERT_TRUE(s.Accept(7, Image(4, 3.0f), std::nullopt, &window).ok());
+  EXPECT_FALSE(s.Revert(6));  // not the last one
+  EXPECT_TRUE(s.Revert(7));
+  EXPECT_FALSE(s.Revert(7));  // once
+  EXPECT_EQ(s.scans_accepted(), 2u);
+  // The retry is accepted and the window is as if the first try had never come.
+  ASSERT_EQ(*s.Accept(7, Image(4, 3.5f), std::nullopt, &window), 0);
+  EXPECT_FLOAT_EQ(window.past_ranges[0][0], 2.0f);
+  EXPECT_FLOAT_EQ(window.past_ranges[1][0], 3.5f);
+  // Reverting restores the slot the scan overwrote.
+  ASSERT_TRUE(s.Revert(7));
+  ASSERT_TRUE(s.Accept(8, Image(4, 4.0f), std::nullopt, &window).ok());
+  EXPECT_FLOAT_EQ(window.past_ranges[0][0], 2.0f);
+  EXPECT_FLOAT_EQ(window.past_ranges[1][0], 4.0f);
+}
+
+TEST(SensorSession, RefusesSequenceJumpsBeyondTheLimitWithoutChange) {
+  SessionSettings settings;
+  settings.max_sequence_jump = 100;
+  SensorSession s("car-1", 2, 4, settings);
+  PredictorInput window;
+  ASSERT_TRUE(s.Accept(5, Image(4, 1.0f), std::nullopt, &window).ok());
+  absl::StatusOr<int> jump = s.Accept(~uint64_t{0}, Image(4, 2.0f), std::nullopt, &window);
+  EXPECT_EQ(jump.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(jump.status().message().find("jumps more than 100"), std::string::npos);
+  EXPECT_TRUE(s.Accept(105, Image(4, 2.0f), std::nullopt, &window).ok());
+  EXPECT_EQ(s.scans_accepted(), 2u);
+}
+
+TEST(SessionStore, ASessionOfAnotherOwnerIsNotTakenOver) {
+  SessionStore store(4);
+  SessionSettings a, b;
+  a.owner = "token:a";
+  b.owner = "token:b";
+  auto first = std::make_shared<SensorSession>("car-1", 2, 4, a);
+  ASSERT_TRUE(store.Replace(first).ok());
+  auto other = std::make_shared<SensorSession>("car-1", 2, 4, b);
+  EXPECT_EQ(store.Replace(other).code(), absl::StatusCode::kPermissionDenied);
+  EXPECT_EQ(store.Find("car-1").get(), first.get());
+  EXPECT_FALSE(first->closed());
+  auto same = std::make_shared<SensorSession>("car-1", 2, 4, a);
+  EXPECT_TRUE(store.Replace(same).ok());  // a reconnect of the same owner takes it over
+  EXPECT_TRUE(first->closed());
+}
+
 }  // namespace lidarcast::server

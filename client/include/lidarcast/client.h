@@ -24,6 +24,7 @@ struct ClientOptions {
   bool tls = false;
   std::string ca_pem, cert_pem, key_pem;
   std::string tls_server_name;  // override of the name checked against the certificate
+  std::string bearer_token;     // sent as `authorization: Bearer ...` when set
   int max_message_bytes = 32 << 20;
   std::chrono::milliseconds deadline{10000};  // per unary call
   int max_attempts = 4;                       // unary calls, on UNAVAILABLE

@@ -17,6 +17,8 @@ namespace lidarcast {
 
 // Metres per unit of the uint16 range encodings: 2 mm steps, up to 131 m.
 inline constexpr float kWireRangeScaleM = 0.002f;
+// The farthest range a code holds (65534 steps; 65535 and up are not encoded).
+inline constexpr float kWireMaxRangeM = 65534 * kWireRangeScaleM;
 
 // N * 12 (xyz) or N * 16 (xyzi) bytes. Rejects empty scans, sizes that are not a whole number of
 // points, more than max_points points and non-finite values, naming the first bad point.
