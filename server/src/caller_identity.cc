@@ -98,7 +98,7 @@ absl::StatusOr<std::string> AuthorizeCaller(const grpc::ServerContextBase& conte
     }
     const AuthToken* token = tokens.Find(bearer);
     if (token == nullptr) return absl::UnauthenticatedError("the bearer token is not known");
-    if (!SensorAllowed(*token, sensor_id)) {
+    if (!sensor_id.empty() && !SensorAllowed(*token, sensor_id)) {
       return absl::PermissionDeniedError(absl::StrCat(
           "identity '", token->identity, "' may not use sensor '", BoundedEcho(sensor_id), "'"));
     }

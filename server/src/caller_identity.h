@@ -38,7 +38,8 @@ bool SensorAllowed(const AuthToken& token, absl::string_view sensor_id);
 
 // The caller's identity for `sensor_id` ("" when there are no tokens and no mTLS peer):
 // UNAUTHENTICATED without a known token when `tokens` has any, PERMISSION_DENIED for a sensor
-// outside the token's prefixes or an `x-sensor-id` header naming another sensor.
+// outside the token's prefixes or an `x-sensor-id` header naming another sensor. An empty
+// `sensor_id` (calls about no sensor, such as GetModelInfo) checks only the token.
 absl::StatusOr<std::string> AuthorizeCaller(const grpc::ServerContextBase& context,
                                             const TokenTable& tokens, absl::string_view sensor_id);
 

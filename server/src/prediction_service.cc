@@ -53,8 +53,9 @@ grpc::ServerUnaryReactor* PredictionService::GetModelInfo(grpc::CallbackServerCo
                                                           v1::ModelInfo* response) {
   const Clock::time_point start = Clock::now();
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  state_->FillModelInfo(response);
-  Finish(reactor, "GetModelInfo", start, absl::OkStatus());
+  absl::StatusOr<std::string> identity = state_->Authorize(*context, "");
+  if (identity.ok()) state_->FillModelInfo(response);
+  Finish(reactor, "GetModelInfo", start, identity.status());
   return reactor;
 }
 

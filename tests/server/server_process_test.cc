@@ -155,5 +155,47 @@ TEST_F(ServerProcess, RefusesToStartOnAMissingModelWithAClearMessage) {
   EXPECT_NE(Log().find("nonexistent.lcm"), std::string::npos) << Log();
 }
 
+TEST_F(ServerProcess, WithAuthTokensServesOnlyCallersWithAKnownToken) {
+  const std::string tokens = (dir() / "tokens").string();
+  std::ofstream(tokens) << "fleet aaaaaaaaaaaaaaaaaaaaaaaa car-\n";
+  StartServer({"--auth_tokens=" + tokens, "--max_connection_age_s=600", "--resource_quota_mb=256",
+               "--keepalive_time_ms=20000", "--max_concurrent_streams=8"});
+  auto stub = v1::LidarCast::NewStub(channel_);
+  const SensorConfig sensor = testing::SmallMetadata().sensor;
+  auto call = [&](const std::string& token, const std::string& id) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+    if (!token.empty()) ctx.AddMetadata("authorization", "Bearer " + token);
+    v1::PredictNextRequest req;
+    *req.mutable_scan() = testing::PointScan(sensor, id, 1);
+    v1::PredictNextResponse r;
+    return stub->PredictNext(&ctx, req, &r).error_code();
+  };
+  EXPECT_EQ(call("", "car-1"), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(call("aaaaaaaaaaaaaaaaaaaaaaab", "car-1"), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(call("aaaaaaaaaaaaaaaaaaaaaaaa", "bus-1"), grpc::StatusCode::PERMISSION_DENIED);
+  EXPECT_EQ(call("aaaaaaaaaaaaaaaaaaaaaaaa", "car-1"), grpc::StatusCode::OK) << Log();
+  {
+    grpc::ClientContext ctx;
+    v1::ModelInfo info;
+    EXPECT_EQ(stub->GetModelInfo(&ctx, {}, &info).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  }
+  EXPECT_EQ(Health(), grpc::health::v1::HealthCheckResponse::SERVING);  // health stays open
+  ASSERT_EQ(kill(pid_, SIGTERM), 0);
+  EXPECT_EQ(WaitExit(30), 0) << Log();
+}
+
+TEST_F(ServerProcess, RefusesToStartOnABadTokenFile) {
+  const std::string tokens = (dir() / "tokens").string();
+  std::ofstream(tokens) << "fleet short car-\n";
+  const std::vector<std::string> args = {LIDARCAST_SERVER_BINARY, "--auth_tokens=" + tokens,
+                                         "--baselines_only", "--metrics_port=0"};
+  log_ = (dir() / "server.log").string();
+  pid_ = Spawn(args, log_);
+  ASSERT_GT(pid_, 0);
+  EXPECT_EQ(WaitExit(30), 1);
+  EXPECT_NE(Log().find("16 characters"), std::string::npos) << Log();
+}
+
 }  // namespace
 }  // namespace lidarcast
