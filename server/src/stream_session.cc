@@ -145,13 +145,12 @@ void StreamSession::SubmitWindow(uint64_t slot, PredictorInput window, const v1:
   absl::StatusOr<std::shared_ptr<WorkItem>> item = state_->SubmitWindow(
       std::move(window), settings_, {scan.sensor_id(), sequence, scan.timestamp_us()}, accepted,
       deadline, [this] { return cancelled_.load(); },
-      [this, slot, sequence, accepted, session = session_](absl::StatusOr<v1::Prediction> p) {
+      [this, slot, sequence, accepted](absl::StatusOr<v1::Prediction> p) {
         if (p.ok()) {
           v1::StreamPredictResponse r;
           *r.mutable_prediction() = std::move(*p);
           Answer(slot, std::move(r), absl::StatusCode::kOk, accepted);
         } else {
-          if (absl::IsDeadlineExceeded(p.status())) session->Revert(sequence);
           AnswerError(slot, sequence, p.status(), accepted);
         }
         std::optional<grpc::Status> finish;
@@ -173,13 +172,9 @@ void StreamSession::SubmitWindow(uint64_t slot, PredictorInput window, const v1:
       pending_accepted_ = accepted;
     }
   }
-  if (!item.ok()) {
-    // A refused window leaves the session as before its scan: a retry of it is accepted.
-    if (absl::IsResourceExhausted(item.status()) || absl::IsUnavailable(item.status())) {
-      session_->Revert(sequence);
-    }
-    AnswerError(slot, sequence, item.status(), accepted);
-  }
+  // A refused window's scan stays in the stream's history (unlike PredictNext, whose failed call
+  // leaves no trace for its retry): a stream goes on with its next scan, which needs it.
+  if (!item.ok()) AnswerError(slot, sequence, item.status(), accepted);
 }
 
 void StreamSession::AnswerError(uint64_t slot, uint64_t sequence, const absl::Status& status,
