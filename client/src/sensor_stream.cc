@@ -1,5 +1,7 @@
 #include "lidarcast/sensor_stream.h"
 
+#include <algorithm>
+
 #include "absl/strings/str_cat.h"
 
 namespace lidarcast::client {
@@ -101,12 +103,11 @@ void SensorStream::Deliver(StreamAnswer answer) {
   answers_.push_back(std::move(answer));
 }
 
-bool SensorStream::WriteLocked(const v1::Scan& scan) {
+bool SensorStream::Write(Call& call, const v1::Scan& scan, bool with_options) {
   v1::StreamPredictRequest req;
   *req.mutable_scan() = scan;
-  if (!options_sent_) *req.mutable_options() = options_.session;
-  options_sent_ = true;
-  return call_->rpc->Write(req);
+  if (with_options) *req.mutable_options() = options_.session;
+  return call.rpc->Write(req);
 }
 
 absl::Status SensorStream::ReconnectLocked(std::unique_lock<std::mutex>& lock,
@@ -119,10 +120,15 @@ absl::Status SensorStream::ReconnectLocked(std::unique_lock<std::mutex>& lock,
     call_->context.TryCancel();
     if (absl::Status s = OpenCallLocked(); !s.ok()) return s;
     ++reconnects_;
-    bool ok = true;
     replay_pending_ = static_cast<int>(recent_.size());
-    for (size_t i = 0; i < recent_.size() && ok; ++i) ok = WriteLocked(recent_[i]);
-    if (ok) return absl::OkStatus();
+    const std::vector<v1::Scan> replay(recent_.begin(), recent_.end());
+    const std::shared_ptr<Call> call = call_;
+    options_sent_ = true;
+    lock.unlock();  // the reader of the new call swallows the replayed answers meanwhile
+    bool ok = true;
+    for (size_t i = 0; i < replay.size() && ok; ++i) ok = Write(*call, replay[i], i == 0);
+    lock.lock();
+    if (ok && call == call_) return absl::OkStatus();
     broken_ = true;
     lock.unlock();
     std::this_thread::sleep_for(backoff);
@@ -135,27 +141,46 @@ absl::Status SensorStream::ReconnectLocked(std::unique_lock<std::mutex>& lock,
 
 absl::Status SensorStream::Push(const v1::Scan& scan) {
   std::vector<StreamAnswer> failed;
-  absl::Status status = PushLocked(scan, &failed);
+  absl::Status status = PushScan(scan, &failed);
   for (auto& a : failed) Deliver(std::move(a));
   if (!failed.empty()) cv_.notify_all();
   return status;
 }
 
-absl::Status SensorStream::PushLocked(const v1::Scan& scan, std::vector<StreamAnswer>* failed) {
+// Writes happen under write_mutex_ only, never under mutex_: a Write may wait as long as the
+// server does not read, and the reader needs mutex_ to hand out the answers the server waits to
+// write.
+absl::Status SensorStream::PushScan(const v1::Scan& scan, std::vector<StreamAnswer>* failed) {
+  std::lock_guard<std::timed_mutex> writer(write_mutex_);
   std::unique_lock<std::mutex> lock(mutex_);
   if (closing_) return absl::FailedPreconditionError("the stream is closed");
+  if (static_cast<int>(outstanding_.size()) >= options_.max_outstanding) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat(outstanding_.size(), " scans of sensor '", options_.sensor_id,
+                     "' are unanswered, the most this stream holds; the server is behind"));
+  }
   for (int attempt = 0; attempt < 2; ++attempt) {
     if (broken_) {
       if (absl::Status s = ReconnectLocked(lock, failed); !s.ok()) return s;
     }
     outstanding_.push_back(scan.sequence());
-    if (WriteLocked(scan)) {
+    const std::shared_ptr<Call> call = call_;
+    const bool with_options = !options_sent_;
+    options_sent_ = true;
+    lock.unlock();
+    const bool written = Write(*call, scan, with_options);
+    lock.lock();
+    if (written) {
       recent_.push_back(scan);
       while (static_cast<int>(recent_.size()) > options_.replay_scans) recent_.pop_front();
       return absl::OkStatus();
     }
-    outstanding_.pop_back();  // not sent: Push's status is its answer
-    broken_ = true;           // try once more on a new call
+    // Not sent. If the reader has already answered it (the call ended meanwhile), that answer
+    // stands; otherwise Push's status will be its answer, after one more try on a new call.
+    auto it = std::find(outstanding_.begin(), outstanding_.end(), scan.sequence());
+    if (call != call_ || it == outstanding_.end()) return absl::OkStatus();
+    outstanding_.erase(it);
+    broken_ = true;
   }
   return absl::UnavailableError("the scan could not be sent");
 }
@@ -170,14 +195,35 @@ std::optional<StreamAnswer> SensorStream::Read(std::chrono::milliseconds timeout
 }
 
 absl::Status SensorStream::Close(std::chrono::milliseconds timeout) {
-  std::shared_ptr<Call> call;
-  std::vector<std::thread> readers;
   {
-    std::unique_lock<std::mutex> lock(mutex_);
+    std::lock_guard<std::mutex> lock(mutex_);
     if (closing_ && call_ == nullptr) return absl::OkStatus();
     closing_ = true;
+  }
+  // A Push waiting in Write (the server is not reading) holds write_mutex_: cancel the call to
+  // cut it loose when it does not finish within the timeout.
+  std::unique_lock<std::timed_mutex> writer(write_mutex_, std::defer_lock);
+  if (!writer.try_lock_for(timeout)) {
+    std::shared_ptr<Call> writing;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      writing = call_;
+    }
+    if (writing != nullptr) writing->context.TryCancel();
+    writer.lock();
+  }
+  std::shared_ptr<Call> call;
+  std::vector<std::thread> readers;
+  bool half_close = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (call_ == nullptr) return absl::OkStatus();  // closed by another Close meanwhile
     call = call_;
-    if (!broken_) call->rpc->WritesDone();
+    half_close = !broken_;
+  }
+  if (half_close) call->rpc->WritesDone();
+  {
+    std::unique_lock<std::mutex> lock(mutex_);
     cv_.wait_for(lock, timeout, [this] { return outstanding_.empty() || broken_; });
     if (!outstanding_.empty()) call->context.TryCancel();
   }

@@ -210,6 +210,15 @@ absl::Status Run() {
                              static_cast<int64_t>(i) * 100000, scans[i]);
     if (i < static_cast<int>(poses.size())) SetScanPose(poses[i], &scan);
     absl::Status pushed = (*stream)->Push(std::move(scan));
+    if (absl::IsResourceExhausted(pushed)) {
+      // The server is behind and this stream holds its most unanswered scans: the scan is
+      // dropped, as a sensor's newest data would be.
+      std::lock_guard<std::mutex> lock(online.mutex);
+      ++online.errors[absl::StrCat("dropped by the client: ", pushed.message())];
+      ++answered;
+      ++received;
+      continue;
+    }
     if (!pushed.ok()) {
       finish_evaluation();
       return pushed;

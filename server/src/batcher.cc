@@ -95,9 +95,36 @@ void Batcher::WorkerLoop() {
 // Takes the oldest item; network windows wait up to max_queue_delay (from the first one's
 // submission) for more network windows to join them. While it waits, the forming batch is
 // visible to Withdraw.
+std::deque<std::shared_ptr<WorkItem>>::iterator Batcher::NextFairLocked(bool network_only) {
+  auto pick = queue_.end();
+  uint64_t pick_served = 0;
+  for (auto it = queue_.begin(); it != queue_.end(); ++it) {
+    if (network_only && (*it)->predictor != "tcnet") continue;
+    auto served = last_served_.find((*it)->sensor_id);
+    const uint64_t when = served == last_served_.end() ? 0 : served->second;
+    if (pick == queue_.end() || when < pick_served) {  // strict: the oldest among equals
+      pick = it;
+      pick_served = when;
+      if (when == 0) break;  // never served: nothing comes before it
+    }
+  }
+  return pick;
+}
+
+void Batcher::MarkServedLocked(const std::string& sensor_id) {
+  // Forgetting everything now and then bounds the map; the order starts over fairly.
+  if (last_served_.size() > 4096) last_served_.clear();
+  last_served_[sensor_id] = ++tick_;
+}
+
+// Takes the next window round-robin; network windows wait up to max_queue_delay (from the first
+// one's submission) for more network windows to join them. While it waits, the forming batch is
+// visible to Withdraw.
 std::vector<std::shared_ptr<WorkItem>> Batcher::TakeBatch(std::unique_lock<std::mutex>& lock) {
-  std::vector<std::shared_ptr<WorkItem>> batch = {queue_.front()};
-  queue_.pop_front();
+  auto first = NextFairLocked(/*network_only=*/false);
+  std::vector<std::shared_ptr<WorkItem>> batch = {*first};
+  queue_.erase(first);
+  MarkServedLocked(batch[0]->sensor_id);
   if (batch[0]->predictor != "tcnet") return batch;
   const Clock::time_point until =
       batch[0]->submitted + std::chrono::microseconds(options_.max_queue_delay_us);
@@ -115,14 +142,12 @@ std::vector<std::shared_ptr<WorkItem>> Batcher::TakeBatch(std::unique_lock<std::
 }
 
 void Batcher::CollectNetworkItems(std::vector<std::shared_ptr<WorkItem>>* batch) {
-  for (auto it = queue_.begin();
-       it != queue_.end() && static_cast<int>(batch->size()) < options_.max_batch_size;) {
-    if ((*it)->predictor == "tcnet") {
-      batch->push_back(*it);
-      it = queue_.erase(it);
-    } else {
-      ++it;
-    }
+  while (static_cast<int>(batch->size()) < options_.max_batch_size) {
+    auto next = NextFairLocked(/*network_only=*/true);
+    if (next == queue_.end()) return;
+    batch->push_back(*next);
+    MarkServedLocked((*next)->sensor_id);
+    queue_.erase(next);
   }
 }
 

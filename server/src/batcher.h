@@ -1,5 +1,7 @@
 // The dynamic batcher: windows from all sensors queue here; engine workers take up to
 // max_batch_size network windows at once, waiting at most max_queue_delay for a batch to fill.
+// Sensors are served round-robin: each pick is the oldest window of the sensor served least
+// recently, so a sensor that floods the queue delays the others by at most one window each.
 // The queue is bounded and refuses at once when full. Work whose deadline has passed or whose
 // caller went away is answered before compute and never run.
 #pragma once
@@ -31,6 +33,7 @@ struct WorkResult {
 
 struct WorkItem {
   std::string predictor;  // "tcnet" or a baseline's name
+  std::string sensor_id;  // whose window: the batcher serves sensors round-robin
   PredictorInput input;
   Clock::time_point submitted;
   Clock::time_point deadline = Clock::time_point::max();
@@ -70,6 +73,10 @@ class Batcher {
   void WorkerLoop();
   std::vector<std::shared_ptr<WorkItem>> TakeBatch(std::unique_lock<std::mutex>& lock);
   void CollectNetworkItems(std::vector<std::shared_ptr<WorkItem>>* batch);
+  // The queued window to serve next (the queue must not be empty); network windows only when
+  // `network_only`, then possibly none (end()).
+  std::deque<std::shared_ptr<WorkItem>>::iterator NextFairLocked(bool network_only);
+  void MarkServedLocked(const std::string& sensor_id);
   std::vector<std::shared_ptr<WorkItem>> DropStale(std::vector<std::shared_ptr<WorkItem>> batch);
   void Run(std::vector<std::shared_ptr<WorkItem>> batch);
   // Calls the item's `done`; an exception from it becomes one error answer, never a terminate.
@@ -89,6 +96,9 @@ class Batcher {
   // Batches that workers are still filling (their windows can still be withdrawn).
   std::vector<std::vector<std::shared_ptr<WorkItem>>*> forming_;
   bool stopping_ = false;
+  // When each sensor was last served (a tick that grows by one a window), for the round-robin.
+  std::map<std::string, uint64_t> last_served_;
+  uint64_t tick_ = 0;
   std::vector<std::thread> workers_;
 };
 

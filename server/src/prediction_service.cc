@@ -145,7 +145,8 @@ absl::Status PredictionService::StartPredictNext(grpc::CallbackServerContext* co
           session->Revert(sequence);
         }
         Finish(reactor, "PredictNext", start, p.status());
-      });
+      },
+      *session);
   if (!item.ok() && Retryable(item.status())) (*session)->Revert(sequence);
   return item.status();
 }

@@ -71,6 +71,14 @@ PredictorInput SensorSession::WindowLocked() const {
   return in;
 }
 
+bool SensorSession::TryReserveWindow(int max) {
+  int n = queued_windows_.load();
+  while (n < max) {
+    if (queued_windows_.compare_exchange_weak(n, n + 1)) return true;
+  }
+  return false;
+}
+
 bool SensorSession::Revert(uint64_t sequence) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (!revertible_ || accepted_ == 0 || last_sequence_ != sequence) return false;

@@ -2,6 +2,7 @@
 // the wire format (2 bytes a pixel: 1.3 MB at 64 x 2048 x 5), and the options it is served with.
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <memory>
@@ -50,6 +51,12 @@ class SensorSession {
   // retry of the same scan is accepted. False when a newer scan came since or it was not accepted.
   bool Revert(uint64_t sequence);
 
+  // Windows of this sensor queued or computing: a reservation per window, refused at `max`, so
+  // that one sensor cannot fill the shared queue.
+  bool TryReserveWindow(int max);
+  void ReleaseWindow() { queued_windows_.fetch_sub(1); }
+  int queued_windows() const { return queued_windows_.load(); }
+
   uint64_t scans_accepted() const;
   Clock::time_point last_active() const;
   // A closed session accepts nothing more (its sensor was closed, expired or taken over).
@@ -63,6 +70,7 @@ class SensorSession {
   const int past_frames_;
   const int pixels_;
   const SessionSettings settings_;
+  std::atomic<int> queued_windows_{0};
   mutable std::mutex mutex_;
   std::vector<std::vector<uint16_t>> ring_;  // past_frames_ slots
   std::vector<std::optional<Pose>> poses_;

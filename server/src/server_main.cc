@@ -54,9 +54,12 @@ ABSL_FLAG(std::string, auth_tokens, "",
           "prefixes (`*`: any); sessions belong to the identity that opened them");
 ABSL_FLAG(uint64_t, max_sequence_jump, 1000000,
           "A scan's sequence number may be at most this far above its session's last one");
-ABSL_FLAG(int, max_unanswered_per_stream, 32,
+ABSL_FLAG(int, max_unanswered_per_stream, 4,
           "Scans a stream may have unanswered (queued, computing or unwritten) before the server "
           "stops reading from it");
+ABSL_FLAG(int, max_queued_per_sensor, 4,
+          "Windows one sensor may have waiting or computing; more are refused "
+          "(RESOURCE_EXHAUSTED), so that no sensor fills the shared queue");
 ABSL_FLAG(int, max_concurrent_streams, 100, "Calls at once per HTTP/2 connection (0: gRPC's)");
 ABSL_FLAG(int, keepalive_time_ms, 30000,
           "Ping an idle connection this often, closing it when unanswered (0: off)");
@@ -112,6 +115,7 @@ absl::StatusOr<ServiceOptions> OptionsFromFlags() {
   }
   o.max_sequence_jump = std::max<uint64_t>(1, absl::GetFlag(FLAGS_max_sequence_jump));
   o.max_unanswered_per_stream = std::max(1, absl::GetFlag(FLAGS_max_unanswered_per_stream));
+  o.max_queued_per_sensor = std::max(1, absl::GetFlag(FLAGS_max_queued_per_sensor));
   o.model_path = absl::GetFlag(FLAGS_model);
   o.precision = absl::GetFlag(FLAGS_precision);
   o.max_points_per_scan =

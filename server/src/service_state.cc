@@ -123,16 +123,24 @@ std::shared_ptr<SensorSession> ServiceState::NewSession(const std::string& senso
 absl::StatusOr<std::shared_ptr<WorkItem>> ServiceState::SubmitWindow(
     PredictorInput window, const SessionSettings& settings, ScanMeta meta,
     Clock::time_point accepted, Clock::time_point deadline, std::function<bool()> cancelled,
-    PredictionCallback done) {
+    PredictionCallback done, std::shared_ptr<SensorSession> session) {
+  if (session != nullptr && !session->TryReserveWindow(options_.max_queued_per_sensor)) {
+    metrics_->RecordDropped("sensor_share");
+    return absl::ResourceExhaustedError(
+        absl::StrCat("sensor '", meta.sensor_id, "' already has ", options_.max_queued_per_sensor,
+                     " windows waiting or computing, its share of the queue; retry later"));
+  }
   auto item = std::make_shared<WorkItem>();
   item->predictor = settings.predictor;
+  item->sensor_id = meta.sensor_id;
   item->input = std::move(window);
   item->submitted = Clock::now();
   item->deadline = deadline;
   item->cancelled = std::move(cancelled);
   const auto encoding = static_cast<v1::PredictionEncoding>(settings.prediction_encoding);
   item->done = [this, meta = std::move(meta), predictor = settings.predictor, encoding, accepted,
-                done = std::move(done)](absl::StatusOr<WorkResult> result) {
+                done = std::move(done), session](absl::StatusOr<WorkResult> result) {
+    if (session != nullptr) session->ReleaseWindow();
     if (!result.ok()) {
       done(result.status());
       return;
@@ -147,7 +155,10 @@ absl::StatusOr<std::shared_ptr<WorkItem>> ServiceState::SubmitWindow(
     t->set_total_seconds(std::chrono::duration<double>(Clock::now() - accepted).count());
     done(std::move(prediction));
   };
-  if (absl::Status s = batcher_->Submit(item); !s.ok()) return s;
+  if (absl::Status s = batcher_->Submit(item); !s.ok()) {
+    if (session != nullptr) session->ReleaseWindow();
+    return s;
+  }
   return item;
 }
 

@@ -31,7 +31,9 @@ struct ServiceOptions {
   // DEADLINE_EXCEEDED (0: only the stream's own deadline).
   int stream_scan_timeout_ms = 1000;
   // Unanswered scans a stream may have before the server stops reading from it.
-  int max_unanswered_per_stream = 32;
+  int max_unanswered_per_stream = 4;
+  // Windows one sensor session may have queued or computing (RESOURCE_EXHAUSTED beyond).
+  int max_queued_per_sensor = 4;
   // A scan's sequence number may jump at most this far past the session's last one.
   uint64_t max_sequence_jump = 1000000;
   // Bearer tokens (--auth_tokens); empty: callers are told apart by their mTLS identity only.
@@ -75,13 +77,12 @@ class ServiceState {
 
   using PredictionCallback = std::function<void(absl::StatusOr<v1::Prediction>)>;
   // Queues a window; `done` gets the encoded prediction (or why there is none) exactly once
-  // unless this returns an error or the returned item is withdrawn.
-  absl::StatusOr<std::shared_ptr<WorkItem>> SubmitWindow(PredictorInput window,
-                                                         const SessionSettings& settings,
-                                                         ScanMeta meta, Clock::time_point accepted,
-                                                         Clock::time_point deadline,
-                                                         std::function<bool()> cancelled,
-                                                         PredictionCallback done);
+  // unless this returns an error or the returned item is withdrawn. With a session, the window
+  // counts against its max_queued_per_sensor until answered (a withdrawer calls ReleaseWindow).
+  absl::StatusOr<std::shared_ptr<WorkItem>> SubmitWindow(
+      PredictorInput window, const SessionSettings& settings, ScanMeta meta,
+      Clock::time_point accepted, Clock::time_point deadline, std::function<bool()> cancelled,
+      PredictionCallback done, std::shared_ptr<SensorSession> session = nullptr);
 
   void FillModelInfo(v1::ModelInfo* info) const;
   // The warm-up of ServiceOptions::warm_up (called by Create); returns the seconds it took.

@@ -126,6 +126,7 @@ void StreamSession::SubmitWindow(uint64_t slot, PredictorInput window, const v1:
   {
     absl::MutexLock lock(&mutex_);
     if (settings_.latest_wins && pending_ && state_->batcher().Withdraw(pending_)) {
+      session_->ReleaseWindow();  // a withdrawn window is never answered by the batcher
       superseded = std::move(pending_);
       superseded_slot = pending_slot_;
       superseded_sequence = pending_sequence_;
@@ -160,7 +161,8 @@ void StreamSession::SubmitWindow(uint64_t slot, PredictorInput window, const v1:
           finish = PumpLocked();
         }
         if (finish) Finish(*finish);  // the last touch of this reactor
-      });
+      },
+      session_);
   {
     absl::MutexLock lock(&mutex_);
     if (!item.ok()) {

@@ -179,5 +179,59 @@ TEST(SensorStream, ReconnectsAfterARestartAndIsWarmAtOnce) {
   EXPECT_TRUE(stream->Close().ok());
 }
 
+// The server stops reading a stream while it has max_unanswered_per_stream scans unanswered; the
+// client must go on reading answers while a Push waits to write, or both wait for each other.
+TEST(SensorStream, KeepsReadingAnswersWhileTheServerStopsReadingScans) {
+  server::ServiceOptions so;
+  so.max_unanswered_per_stream = 1;
+  TestServer s(so);
+  auto c = ConnectTo(s.port());
+  SensorStreamOptions o;
+  o.sensor_id = "s-3";
+  constexpr int kScans = 150;
+  o.max_outstanding = kScans;
+  std::atomic<int> answered{0};
+  auto stream = std::move(
+      *SensorStream::Open(c.get(), o, [&](const StreamAnswer&) { answered.fetch_add(1); }));
+  std::vector<v1::Scan> scans;
+  for (int i = 0; i < kScans; ++i) {
+    scans.push_back(client::MakeScan("s-3", i + 1, 0, Cloud(s.sensor(), i % 10)));
+  }
+  auto pushes = std::async(std::launch::async, [&] {
+    for (const v1::Scan& scan : scans) {
+      if (!stream->Push(scan).ok()) return false;
+    }
+    return true;
+  });
+  ASSERT_EQ(pushes.wait_for(std::chrono::seconds(60)), std::future_status::ready)
+      << "Push is stuck: client and server wait for each other";
+  EXPECT_TRUE(pushes.get());
+  EXPECT_TRUE(stream->Close(std::chrono::seconds(30)).ok());
+  EXPECT_EQ(answered.load(), kScans);
+}
+
+TEST(SensorStream, RefusesScansBeyondItsCapOfOutstandingOnes) {
+  server::ServiceOptions so;
+  so.batcher.max_queue_delay_us = 3000000;  // windows wait 3 s for their batch to fill
+  so.batcher.max_batch_size = 64;
+  so.max_queued_per_sensor = 64;
+  so.max_unanswered_per_stream = 64;
+  so.warm_up = false;
+  TestServer s(so);
+  auto c = ConnectTo(s.port());
+  SensorStreamOptions o;
+  o.sensor_id = "s-4";
+  o.max_outstanding = 2;
+  auto stream = std::move(*SensorStream::Open(c.get(), o));
+  int refused = 0;
+  for (int i = 0; i < 20; ++i) {
+    absl::Status pushed = stream->Push(client::MakeScan("s-4", i + 1, 0, Cloud(s.sensor(), i)));
+    if (absl::IsResourceExhausted(pushed)) ++refused;
+    EXPECT_LE(stream->outstanding(), 2);
+  }
+  EXPECT_GE(refused, 14);  // at most the 4 warming-up scans and 2 windows got in
+  EXPECT_TRUE(stream->Close(std::chrono::milliseconds(500)).ok());
+}
+
 }  // namespace
 }  // namespace lidarcast

@@ -173,4 +173,30 @@ TEST(Batcher, AThrowingAnswerBecomesAnErrorAndTheWorkerGoesOn) {
   EXPECT_TRUE(second.get_future().get().ok());
 }
 
+TEST(Batcher, ServesSensorsRoundRobinSoAFloodDelaysOthersByOneWindow) {
+  Fixture f(BatcherOptions{}, /*sleep_ms=*/30);
+  std::mutex order_mutex;
+  std::vector<std::string> order;
+  std::vector<std::promise<absl::StatusOr<WorkResult>>> results(7);
+  auto submit = [&](int i, const std::string& sensor) {
+    auto item = f.Item("identity", &results[i]);
+    item->sensor_id = sensor;
+    item->done = [&, i, sensor](absl::StatusOr<WorkResult> r) {
+      {
+        std::lock_guard<std::mutex> lock(order_mutex);
+        order.push_back(sensor);
+      }
+      results[i].set_value(std::move(r));
+    };
+    ASSERT_TRUE(f.batcher->Submit(item).ok());
+  };
+  for (int i = 0; i < 6; ++i) submit(i, "greedy");
+  submit(6, "calm");  // queued behind five of the greedy sensor's windows
+  for (auto& r : results) ASSERT_TRUE(r.get_future().get().ok());
+  // The worker had taken the first greedy window already; the calm sensor's comes next (FIFO
+  // would have served it last).
+  const int calm = static_cast<int>(std::find(order.begin(), order.end(), "calm") - order.begin());
+  EXPECT_LE(calm, 2) << "served " << calm + 1 << "th";
+}
+
 }  // namespace lidarcast::server

@@ -3,6 +3,7 @@
 // with work in flight. None of them may disturb another client's session.
 #include <gtest/gtest.h>
 
+#include <future>
 #include <thread>
 
 #include "caller_identity.h"
@@ -228,6 +229,38 @@ TEST(HostileClients, StreamsCancelledWithWorkInFlightLeaveTheServerServing) {
   for (uint64_t i = 1; i <= 5; ++i) {
     ASSERT_TRUE(Next(s, PointScan(s.sensor(), "car-9", i, 0.4 * i), &r).ok());
   }
+  EXPECT_TRUE(r.has_prediction());
+}
+
+TEST(HostileClients, OneSensorCannotQueueMoreThanItsShareOfWindows) {
+  server::ServiceOptions options;
+  options.max_queued_per_sensor = 1;
+  options.batcher.max_queue_delay_us = 1500000;  // a window waits 1.5 s for its batch to fill
+  options.warm_up = false;
+  TestServer s(options);
+  v1::PredictNextResponse r;
+  for (uint64_t i = 1; i <= 4; ++i) {
+    ASSERT_TRUE(Next(s, PointScan(s.sensor(), "car-1", i, 0.4 * i), &r).ok());
+  }
+  auto waiting = std::async(std::launch::async, [&] {
+    v1::PredictNextResponse first;
+    return Next(s, PointScan(s.sensor(), "car-1", 5, 2.0), &first).error_code();
+  });
+  while (s.state().batcher().queue_depth() == 0 &&
+         s.state().sessions().Find("car-1")->queued_windows() == 0) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  grpc::Status second = Next(s, PointScan(s.sensor(), "car-1", 6, 2.4), &r);
+  EXPECT_EQ(second.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << second.error_message();
+  EXPECT_NE(second.error_message().find("share of the queue"), std::string::npos);
+  // Another sensor is not held back by car-1's share: its window joins the waiting batch.
+  for (uint64_t i = 1; i <= 5; ++i) {
+    ASSERT_TRUE(Next(s, PointScan(s.sensor(), "car-2", i, 0.4 * i), &r).ok());
+  }
+  EXPECT_TRUE(r.has_prediction());
+  EXPECT_EQ(waiting.get(), grpc::StatusCode::OK);
+  // The refused scan was taken back: its retry is computed.
+  EXPECT_TRUE(Next(s, PointScan(s.sensor(), "car-1", 6, 2.4), &r).ok());
   EXPECT_TRUE(r.has_prediction());
 }
 

@@ -22,6 +22,9 @@ struct SensorStreamOptions {
   std::string sensor_id;
   v1::SessionOptions session;
   int replay_scans = 4;  // P - 1 of the model (GetModelInfo) to re-warm a new stream
+  // Scans pushed and not yet answered at most; Push refuses more with RESOURCE_EXHAUSTED (at
+  // once, rather than waiting in a write while the server, behind, has stopped reading).
+  int max_outstanding = 4;
   int max_reconnect_attempts = 20;
   std::chrono::milliseconds initial_backoff{50};
   std::chrono::milliseconds max_backoff{1000};
@@ -60,10 +63,10 @@ class SensorStream {
   };
   SensorStream(Client* client, SensorStreamOptions options, Callback callback);
   absl::Status OpenCallLocked();
-  absl::Status PushLocked(const v1::Scan& scan, std::vector<StreamAnswer>* failed);
+  absl::Status PushScan(const v1::Scan& scan, std::vector<StreamAnswer>* failed);
   absl::Status ReconnectLocked(std::unique_lock<std::mutex>& lock,
                                std::vector<StreamAnswer>* failed);
-  bool WriteLocked(const v1::Scan& scan);
+  bool Write(Call& call, const v1::Scan& scan, bool with_options);
   void ReaderLoop(const std::shared_ptr<Call>& call);
   void Deliver(StreamAnswer answer);
   void FailOutstandingLocked(const std::string& why, std::vector<StreamAnswer>* out);
@@ -72,6 +75,7 @@ class SensorStream {
   const SensorStreamOptions options_;
   const Callback callback_;
 
+  std::timed_mutex write_mutex_;  // one writer at a time; never taken by the reader
   mutable std::mutex mutex_;
   std::condition_variable cv_;
   std::shared_ptr<Call> call_;
