@@ -2,6 +2,7 @@
 
 #include <c10/core/Allocator.h>
 #include <c10/core/CPUAllocator.h>
+#include <malloc.h>
 
 #include <cstdlib>
 #include <map>
@@ -51,6 +52,26 @@ class CachingCpuAllocator final : public c10::Allocator {
   }
 
   c10::DeleterFnPtr raw_deleter() const override { return &Release; }
+
+  size_t ReleaseCached() {
+    std::multimap<size_t, void*> blocks;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      blocks.swap(free_);
+      cached_ = 0;
+    }
+    size_t released = 0;
+    for (const auto& [size, ptr] : blocks) {
+      released += size;
+      std::free(ptr);
+    }
+    return released;
+  }
+
+  void SetLimit(size_t max_cached) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    max_cached_ = max_cached;
+  }
 
   CachingCpuAllocatorStats Stats() const {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -104,6 +125,19 @@ void InstallCachingCpuAllocator(size_t max_cached_bytes) {
         new CachingCpuAllocator(c10::GetCPUAllocator(), max_cached_bytes);
     c10::SetCPUAllocator(CachingCpuAllocator::instance, /*priority=*/100);
   });
+}
+
+size_t ReleaseCachingCpuAllocatorCache() {
+  if (CachingCpuAllocator::instance == nullptr) return 0;
+  const size_t released = CachingCpuAllocator::instance->ReleaseCached();
+  malloc_trim(0);  // glibc keeps freed heap memory otherwise
+  return released;
+}
+
+void SetCachingCpuAllocatorLimit(size_t max_cached_bytes) {
+  if (CachingCpuAllocator::instance != nullptr) {
+    CachingCpuAllocator::instance->SetLimit(max_cached_bytes);
+  }
 }
 
 bool CachingCpuAllocatorInstalled() { return CachingCpuAllocator::instance != nullptr; }

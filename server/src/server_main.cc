@@ -60,6 +60,9 @@ ABSL_FLAG(int, max_unanswered_per_stream, 4,
 ABSL_FLAG(int, max_queued_per_sensor, 4,
           "Windows one sensor may have waiting or computing; more are refused "
           "(RESOURCE_EXHAUSTED), so that no sensor fills the shared queue");
+ABSL_FLAG(int, cpu_cache_mb, 1024,
+          "Freed CPU tensor memory the engine keeps for reuse at most (0: no bound); the "
+          "warm-up's is released after it");
 ABSL_FLAG(int, max_concurrent_streams, 100, "Calls at once per HTTP/2 connection (0: gRPC's)");
 ABSL_FLAG(int, keepalive_time_ms, 30000,
           "Ping an idle connection this often, closing it when unanswered (0: off)");
@@ -116,6 +119,7 @@ absl::StatusOr<ServiceOptions> OptionsFromFlags() {
   o.max_sequence_jump = std::max<uint64_t>(1, absl::GetFlag(FLAGS_max_sequence_jump));
   o.max_unanswered_per_stream = std::max(1, absl::GetFlag(FLAGS_max_unanswered_per_stream));
   o.max_queued_per_sensor = std::max(1, absl::GetFlag(FLAGS_max_queued_per_sensor));
+  o.cpu_cache_bytes = static_cast<size_t>(std::max(0, absl::GetFlag(FLAGS_cpu_cache_mb))) << 20;
   o.model_path = absl::GetFlag(FLAGS_model);
   o.precision = absl::GetFlag(FLAGS_precision);
   o.max_points_per_scan =

@@ -3,6 +3,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "lidarcast/baselines.h"
+#include "lidarcast/caching_cpu_allocator.h"
 #include "lidarcast/wire_format.h"
 #include "structured_log.h"
 
@@ -35,12 +36,15 @@ absl::StatusOr<std::unique_ptr<ServiceState>> ServiceState::Create(ServiceOption
   absl::StatusOr<RangeProjector> projector = RangeProjector::Create(metadata.sensor);
   if (!projector.ok()) return projector.status();
   const bool warm_up = options.warm_up;
+  if (options.cpu_cache_bytes > 0) SetCachingCpuAllocatorLimit(options.cpu_cache_bytes);
   std::unique_ptr<ServiceState> state(new ServiceState(
       std::move(options), engine, std::move(metadata), std::move(*projector), metrics));
   if (warm_up) {
     absl::StatusOr<double> seconds = state->WarmUp();
     if (!seconds.ok()) return seconds.status();
-    LogEvent(LogLevel::kInfo, "warmed_up", {{"seconds", absl::StrCat(*seconds)}});
+    LogEvent(LogLevel::kInfo, "warmed_up",
+             {{"seconds", absl::StrCat(*seconds)},
+              {"released_cache_mb", absl::StrCat(state->released_cache_bytes_ >> 20)}});
   }
   return state;
 }
@@ -56,6 +60,16 @@ absl::StatusOr<double> ServiceState::WarmUp() {
   std::vector<const PredictorInput*> batch;
   for (int b = 1; b <= options_.batcher.max_batch_size; ++b) {
     batch.push_back(&window);
+    absl::StatusOr<std::vector<PredictorOutput>> out = tcnet_->PredictBatch(batch);
+    if (!out.ok()) return out.status();
+  }
+  // Each batch size left its own blocks in the caching allocator (2 GB for the shipped model up
+  // to batch 8). The kernels oneDNN built stay; the memory goes, except that of batches of two
+  // and one, which runs of them put back so that the first predictions of one or two sensors are
+  // as fast as later ones (larger batches fault their memory in once, when load brings them).
+  released_cache_bytes_ = ReleaseCachingCpuAllocatorCache();
+  for (int b = std::min(2, options_.batcher.max_batch_size); b >= 1; --b) {
+    batch.assign(b, &window);
     absl::StatusOr<std::vector<PredictorOutput>> out = tcnet_->PredictBatch(batch);
     if (!out.ok()) return out.status();
   }

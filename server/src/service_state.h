@@ -42,6 +42,9 @@ struct ServiceOptions {
   // Run the network once per batch size up to max_batch_size before serving: oneDNN builds its
   // kernels per shape, and the first call of each size is several times slower.
   bool warm_up = true;
+  // Bytes of freed CPU tensor blocks the caching allocator may keep for reuse (0: no bound). The
+  // warm-up's blocks of every batch size are released after it either way.
+  size_t cpu_cache_bytes = size_t{1} << 30;
 };
 
 class ServiceState {
@@ -102,6 +105,7 @@ class ServiceState {
   SessionStore sessions_;
   std::unique_ptr<EnginePredictor> tcnet_;
   std::unique_ptr<Batcher> batcher_;
+  size_t released_cache_bytes_ = 0;  // by the warm-up
 };
 
 // A gRPC deadline as a steady-clock time point (max when there is none).

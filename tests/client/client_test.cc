@@ -128,6 +128,7 @@ TEST(SensorStream, DeliversOneAnswerPerScanInOrder) {
   auto c = ConnectTo(s.port());
   SensorStreamOptions o;
   o.sensor_id = "s-1";
+  o.max_outstanding = 16;  // all seven are pushed before any answer is read
   auto stream = std::move(*SensorStream::Open(c.get(), o));
   for (int i = 0; i < 7; ++i) {
     ASSERT_TRUE(stream->Push(client::MakeScan("s-1", i + 1, 0, Cloud(s.sensor(), i))).ok());
@@ -149,6 +150,7 @@ TEST(SensorStream, ReconnectsAfterARestartAndIsWarmAtOnce) {
   SensorStreamOptions o;
   o.sensor_id = "s-2";
   o.replay_scans = 4;
+  o.max_outstanding = 16;
   auto stream = std::move(*SensorStream::Open(c.get(), o));
   for (int i = 0; i < 6; ++i) {
     ASSERT_TRUE(stream->Push(client::MakeScan("s-2", i + 1, 0, Cloud(sensor, i))).ok());

@@ -18,6 +18,11 @@ struct CachingCpuAllocatorStats {
 // cached, up to `max_cached_bytes` in total; smaller ones go to LibTorch's default allocator.
 void InstallCachingCpuAllocator(size_t max_cached_bytes = size_t{8} << 30);
 bool CachingCpuAllocatorInstalled();
+// Frees every cached block (and trims glibc's heap); returns the bytes the cache held. A server
+// calls it after its warm-up, which touches every batch size once.
+size_t ReleaseCachingCpuAllocatorCache();
+// Bounds the cache from now on (blocks freed beyond it go back to the system).
+void SetCachingCpuAllocatorLimit(size_t max_cached_bytes);
 CachingCpuAllocatorStats GetCachingCpuAllocatorStats();
 
 }  // namespace lidarcast
