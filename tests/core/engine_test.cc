@@ -260,5 +260,20 @@ TEST(CachingCpuAllocator, ReusesLargeBlocksAcrossForwards) {
   EXPECT_EQ(small.sum().item<int64_t>(), 45);
 }
 
+TEST(CachingCpuAllocator, ReleasesItsCacheAndKeepsToItsLimit) {
+  InstallCachingCpuAllocator();
+  { torch::Tensor a = torch::ones({4, 1024, 1024}); }  // 16 MiB freed into the cache
+  ASSERT_GT(GetCachingCpuAllocatorStats().cached_bytes, 0u);
+  EXPECT_GE(ReleaseCachingCpuAllocatorCache(), size_t{16} << 20);
+  EXPECT_EQ(GetCachingCpuAllocatorStats().cached_bytes, 0u);
+  SetCachingCpuAllocatorLimit(size_t{8} << 20);
+  { torch::Tensor a = torch::ones({4, 1024, 1024}); }  // above the limit: not kept
+  EXPECT_EQ(GetCachingCpuAllocatorStats().cached_bytes, 0u);
+  { torch::Tensor a = torch::ones({1, 1024, 1024}); }  // 4 MiB: kept
+  EXPECT_EQ(GetCachingCpuAllocatorStats().cached_bytes, size_t{4} << 20);
+  SetCachingCpuAllocatorLimit(size_t{8} << 30);  // the default, for the tests after this one
+  ReleaseCachingCpuAllocatorCache();
+}
+
 }  // namespace
 }  // namespace lidarcast
