@@ -137,7 +137,7 @@ std::shared_ptr<SensorSession> ServiceState::NewSession(const std::string& senso
 absl::StatusOr<std::shared_ptr<WorkItem>> ServiceState::SubmitWindow(
     PredictorInput window, const SessionSettings& settings, ScanMeta meta,
     Clock::time_point accepted, Clock::time_point deadline, std::function<bool()> cancelled,
-    PredictionCallback done, std::shared_ptr<SensorSession> session) {
+    PredictionCallback done, const std::shared_ptr<SensorSession>& session) {
   if (session != nullptr && !session->TryReserveWindow(options_.max_queued_per_sensor)) {
     metrics_->RecordDropped("sensor_share");
     return absl::ResourceExhaustedError(

@@ -85,7 +85,7 @@ class ServiceState {
   absl::StatusOr<std::shared_ptr<WorkItem>> SubmitWindow(
       PredictorInput window, const SessionSettings& settings, ScanMeta meta,
       Clock::time_point accepted, Clock::time_point deadline, std::function<bool()> cancelled,
-      PredictionCallback done, std::shared_ptr<SensorSession> session = nullptr);
+      PredictionCallback done, const std::shared_ptr<SensorSession>& session = nullptr);
 
   void FillModelInfo(v1::ModelInfo* info) const;
   // The warm-up of ServiceOptions::warm_up (called by Create); returns the seconds it took.
