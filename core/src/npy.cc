@@ -1,5 +1,6 @@
 #include "lidarcast/npy.h"
 
+#include <algorithm>
 #include <cstring>
 #include <string>
 
@@ -140,20 +141,17 @@ absl::StatusOr<NpyArray> ReadNpy(const std::filesystem::path& path) {
   // shape cannot overflow the product into a size that matches.
   const size_t max_count = (b.size() - std::min(b.size(), header_start + header_len)) / item;
   size_t checked_count = 1;
-  for (int64_t d : *shape) {
-    if (d < 0) return Malformed(path, "a negative dimension");
-    if (d != 0 && checked_count > max_count / static_cast<size_t>(d)) {
-      checked_count = max_count + 1;  // more elements than the file could hold
-      break;
+  if (std::find(shape->begin(), shape->end(), 0) != shape->end()) {
+    checked_count = 0;
+  } else {
+    for (int64_t d : *shape) {  // ParseShape refuses negative dimensions
+      if (checked_count > max_count / static_cast<size_t>(d)) {
+        return Malformed(path,
+                         absl::StrCat("shape ", *shape_text, " needs more data bytes than the ",
+                                      max_count * item, " the file has"));
+      }
+      checked_count *= static_cast<size_t>(d);
     }
-    checked_count *= static_cast<size_t>(d);
-  }
-  for (int64_t d : *shape) {
-    if (d == 0) checked_count = 0;
-  }
-  if (checked_count > max_count) {
-    return Malformed(path, absl::StrCat("shape ", *shape_text, " needs more data bytes than the ",
-                                        max_count * item, " the file has"));
   }
   array.shape = std::move(*shape);
   const size_t count = checked_count;
