@@ -1,17 +1,26 @@
-# The client library (lidarcast_client: gRPC + the torch-free geometry) and its tools.
-add_library(lidarcast_client src/client.cc src/sensor_stream.cc)
+# The client library (lidarcast_client, lidarcast/client/: gRPC and the torch-free geometry and
+# wire format) and its tools: lidarcast_client_tools (lidarcast/client_tools/: flags, scan
+# dropping, latency statistics, /metrics scraping, the HTML report) and the two executables.
+lidarcast_library(lidarcast_client ${CMAKE_CURRENT_SOURCE_DIR}/lidarcast/client lidarcast/client
+  lidarcast/client/client.cc
+  lidarcast/client/sensor_stream.cc
+)
 add_library(lidarcast::client ALIAS lidarcast_client)
-target_include_directories(lidarcast_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(lidarcast_client PUBLIC lidarcast_geometry lidarcast_proto gRPC::grpc++
-                      absl::synchronization absl::cleanup
-                      PRIVATE lidarcast_warnings)
+target_link_libraries(lidarcast_client PUBLIC lidarcast_geometry lidarcast_rpc lidarcast_proto
+                      gRPC::grpc++ absl::synchronization absl::cleanup
+                      PRIVATE lidarcast_io lidarcast_base lidarcast_warnings)
 
 if(LIDARCAST_BUILD_TOOLS)
-  add_library(lidarcast_client_tool_support STATIC tools/client_flags.cc tools/scan_dropper.cc tools/latency_stats.cc
-                                                 tools/metrics_scrape.cc tools/svg_chart.cc
-                                                 tools/loadtest_report.cc)
-  target_include_directories(lidarcast_client_tool_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/tools)
-  target_link_libraries(lidarcast_client_tool_support PUBLIC lidarcast_client lidarcast_tool_base
+  lidarcast_library(lidarcast_client_tools ${CMAKE_CURRENT_SOURCE_DIR}/lidarcast/client_tools
+                    lidarcast/client_tools
+    lidarcast/client_tools/client_flags.cc
+    lidarcast/client_tools/latency_stats.cc
+    lidarcast/client_tools/loadtest_report.cc
+    lidarcast/client_tools/metrics_scrape.cc
+    lidarcast/client_tools/scan_dropper.cc
+    lidarcast/client_tools/svg_chart.cc
+  )
+  target_link_libraries(lidarcast_client_tools PUBLIC lidarcast_client lidarcast_io lidarcast_cli
                         PRIVATE lidarcast_warnings)
   foreach(tool lidarcast-client lidarcast-loadtest)
     string(REPLACE "-" "_" source ${tool})
@@ -19,8 +28,8 @@ if(LIDARCAST_BUILD_TOOLS)
       set(source lidarcast_client_main)
     endif()
     add_executable(${tool} tools/${source}.cc)
-    target_link_libraries(${tool} PRIVATE lidarcast_client_tool_support lidarcast_viz
-                          lidarcast_warnings)
+    target_link_libraries(${tool} PRIVATE lidarcast_client_tools lidarcast_rpc lidarcast_viz
+                          lidarcast_base lidarcast_warnings)
     install(TARGETS ${tool} RUNTIME DESTINATION bin)
   endforeach()
 endif()

@@ -18,6 +18,8 @@ foreach(proto lidarcast/v1/lidarcast grpc/health/v1/health)
 endforeach()
 add_library(lidarcast_proto ${GEN_SOURCES})
 target_include_directories(lidarcast_proto SYSTEM PUBLIC ${GEN_DIR})
-# Hand-written API headers beside the .proto files (lidarcast/v1/call_metadata.h).
-target_include_directories(lidarcast_proto PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(lidarcast_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
+
+# lidarcast_rpc: what the server and the client share beyond the generated code: call metadata
+# names, absl <-> gRPC status conversion.
+add_subdirectory(lidarcast/rpc)

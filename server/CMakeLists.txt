@@ -1,34 +1,36 @@
-# lidarcast-server: the gRPC service over the core engine and baselines.
-add_library(lidarcast_server_lib STATIC
-  src/batcher.cc
-  src/caller_identity.cc
-  src/grpc_status.cc
-  src/periodic_thread.cc
-  src/prediction_service.cc
-  src/scan_codec.cc
-  src/log_rate_limiter.cc
-  src/scan_gap.cc
-  src/sensor_session.cc
-  src/server_metrics.cc
-  src/service_state.cc
-  src/session_store.cc
-  src/stream_session.cc
-  src/structured_log.cc
-  src/write_watchdog.cc
+# lidarcast-server: the gRPC service over the predictors. lidarcast_server (lidarcast/server/)
+# is everything but main, for the tests and the benchmark.
+lidarcast_library(lidarcast_server ${CMAKE_CURRENT_SOURCE_DIR}/lidarcast/server lidarcast/server
+  lidarcast/server/batcher.cc
+  lidarcast/server/caller_identity.cc
+  lidarcast/server/clock.cc
+  lidarcast/server/log_rate_limiter.cc
+  lidarcast/server/periodic_thread.cc
+  lidarcast/server/prediction_service.cc
+  lidarcast/server/scan_codec.cc
+  lidarcast/server/scan_gap.cc
+  lidarcast/server/sensor_session.cc
+  lidarcast/server/server_metrics.cc
+  lidarcast/server/service_state.cc
+  lidarcast/server/session_store.cc
+  lidarcast/server/stream_session.cc
+  lidarcast/server/structured_log.cc
+  lidarcast/server/write_watchdog.cc
 )
-target_include_directories(lidarcast_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(lidarcast_server_lib
-  PUBLIC lidarcast_core lidarcast_proto gRPC::grpc++ prometheus-cpp::core absl::time
+target_link_libraries(lidarcast_server
+  PUBLIC lidarcast_predict lidarcast_network lidarcast_io lidarcast_geometry lidarcast_base
+         lidarcast_rpc lidarcast_proto gRPC::grpc++ prometheus-cpp::core absl::time
+         absl::synchronization
   PRIVATE nlohmann_json::nlohmann_json lidarcast_warnings)
 
-add_executable(lidarcast-server src/server_main.cc)
-target_link_libraries(lidarcast-server PRIVATE lidarcast_server_lib gRPC::grpc++_reflection
+add_executable(lidarcast-server server_main.cc)
+target_link_libraries(lidarcast-server PRIVATE lidarcast_server gRPC::grpc++_reflection
                       prometheus-cpp::pull absl::flags absl::flags_parse absl::flags_usage
                       lidarcast_warnings)
 install(TARGETS lidarcast-server RUNTIME DESTINATION bin)
 
 if(LIDARCAST_BUILD_BENCHMARKS AND LIDARCAST_BUILD_TOOLS)
   add_executable(lidarcast-server-bench bench/server_bench.cc)
-  target_link_libraries(lidarcast-server-bench PRIVATE lidarcast_server_lib lidarcast_tool_common
+  target_link_libraries(lidarcast-server-bench PRIVATE lidarcast_server lidarcast_cli
                         lidarcast_test_support lidarcast_warnings)
 endif()

@@ -7,7 +7,9 @@ add_executable(lidarcast_core_tests
   core/kitti_io_test.cc
   core/losses_test.cc
   core/model_file_test.cc
+  core/model_metadata_test.cc
   core/npy_test.cc
+  core/parallel_for_test.cc
   core/ply_test.cc
   core/projection_test.cc
   core/range_tensor_test.cc
@@ -15,7 +17,8 @@ add_executable(lidarcast_core_tests
   core/sensor_config_test.cc
   core/tcnet_test.cc
 )
-target_link_libraries(lidarcast_core_tests PRIVATE lidarcast_core lidarcast_viz lidarcast_test_support
+target_link_libraries(lidarcast_core_tests PRIVATE lidarcast_train lidarcast_viz lidarcast_test_support
+                      nlohmann_json::nlohmann_json
                       GTest::gtest GTest::gtest_main lidarcast_warnings)
 target_compile_definitions(lidarcast_core_tests PRIVATE LIDARCAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_precompile_headers(lidarcast_core_tests PRIVATE <torch/torch.h>)
@@ -23,7 +26,7 @@ gtest_discover_tests(lidarcast_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOU
 
 add_executable(lidarcast_sim_tests sim/baselines_test.cc sim/precision_test.cc sim/simulator_test.cc
                                    sim/trainer_test.cc)
-target_link_libraries(lidarcast_sim_tests PRIVATE lidarcast_sim lidarcast_test_support
+target_link_libraries(lidarcast_sim_tests PRIVATE lidarcast_sim lidarcast_train lidarcast_test_support
                       nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main lidarcast_warnings)
 target_compile_definitions(lidarcast_sim_tests PRIVATE LIDARCAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(lidarcast_sim_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
@@ -60,10 +63,8 @@ if(LIDARCAST_BUILD_SERVER)
     server/scan_gap_test.cc
     server/session_store_test.cc
     server/stream_test.cc
-    server/test_server.cc
   )
-  target_include_directories(lidarcast_server_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/core)
-  target_link_libraries(lidarcast_server_tests PRIVATE lidarcast_server_lib lidarcast_test_support
+  target_link_libraries(lidarcast_server_tests PRIVATE lidarcast_server_test_support
                         lidarcast_proto GTest::gtest GTest::gtest_main lidarcast_warnings)
   target_compile_definitions(lidarcast_server_tests PRIVATE
                              LIDARCAST_SERVER_BINARY="$<TARGET_FILE:lidarcast-server>"
@@ -78,17 +79,15 @@ if(LIDARCAST_BUILD_SERVER)
 endif()
 
 if(LIDARCAST_BUILD_SERVER)
-  add_executable(lidarcast_client_tests client/client_test.cc server/test_server.cc)
-  target_include_directories(lidarcast_client_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/core
-                             ${CMAKE_CURRENT_SOURCE_DIR}/server)
-  target_link_libraries(lidarcast_client_tests PRIVATE lidarcast_client lidarcast_server_lib
-                        lidarcast_test_support GTest::gtest GTest::gtest_main lidarcast_warnings)
+  add_executable(lidarcast_client_tests client/client_test.cc)
+  target_link_libraries(lidarcast_client_tests PRIVATE lidarcast_client lidarcast_server_test_support
+                        GTest::gtest GTest::gtest_main lidarcast_warnings)
   gtest_discover_tests(lidarcast_client_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endif()
 
 if(LIDARCAST_BUILD_SERVER AND LIDARCAST_BUILD_TOOLS)
   add_executable(lidarcast_client_tool_tests client/loadtest_report_test.cc)
-  target_link_libraries(lidarcast_client_tool_tests PRIVATE lidarcast_client_tool_support
+  target_link_libraries(lidarcast_client_tool_tests PRIVATE lidarcast_client_tools
                         GTest::gtest GTest::gtest_main lidarcast_warnings)
   gtest_discover_tests(lidarcast_client_tool_tests DISCOVERY_TIMEOUT 60)
   add_test(NAME loadtest_integration

@@ -7,14 +7,14 @@
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "common/json_output.h"
-#include "common/progress_bar.h"
-#include "common/sensor_flags.h"
-#include "common/tool_main.h"
-#include "lidarcast/kitti_sequence.h"
-#include "lidarcast/render.h"
-#include "lidarcast/scan_statistics.h"
-#include "lidarcast/status_macros.h"
+#include "lidarcast/base/status_macros.h"
+#include "lidarcast/cli/json_output.h"
+#include "lidarcast/cli/progress_bar.h"
+#include "lidarcast/cli/sensor_flags.h"
+#include "lidarcast/cli/tool_main.h"
+#include "lidarcast/geometry/scan_statistics.h"
+#include "lidarcast/io/kitti_sequence.h"
+#include "lidarcast/viz/render.h"
 
 ABSL_FLAG(std::string, real, "", "Dataset root of the real scans (KITTI layout)");
 ABSL_FLAG(std::string, real_sequence, "00", "Sequence of the real scans");

@@ -11,14 +11,14 @@
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "common/json_output.h"
-#include "common/progress_bar.h"
-#include "common/sensor_flags.h"
-#include "common/tool_main.h"
-#include "lidarcast/kitti_sequence.h"
-#include "lidarcast/npy.h"
-#include "lidarcast/range_projector.h"
-#include "lidarcast/status_macros.h"
+#include "lidarcast/base/status_macros.h"
+#include "lidarcast/cli/json_output.h"
+#include "lidarcast/cli/progress_bar.h"
+#include "lidarcast/cli/sensor_flags.h"
+#include "lidarcast/cli/tool_main.h"
+#include "lidarcast/geometry/range_projector.h"
+#include "lidarcast/io/kitti_sequence.h"
+#include "lidarcast/io/npy.h"
 
 ABSL_FLAG(std::string, dataset, "", "Dataset root holding sequences/NN/velodyne (required)");
 ABSL_FLAG(std::string, sequences, "", "Sequences to process, e.g. 00-10 (default: all present)");

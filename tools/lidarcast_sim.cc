@@ -7,14 +7,14 @@
 #include "absl/flags/flag.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
-#include "common/json_output.h"
-#include "common/progress_bar.h"
-#include "common/sensor_flags.h"
-#include "common/tool_main.h"
-#include "lidarcast/kitti_sequence.h"
-#include "lidarcast/sim/random.h"
+#include "lidarcast/base/random.h"
+#include "lidarcast/base/status_macros.h"
+#include "lidarcast/cli/json_output.h"
+#include "lidarcast/cli/progress_bar.h"
+#include "lidarcast/cli/sensor_flags.h"
+#include "lidarcast/cli/tool_main.h"
+#include "lidarcast/io/kitti_sequence.h"
 #include "lidarcast/sim/sequence_simulation.h"
-#include "lidarcast/status_macros.h"
 
 ABSL_FLAG(std::string, out, "", "Dataset root to write: <out>/sequences/NN/... (required)");
 ABSL_FLAG(std::string, sequences, "00", "Sequence ids, e.g. 00-09 or 00,03");

@@ -9,13 +9,13 @@
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "common/network_flags.h"
-#include "common/progress_bar.h"
-#include "common/sensor_flags.h"
-#include "common/tool_main.h"
-#include "lidarcast/kitti_sequence.h"
-#include "lidarcast/status_macros.h"
-#include "lidarcast/trainer.h"
+#include "lidarcast/base/status_macros.h"
+#include "lidarcast/cli/network_flags.h"
+#include "lidarcast/cli/progress_bar.h"
+#include "lidarcast/cli/sensor_flags.h"
+#include "lidarcast/cli/tool_main.h"
+#include "lidarcast/io/kitti_sequence.h"
+#include "lidarcast/train/trainer.h"
 
 ABSL_FLAG(std::string, dataset, "", "Dataset root holding sequences/NN (required)");
 ABSL_FLAG(std::string, train, "00-05", "Training sequences");

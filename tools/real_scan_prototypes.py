@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """NumPy prototypes of baseline variants on real KITTI windows at 64 x 2048, as measured for the
-README's "Real scans": constant velocity, ray tracing, hole filling and two oracles that bound
+docs/TRAINING.md, "Real scans": constant velocity, ray tracing, hole filling and two oracles that bound
 what a better mask alone could give, hole filling and its oracle.
 Needs NumPy and SciPy (python3-scipy).
 

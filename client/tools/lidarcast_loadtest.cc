@@ -13,15 +13,16 @@
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "client_flags.h"
-#include "common/json_output.h"
-#include "common/tool_main.h"
-#include "latency_stats.h"
-#include "lidarcast/kitti_sequence.h"
-#include "lidarcast/sensor_stream.h"
-#include "lidarcast/status_macros.h"
-#include "loadtest_report.h"
-#include "metrics_scrape.h"
+#include "lidarcast/base/status_macros.h"
+#include "lidarcast/cli/json_output.h"
+#include "lidarcast/cli/tool_main.h"
+#include "lidarcast/client/sensor_stream.h"
+#include "lidarcast/client_tools/client_flags.h"
+#include "lidarcast/client_tools/latency_stats.h"
+#include "lidarcast/client_tools/loadtest_report.h"
+#include "lidarcast/client_tools/metrics_scrape.h"
+#include "lidarcast/io/kitti_sequence.h"
+#include "lidarcast/rpc/grpc_status.h"
 
 ABSL_FLAG(std::string, dataset, "", "Dataset root with sequences/NN (e.g. from lidarcast-sim)");
 ABSL_FLAG(int, sensors, 4, "Simulated sensors (each streams sequence i mod the sequences found)");
@@ -69,11 +70,6 @@ struct Tally {
   };
   std::vector<Sensor> sensors;
 };
-
-// "RESOURCE_EXHAUSTED" etc.: gRPC's codes are absl's.
-std::string CodeName(int code) {
-  return absl::StatusCodeToString(static_cast<absl::StatusCode>(code));
-}
 
 // NOLINTNEXTLINE(bugprone-exception-escape): nlohmann::json members; a failure here ends the tool.
 struct Run {
@@ -128,7 +124,7 @@ void Record(Tally& t, int sensor, const v1::StreamPredictResponse& r, Clock::tim
                        1e3 * std::chrono::duration<double>(received - scheduled).count(),
                        r.has_prediction()   ? "prediction"
                        : r.has_warming_up() ? "warming_up"
-                       : r.has_error()      ? CodeName(r.error().code())
+                       : r.has_error()      ? rpc::StatusCodeName(r.error().code())
                                             : "empty"});
   if (!r.has_prediction()) {
     if (st.predictions > 0) st.longest_gap = std::max(st.longest_gap, ++st.gap);
@@ -140,7 +136,7 @@ void Record(Tally& t, int sensor, const v1::StreamPredictResponse& r, Clock::tim
     return;
   }
   if (r.has_error()) {
-    ++t.errors[CodeName(r.error().code())];
+    ++t.errors[rpc::StatusCodeName(r.error().code())];
     ++st.errors;
     return;
   }
@@ -222,7 +218,7 @@ absl::StatusOr<Run> RunLoad(Client* client, const std::vector<std::vector<v1::Sc
             });
         if (!opened.ok()) {
           std::lock_guard<std::mutex> lock(tally.mutex);
-          ++tally.errors[CodeName(static_cast<int>(opened.status().code()))];
+          ++tally.errors[rpc::StatusCodeName(opened.status().code())];
           return false;
         }
         stream = std::move(*opened);

@@ -1,6 +1,6 @@
 function(lidarcast_benchmark name source)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE lidarcast_core lidarcast_test_support benchmark::benchmark
+  target_link_libraries(${name} PRIVATE lidarcast_predict lidarcast_io lidarcast_test_support benchmark::benchmark
                         lidarcast_warnings)
 endfunction()
 

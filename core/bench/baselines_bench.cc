@@ -5,8 +5,8 @@
 
 #include <filesystem>
 
-#include "lidarcast/baselines.h"
-#include "lidarcast/kitti_sequence.h"
+#include "lidarcast/io/kitti_sequence.h"
+#include "lidarcast/predict/baselines.h"
 #include "lidarcast/sim/sequence_simulation.h"
 
 namespace lidarcast {

@@ -2,7 +2,7 @@
 // Target (issue 2): at least 50x faster than brute force at this size.
 #include <benchmark/benchmark.h>
 
-#include "lidarcast/chamfer.h"
+#include "lidarcast/geometry/chamfer.h"
 #include "synthetic_scan.h"
 
 namespace lidarcast {

@@ -2,7 +2,7 @@
 // core. Target (issue 2): at most 1 ms each.
 #include <benchmark/benchmark.h>
 
-#include "lidarcast/range_projector.h"
+#include "lidarcast/geometry/range_projector.h"
 #include "synthetic_scan.h"
 
 namespace lidarcast {

@@ -29,13 +29,18 @@ mkdir -p "$chroot_dir/src"
 git ls-files -z | tar --null -T - -cf - | tar -C "$chroot_dir/src" -xf -
 
 if [ "$mode" = --syntax ]; then
-  # Every core and tool source, with the include paths of their CMake targets, without
+  # Every core, CLI and tool source, with every library's include prefix on one path (the CMake
+  # build gives each target only its own; here only the LibTorch API is checked), without
   # configuring the whole project (the server's need generated Protobuf headers: not checked).
+  mkdir -p "$chroot_dir/src/include/lidarcast"
+  for folder in "$chroot_dir"/src/core/lidarcast/* "$chroot_dir/src/cli/lidarcast/cli"; do
+    ln -s "/src/${folder#"$chroot_dir"/src/}" "$chroot_dir/src/include/lidarcast/$(basename "$folder")"
+  done
   cat > "$chroot_dir/src/syntax_one.sh" << 'ONE'
 #!/bin/bash
 f=$1
 log=/tmp/syntax_$(echo "$f" | tr / _).log
-if g++ -std=c++17 -fsyntax-only -DLIDARCAST_VERSION=\"0\" -I/src/core/include -I/src/core/src -I/src/tools \
+if g++ -std=c++17 -fsyntax-only -DLIDARCAST_VERSION=\"0\" -I/src/include \
   -I/usr/include/torch/csrc/api/include -I/usr/include/embree3 -I/usr/include/eigen3 \
   "/src/$f" > "$log" 2>&1; then
   echo "ok      $f"
@@ -44,7 +49,7 @@ else
 fi
 ONE
   chmod +x "$chroot_dir/src/syntax_one.sh"
-  (cd "$chroot_dir/src" && ls core/src/*.cc core/src/sim/*.cc tools/*.cc tools/common/*.cc) |
+  (cd "$chroot_dir/src" && ls core/lidarcast/*/*.cc cli/lidarcast/cli/*.cc tools/*.cc) |
     xargs -P "$(nproc)" -n 1 chroot "$chroot_dir" /src/syntax_one.sh | tee /tmp/trixie_syntax.txt
   if grep -q FAILED /tmp/trixie_syntax.txt; then exit 1; fi
   exit 0

@@ -1,15 +1,15 @@
 // The client library against an in-process server: unary calls, retries, streams, decoding of
 // compact predictions, and reconnect with re-warm after a server restart.
-#include "lidarcast/client.h"
+#include "lidarcast/client/client.h"
 
 #include <gtest/gtest.h>
 
 #include <future>
 #include <set>
 
-#include "lidarcast/chamfer.h"
-#include "lidarcast/kitti_io.h"
-#include "lidarcast/sensor_stream.h"
+#include "lidarcast/client/sensor_stream.h"
+#include "lidarcast/geometry/chamfer.h"
+#include "lidarcast/geometry/pose.h"
 #include "synthetic_scan.h"
 #include "test_server.h"
 

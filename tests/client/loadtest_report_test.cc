@@ -1,10 +1,10 @@
-#include "loadtest_report.h"
+#include "lidarcast/client_tools/loadtest_report.h"
 
 #include <gtest/gtest.h>
 
 #include <string>
 
-#include "svg_chart.h"
+#include "lidarcast/client_tools/svg_chart.h"
 
 namespace lidarcast::client {
 namespace {

@@ -5,8 +5,8 @@
 
 #include <cstdint>
 
-#include "lidarcast/point_cloud.h"
-#include "lidarcast/sensor_config.h"
+#include "lidarcast/geometry/point_cloud.h"
+#include "lidarcast/geometry/sensor_config.h"
 
 namespace lidarcast::testing {
 

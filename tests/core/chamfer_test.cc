@@ -1,11 +1,11 @@
-#include "lidarcast/chamfer.h"
+#include "lidarcast/geometry/chamfer.h"
 
 #include <gtest/gtest.h>
 
 #include <random>
 
-#include "lidarcast/kitti_io.h"
-#include "lidarcast/point_kd_tree.h"
+#include "lidarcast/geometry/point_kd_tree.h"
+#include "lidarcast/io/kitti_io.h"
 #include "test_paths.h"
 
 namespace lidarcast {

@@ -1,12 +1,12 @@
-#include "lidarcast/engine.h"
+#include "lidarcast/predict/engine.h"
 
 #include <gtest/gtest.h>
 
 #include <thread>
 
-#include "lidarcast/caching_cpu_allocator.h"
-#include "lidarcast/engine_predictor.h"
-#include "lidarcast/fast_tcnet.h"
+#include "lidarcast/network/caching_cpu_allocator.h"
+#include "lidarcast/network/fast_tcnet.h"
+#include "lidarcast/predict/engine_predictor.h"
 #include "model_test_util.h"
 
 namespace lidarcast {

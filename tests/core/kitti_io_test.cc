@@ -1,10 +1,10 @@
-#include "lidarcast/kitti_io.h"
+#include "lidarcast/io/kitti_io.h"
 
 #include <gtest/gtest.h>
 
 #include <fstream>
 
-#include "lidarcast/kitti_sequence.h"
+#include "lidarcast/io/kitti_sequence.h"
 #include "test_paths.h"
 
 namespace lidarcast {

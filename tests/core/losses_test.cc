@@ -1,10 +1,10 @@
-#include "lidarcast/losses.h"
+#include "lidarcast/train/losses.h"
 
 #include <gtest/gtest.h>
 
-#include "lidarcast/chamfer.h"
-#include "lidarcast/range_projector.h"
-#include "lidarcast/range_tensor.h"
+#include "lidarcast/geometry/chamfer.h"
+#include "lidarcast/geometry/range_projector.h"
+#include "lidarcast/network/range_tensor.h"
 
 namespace lidarcast {
 namespace {

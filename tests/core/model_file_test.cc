@@ -1,4 +1,4 @@
-#include "lidarcast/model_file.h"
+#include "lidarcast/network/model_file.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "lidarcast/npy.h"
+#include "lidarcast/io/npy.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "lidarcast/ply.h"
+#include "lidarcast/io/ply.h"
 
 #include <gtest/gtest.h>
 

@@ -4,8 +4,8 @@
 #include <limits>
 #include <random>
 
-#include "lidarcast/kitti_io.h"
-#include "lidarcast/range_projector.h"
+#include "lidarcast/geometry/range_projector.h"
+#include "lidarcast/io/kitti_io.h"
 #include "synthetic_scan.h"
 #include "test_paths.h"
 

@@ -1,4 +1,4 @@
-#include "lidarcast/range_tensor.h"
+#include "lidarcast/network/range_tensor.h"
 
 #include <ATen/ATen.h>
 #include <gtest/gtest.h>

@@ -1,11 +1,11 @@
-#include "lidarcast/render.h"
+#include "lidarcast/viz/render.h"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 
-#include "lidarcast/rgb_image.h"
-#include "lidarcast/text_overlay.h"
+#include "lidarcast/viz/rgb_image.h"
+#include "lidarcast/viz/text_overlay.h"
 #include "test_paths.h"
 
 namespace lidarcast {

@@ -1,4 +1,4 @@
-#include "lidarcast/sensor_config.h"
+#include "lidarcast/geometry/sensor_config.h"
 
 #include <gtest/gtest.h>
 

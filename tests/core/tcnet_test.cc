@@ -1,4 +1,4 @@
-#include "lidarcast/tcnet.h"
+#include "lidarcast/network/tcnet.h"
 
 #include <gtest/gtest.h>
 

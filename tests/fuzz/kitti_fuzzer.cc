@@ -3,7 +3,7 @@
 #include <cstdint>
 
 #include "fuzz_file.h"
-#include "lidarcast/kitti_io.h"
+#include "lidarcast/io/kitti_io.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size == 0) return 0;

@@ -84,6 +84,11 @@ def main():
     seeds["model_metadata_fuzzer/sensor"] = (
         b"\x01" + b'{"name": "hdl64e", "height": 64, "width": 512, "fov_up_deg": 3.0, '
         b'"fov_down_deg": -25.0, "min_range_m": 1.0, "max_range_m": 85.0}')
+    seeds["model_metadata_fuzzer/metadata"] = (
+        b'\x02{"network": ' + (ROOT / "models/tcnet-town-64x512.network.json").read_bytes() +
+        b', "sensor": {"name": "hdl64e", "height": 64, "width": 512, "fov_up_deg": 3.0, '
+        b'"fov_down_deg": -25.0, "min_range_m": 1.0, "max_range_m": 85.0}, "provenance": '
+        b'{"data": "town", "epochs": 3, "losses": "range 1", "code_version": "0.1.0", "notes": ""}}')
 
     model_path = out / "model_file_fuzzer/small-untrained"
     model_path.parent.mkdir(parents=True, exist_ok=True)

@@ -3,7 +3,7 @@
 #include <cstdint>
 
 #include "fuzz_file.h"
-#include "lidarcast/model_file.h"
+#include "lidarcast/network/model_file.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   (void)lidarcast::LoadModel(lidarcast::fuzz::WriteInput(data, size, ".lcm"));

@@ -2,7 +2,7 @@
 #include <cstdint>
 
 #include "fuzz_file.h"
-#include "lidarcast/npy.h"
+#include "lidarcast/io/npy.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   (void)lidarcast::ReadNpy(lidarcast::fuzz::WriteInput(data, size, ".npy"));

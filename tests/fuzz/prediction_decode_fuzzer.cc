@@ -4,7 +4,7 @@
 
 #include <cstdint>
 
-#include "lidarcast/client.h"
+#include "lidarcast/client/client.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   FuzzedDataProvider in(data, size);

@@ -3,9 +3,9 @@
 
 #include <cstdint>
 
-#include "lidarcast/range_projector.h"
-#include "lidarcast/sensor_config.h"
-#include "scan_codec.h"
+#include "lidarcast/geometry/range_projector.h"
+#include "lidarcast/geometry/sensor_config.h"
+#include "lidarcast/server/scan_codec.h"
 
 namespace {
 

@@ -691,10 +691,10 @@ def check_dockerfile(c, root):
     except OSError:
         ignore = []
     for path in ("deploy/secrets/tokens", "deploy/secrets/server.key", "build/CMakeCache.txt",
-                 "out/demo/x.bin", ".git/config", "core/src/tls.key"):
+                 "out/demo/x.bin", ".git/config", "core/lidarcast/geometry/tls.key"):
         c.check(dockerignore_excludes(ignore, path), ".dockerignore",
                 f"keeps {path} out of the build context")
-    for path in ("CMakeLists.txt", "core/src/chamfer.cc", "server/CMakeLists.txt",
+    for path in ("CMakeLists.txt", "core/lidarcast/geometry/chamfer.cc", "server/CMakeLists.txt",
                  "scripts/setup.sh", "models/tcnet-town-64x512.lcm"):
         c.check(not dockerignore_excludes(ignore, path), ".dockerignore",
                 f"sends {path}, which the image's build needs")

@@ -81,6 +81,25 @@ print("drops", policy, ": dropped", r["dropped"], "full", r["predictions_full_wi
 PY
 done
 
+# lidarcast-client on a recorded drive over the same lossy link, closed loop: the Chamfer distance
+# of predictions from windows of sent scans and from filled windows, each per step (constant
+# velocity: the untrained test model predicts no points).
+"$build/client/lidarcast-client" --target "127.0.0.1:$port" --sequence "$work/data/sequences/00" \
+  --rate 0 --drop_rate 0.25 --gap_policy fill --predictor constant_velocity --sensor_id drive-fill \
+  --json_out "$work/client_fill.json" \
+  > "$work/client_fill.log" 2>&1 || fail "lidarcast-client with drops failed"
+/usr/bin/python3 - "$work/client_fill.json" <<'PY' || fail "client drop report"
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["dropped"] > 0 and r["predictions_filled_window"] > 0, r
+for key in ("chamfer", "chamfer_filled_window"):
+    steps = r[key]
+    assert steps and all(v["samples"] > 0 and v["mean_m2"] >= 0 for v in steps.values()), (key, steps)
+print("client drops: dropped", r["dropped"], "filled windows", r["predictions_filled_window"],
+      "Chamfer step 1 full/filled", r["chamfer"]["1"]["mean_m2"],
+      r["chamfer_filled_window"]["1"]["mean_m2"])
+PY
+
 # The HTML report of a short sweep: self-contained (nothing fetched), its charts and the budget.
 "$build/client/lidarcast-loadtest" --target "127.0.0.1:$port" --dataset "$work/data" --sweep \
   --sweep_max 2 --duration_s 1.5 --warmup_s 0.5 --json_out "$work/sweep.json" \

@@ -1,39 +1,65 @@
-#include "batcher.h"
+#include "lidarcast/server/batcher.h"
 
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <condition_variable>
 #include <future>
+#include <mutex>
 
+#include "manual_time.h"
 #include "test_server.h"
 
 namespace lidarcast::server {
 namespace {
 
-// A predictor that counts calls and sleeps, to make queueing observable.
-class SlowIdentity : public Predictor {
+// A predictor that counts calls and, while held, keeps each call waiting until released: a test
+// knows what is computing and what is queued without sleeping.
+class GatedIdentity : public Predictor {
  public:
-  explicit SlowIdentity(int sleep_ms) : sleep_ms_(sleep_ms) {}
   std::string name() const override { return "identity"; }
   absl::StatusOr<PredictorOutput> Predict(const PredictorInput& in) const override {
-    std::this_thread::sleep_for(std::chrono::milliseconds(sleep_ms_));
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      ++started_;
+      changed_.notify_all();
+      changed_.wait(lock, [this] { return !held_; });
+    }
     ++calls;
     PredictorOutput o;
     o.ranges.push_back(in.past_ranges.back());
     o.mask_prob.emplace_back(in.past_ranges.back().size(), 1.0f);
     return o;
   }
+  void Hold() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    held_ = true;
+  }
+  void Release() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    held_ = false;
+    changed_.notify_all();
+  }
+  // Returns once `n` calls have begun.
+  void WaitStarted(int n) const {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [&] { return started_ >= n; });
+  }
   mutable std::atomic<int> calls{0};
 
  private:
-  int sleep_ms_;
+  mutable std::mutex mutex_;
+  mutable std::condition_variable changed_;
+  mutable int started_ = 0;
+  bool held_ = false;
 };
 
 struct Fixture {
-  explicit Fixture(BatcherOptions options, int sleep_ms = 0) {
+  explicit Fixture(BatcherOptions options) {
+    options.time = &time;
     engine = testing::SmallTestEngine();
     tcnet = std::make_unique<EnginePredictor>(engine.get());
-    slow = std::make_unique<SlowIdentity>(sleep_ms);
+    slow = std::make_unique<GatedIdentity>();
     identity = slow.get();
     batcher = std::make_unique<Batcher>(options, nullptr);
     EXPECT_TRUE(batcher
@@ -51,15 +77,16 @@ struct Fixture {
     item->predictor = predictor;
     const NetworkConfig& c = engine->metadata().network;
     item->input.past_ranges.assign(c.past_frames, std::vector<float>(c.height * c.width, 10.0f));
-    item->submitted = Clock::now();
+    item->submitted = time.Now();
     item->deadline = deadline;
     item->done = [result](absl::StatusOr<WorkResult> r) { result->set_value(std::move(r)); };
     return item;
   }
   std::unique_ptr<Engine> engine;
   std::unique_ptr<EnginePredictor> tcnet;
-  std::unique_ptr<SlowIdentity> slow;
-  SlowIdentity* identity = nullptr;
+  testing::ManualTime time;
+  std::unique_ptr<GatedIdentity> slow;
+  GatedIdentity* identity = nullptr;
   std::unique_ptr<Batcher> batcher;
 };
 
@@ -124,6 +151,7 @@ TEST(Batcher, ALoneWindowRunsAfterTheQueueDelay) {
   Fixture f(o);
   std::promise<absl::StatusOr<WorkResult>> r;
   ASSERT_TRUE(f.batcher->Submit(f.Item("tcnet", &r)).ok());
+  f.time.Advance(std::chrono::microseconds(1000));  // the queue delay passes with nothing more
   absl::StatusOr<WorkResult> w = r.get_future().get();
   ASSERT_TRUE(w.ok());
   EXPECT_EQ(w->batch_size, 1);
@@ -132,53 +160,58 @@ TEST(Batcher, ALoneWindowRunsAfterTheQueueDelay) {
 TEST(Batcher, AFullQueueRefusesAtOnce) {
   BatcherOptions o;
   o.max_queue_size = 2;
-  Fixture f(o, /*sleep_ms=*/200);
+  Fixture f(o);
+  f.identity->Hold();
   std::vector<std::promise<absl::StatusOr<WorkResult>>> results(4);
-  std::vector<int> accepted;
-  int refused = 0;
-  for (int i = 0; i < 4; ++i) {
-    absl::Status s = f.batcher->Submit(f.Item("identity", &results[i]));
-    if (s.ok()) {
-      accepted.push_back(i);
-    } else {
-      EXPECT_EQ(s.code(), absl::StatusCode::kResourceExhausted);
-      ++refused;
-    }
-  }
-  EXPECT_GE(refused, 1);
-  for (int i : accepted) EXPECT_TRUE(results[i].get_future().get().ok());
+  ASSERT_TRUE(f.batcher->Submit(f.Item("identity", &results[0])).ok());
+  f.identity->WaitStarted(1);  // computing, no longer queued
+  EXPECT_TRUE(f.batcher->Submit(f.Item("identity", &results[1])).ok());
+  EXPECT_TRUE(f.batcher->Submit(f.Item("identity", &results[2])).ok());
+  EXPECT_EQ(f.batcher->Submit(f.Item("identity", &results[3])).code(),
+            absl::StatusCode::kResourceExhausted);
+  f.identity->Release();
+  for (int i = 0; i < 3; ++i) EXPECT_TRUE(results[i].get_future().get().ok());
 }
 
 TEST(Batcher, ExpiredWorkIsAnsweredWithoutComputing) {
-  Fixture f(BatcherOptions{}, /*sleep_ms=*/100);
+  Fixture f(BatcherOptions{});
+  f.identity->Hold();
   std::promise<absl::StatusOr<WorkResult>> first, late;
   ASSERT_TRUE(f.batcher->Submit(f.Item("identity", &first)).ok());
+  f.identity->WaitStarted(1);
   ASSERT_TRUE(
-      f.batcher->Submit(f.Item("identity", &late, Clock::now() + std::chrono::milliseconds(10)))
+      f.batcher->Submit(f.Item("identity", &late, f.time.Now() + std::chrono::milliseconds(10)))
           .ok());
+  f.time.Advance(std::chrono::milliseconds(11));  // the late window's deadline passes in the queue
+  f.identity->Release();
   EXPECT_TRUE(first.get_future().get().ok());
   EXPECT_EQ(late.get_future().get().status().code(), absl::StatusCode::kDeadlineExceeded);
   EXPECT_EQ(f.identity->calls.load(), 1);
 }
 
 TEST(Batcher, WithdrawnWorkIsNeverAnswered) {
-  Fixture f(BatcherOptions{}, /*sleep_ms=*/100);
+  Fixture f(BatcherOptions{});
+  f.identity->Hold();
   std::promise<absl::StatusOr<WorkResult>> first, second;
   ASSERT_TRUE(f.batcher->Submit(f.Item("identity", &first)).ok());
-  std::this_thread::sleep_for(std::chrono::milliseconds(20));  // the worker has the first
+  f.identity->WaitStarted(1);  // the worker has the first
   auto item = f.Item("identity", &second);
   ASSERT_TRUE(f.batcher->Submit(item).ok());
   EXPECT_TRUE(f.batcher->Withdraw(item));
   EXPECT_FALSE(f.batcher->Withdraw(item));
+  f.identity->Release();
   EXPECT_TRUE(first.get_future().get().ok());
   f.batcher->Stop();
   EXPECT_EQ(f.identity->calls.load(), 1);
 }
 
 TEST(Batcher, StopFinishesQueuedWorkThenRefuses) {
-  Fixture f(BatcherOptions{}, /*sleep_ms=*/20);
+  Fixture f(BatcherOptions{});
+  f.identity->Hold();
   std::vector<std::promise<absl::StatusOr<WorkResult>>> results(3);
   for (auto& r : results) ASSERT_TRUE(f.batcher->Submit(f.Item("identity", &r)).ok());
+  f.identity->WaitStarted(1);  // one computing, two queued
+  f.identity->Release();
   f.batcher->Stop();
   for (auto& r : results) EXPECT_TRUE(r.get_future().get().ok());
   std::promise<absl::StatusOr<WorkResult>> after;
@@ -219,7 +252,8 @@ TEST(Batcher, AThrowingAnswerBecomesAnErrorAndTheWorkerGoesOn) {
 }
 
 TEST(Batcher, ServesSensorsRoundRobinSoAFloodDelaysOthersByOneWindow) {
-  Fixture f(BatcherOptions{}, /*sleep_ms=*/30);
+  Fixture f(BatcherOptions{});
+  f.identity->Hold();
   std::mutex order_mutex;
   std::vector<std::string> order;
   std::vector<std::promise<absl::StatusOr<WorkResult>>> results(7);
@@ -235,13 +269,16 @@ TEST(Batcher, ServesSensorsRoundRobinSoAFloodDelaysOthersByOneWindow) {
     };
     ASSERT_TRUE(f.batcher->Submit(item).ok());
   };
-  for (int i = 0; i < 6; ++i) submit(i, "greedy");
+  submit(0, "greedy");
+  f.identity->WaitStarted(1);
+  for (int i = 1; i < 6; ++i) submit(i, "greedy");
   submit(6, "calm");  // queued behind five of the greedy sensor's windows
+  f.identity->Release();
   for (auto& r : results) ASSERT_TRUE(r.get_future().get().ok());
   // The worker had taken the first greedy window already; the calm sensor's comes next (FIFO
   // would have served it last).
   const int calm = static_cast<int>(std::find(order.begin(), order.end(), "calm") - order.begin());
-  EXPECT_LE(calm, 2) << "served " << calm + 1 << "th";
+  EXPECT_EQ(calm, 1) << "served " << calm + 1 << "th";
 }
 
 }  // namespace lidarcast::server

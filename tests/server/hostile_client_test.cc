@@ -8,7 +8,7 @@
 #include <future>
 #include <thread>
 
-#include "caller_identity.h"
+#include "lidarcast/server/caller_identity.h"
 #include "test_server.h"
 
 namespace lidarcast {

@@ -1,4 +1,4 @@
-#include "log_rate_limiter.h"
+#include "lidarcast/server/log_rate_limiter.h"
 
 #include <gtest/gtest.h>
 

@@ -1,8 +1,8 @@
-#include "scan_gap.h"
+#include "lidarcast/server/scan_gap.h"
 
 #include <gtest/gtest.h>
 
-#include "sensor_session.h"
+#include "lidarcast/server/sensor_session.h"
 
 namespace lidarcast::server {
 namespace {

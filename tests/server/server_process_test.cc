@@ -16,10 +16,10 @@
 #include <thread>
 #include <vector>
 
-#include "../common/test_paths.h"
 #include "grpc/health/v1/health.grpc.pb.h"
-#include "lidarcast/model_file.h"
+#include "lidarcast/network/model_file.h"
 #include "model_test_util.h"
+#include "test_paths.h"
 #include "test_server.h"
 
 namespace lidarcast {

@@ -5,8 +5,8 @@
 #include <cstring>
 #include <thread>
 
-#include "lidarcast/range_projector.h"
-#include "lidarcast/wire_format.h"
+#include "lidarcast/geometry/range_projector.h"
+#include "lidarcast/io/wire_format.h"
 #include "test_server.h"
 
 namespace lidarcast {
@@ -104,6 +104,49 @@ TEST(Service, PredictNextSessionsFindGapsAndFillThemWhenAsked) {
   ASSERT_TRUE(r.has_prediction()) << r.DebugString();
   EXPECT_EQ(r.prediction().filled_inputs(), 1);  // scan 6, from the answer to scan 5
   EXPECT_EQ(r.prediction().frames(0).timestamp_us(), 800000);
+}
+
+TEST(Service, PredictNextSessionsFindTimestampGaps) {
+  TestServer s;
+  v1::PredictNextResponse r;
+  const auto call = [&](const std::string& sensor, uint64_t q, int64_t timestamp_us,
+                        v1::GapPolicy policy) {
+    grpc::ClientContext ctx;
+    v1::PredictNextRequest req;
+    *req.mutable_scan() = PointScan(s.sensor(), sensor, q, 0.4 * q);
+    req.mutable_scan()->set_timestamp_us(timestamp_us);
+    req.mutable_options()->set_gap_policy(policy);
+    return s.stub().PredictNext(&ctx, req, &r);
+  };
+  for (uint64_t q : {1, 2, 3, 4, 5}) {
+    ASSERT_TRUE(call("back", q, 100000 * q, v1::GAP_POLICY_REWARM).ok());
+  }
+  ASSERT_TRUE(r.has_prediction());
+  // Scan 6 stamped before scan 5: the window starts again there.
+  ASSERT_TRUE(call("back", 6, 499000, v1::GAP_POLICY_REWARM).ok());
+  ASSERT_TRUE(r.has_warming_up()) << r.DebugString();
+  EXPECT_NE(r.warming_up().gap().find("before"), std::string::npos) << r.DebugString();
+  EXPECT_EQ(r.warming_up().scans_needed(), 4);
+
+  // Consecutive numbers, three periods apart: rewarmed even under fill (numbers and time disagree).
+  for (uint64_t q : {1, 2, 3, 4, 5})
+    ASSERT_TRUE(call("late", q, 100000 * q, v1::GAP_POLICY_FILL).ok());
+  ASSERT_TRUE(call("late", 6, 800000, v1::GAP_POLICY_FILL).ok());
+  ASSERT_TRUE(r.has_warming_up()) << r.DebugString();
+  EXPECT_NE(r.warming_up().gap().find("1 sequence numbers but 3 periods"), std::string::npos)
+      << r.DebugString();
+
+  // A period off by more than the tolerance (20%): 130 ms after the last scan.
+  for (uint64_t q : {1, 2, 3, 4, 5})
+    ASSERT_TRUE(call("odd", q, 100000 * q, v1::GAP_POLICY_FILL).ok());
+  ASSERT_TRUE(call("odd", 6, 630000, v1::GAP_POLICY_FILL).ok());
+  ASSERT_TRUE(r.has_warming_up()) << r.DebugString();
+  // Within it (110 ms) the scans are consecutive.
+  for (uint64_t q : {1, 2, 3, 4, 5})
+    ASSERT_TRUE(call("ok", q, 100000 * q, v1::GAP_POLICY_FILL).ok());
+  ASSERT_TRUE(call("ok", 6, 610000, v1::GAP_POLICY_FILL).ok());
+  ASSERT_TRUE(r.has_prediction()) << r.DebugString();
+  EXPECT_EQ(r.prediction().filled_inputs(), 0);
 }
 
 TEST(Service, PredictRefusesAWindowWithAGap) {

@@ -1,8 +1,10 @@
-#include "session_store.h"
+#include "lidarcast/server/session_store.h"
 
 #include <gtest/gtest.h>
 
 #include <thread>
+
+#include "manual_time.h"
 
 namespace lidarcast::server {
 namespace {
@@ -86,12 +88,16 @@ TEST(SessionStore, ReplaceClosesTheOldSessionOfTheSensor) {
 }
 
 TEST(SessionStore, ExpiresIdlePredictNextSessionsButNotStreams) {
-  SessionStore store(4);
-  SessionSettings stream;
+  testing::ManualTime time;
+  SessionStore store(4, 16, &time);
+  SessionSettings settings;
+  settings.time = &time;
+  SessionSettings stream = settings;
   stream.stream_owned = true;
   ASSERT_TRUE(store.Replace(std::make_shared<SensorSession>("s", 1, 1, stream)).ok());
-  ASSERT_TRUE(store.Replace(std::make_shared<SensorSession>("u", 1, 1, SessionSettings{})).ok());
-  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_TRUE(store.Replace(std::make_shared<SensorSession>("u", 1, 1, settings)).ok());
+  EXPECT_TRUE(store.ExpireIdle(std::chrono::milliseconds(5)).empty());
+  time.Advance(std::chrono::milliseconds(6));
   EXPECT_EQ(store.ExpireIdle(std::chrono::milliseconds(5)), std::vector<std::string>{"u"});
   EXPECT_NE(store.Find("s"), nullptr);
   EXPECT_EQ(store.Find("u"), nullptr);

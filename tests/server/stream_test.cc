@@ -199,6 +199,36 @@ TEST(StreamGaps, TimestampGapsAndAPeriodOptionAreHonoured) {
   EXPECT_NE(st.error_message().find("period_us"), std::string::npos);
 }
 
+TEST(StreamGaps, UnderFillOnlyGapsWhereSequenceAndTimeAgreeAreFilled) {
+  TestServer s;
+  v1::SessionOptions options;
+  options.set_gap_policy(v1::GAP_POLICY_FILL);
+  // Scan 7 lost, and the timestamps agree (two periods from 6 to 8): filled.
+  auto scans = Drive(s.sensor(), "car-1", 6);
+  scans.push_back(PointScan(s.sensor(), "car-1", 8, 3.2));
+  auto answers = RunStream(s, scans, options);
+  ASSERT_EQ(answers.size(), 7u);
+  ASSERT_TRUE(answers[6].has_prediction()) << answers[6].DebugString();
+  EXPECT_EQ(answers[6].prediction().filled_inputs(), 1);
+  // Consecutive sequence numbers two periods apart: where the lost scan stood is not certain,
+  // so the window starts again even under fill.
+  scans = Drive(s.sensor(), "car-2", 7);
+  scans[6].set_timestamp_us(scans[5].timestamp_us() + 200000);
+  answers = RunStream(s, scans, options);
+  ASSERT_EQ(answers.size(), 7u);
+  ASSERT_TRUE(answers[5].has_prediction());
+  ASSERT_TRUE(answers[6].has_warming_up()) << answers[6].DebugString();
+  EXPECT_NE(answers[6].warming_up().gap().find("1 sequence numbers but 2 periods"),
+            std::string::npos)
+      << answers[6].DebugString();
+  // A timestamp going back is never filled.
+  scans = Drive(s.sensor(), "car-3", 7);
+  scans[6].set_timestamp_us(scans[5].timestamp_us() - 1000);
+  answers = RunStream(s, scans, options);
+  ASSERT_TRUE(answers[6].has_warming_up()) << answers[6].DebugString();
+  EXPECT_NE(answers[6].warming_up().gap().find("before"), std::string::npos);
+}
+
 TEST(Stream, BadOptionsEndTheStreamWithTheirStatus) {
   TestServer s;
   v1::SessionOptions options;

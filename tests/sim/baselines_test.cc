@@ -1,9 +1,9 @@
-#include "lidarcast/baselines.h"
+#include "lidarcast/predict/baselines.h"
 
 #include <gtest/gtest.h>
 
-#include "lidarcast/chamfer.h"
-#include "lidarcast/kitti_sequence.h"
+#include "lidarcast/geometry/chamfer.h"
+#include "lidarcast/io/kitti_sequence.h"
 #include "lidarcast/sim/sequence_simulation.h"
 #include "test_paths.h"
 

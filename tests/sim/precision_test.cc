@@ -4,10 +4,10 @@
 
 #include <cmath>
 
-#include "lidarcast/engine.h"
-#include "lidarcast/model_file.h"
-#include "lidarcast/precision_comparison.h"
+#include "lidarcast/network/model_file.h"
+#include "lidarcast/predict/engine.h"
 #include "lidarcast/sim/sequence_simulation.h"
+#include "lidarcast/train/precision_comparison.h"
 #include "test_paths.h"
 
 namespace lidarcast {

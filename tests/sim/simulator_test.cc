@@ -6,10 +6,10 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
-#include "lidarcast/chamfer.h"
-#include "lidarcast/kitti_sequence.h"
-#include "lidarcast/range_projector.h"
-#include "lidarcast/scan_statistics.h"
+#include "lidarcast/geometry/chamfer.h"
+#include "lidarcast/geometry/range_projector.h"
+#include "lidarcast/geometry/scan_statistics.h"
+#include "lidarcast/io/kitti_sequence.h"
 #include "lidarcast/sim/lidar_simulator.h"
 #include "lidarcast/sim/sequence_simulation.h"
 #include "lidarcast/sim/town.h"

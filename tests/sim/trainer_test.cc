@@ -1,4 +1,4 @@
-#include "lidarcast/trainer.h"
+#include "lidarcast/train/trainer.h"
 
 #include <gtest/gtest.h>
 
@@ -6,14 +6,14 @@
 #include <cmath>
 #include <cstring>
 
-#include "../core/model_test_util.h"
-#include "lidarcast/baselines.h"
-#include "lidarcast/engine_predictor.h"
-#include "lidarcast/kitti_sequence.h"
-#include "lidarcast/model_file.h"
-#include "lidarcast/range_projector.h"
+#include "lidarcast/geometry/range_projector.h"
+#include "lidarcast/io/kitti_sequence.h"
+#include "lidarcast/network/model_file.h"
+#include "lidarcast/predict/baselines.h"
+#include "lidarcast/predict/engine_predictor.h"
 #include "lidarcast/sim/sequence_simulation.h"
-#include "lidarcast/window_dataset.h"
+#include "lidarcast/train/window_dataset.h"
+#include "model_test_util.h"
 #include "test_paths.h"
 
 namespace lidarcast {

@@ -1,0 +1,127 @@
+#include "lidarcast/geometry/ego_motion.h"
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <unordered_map>
+
+#include "absl/strings/str_cat.h"
+#include "lidarcast/geometry/point_kd_tree.h"
+
+namespace lidarcast {
+namespace {
+
+struct VoxelHash {
+  size_t operator()(const Eigen::Vector3i& v) const {
+    return (static_cast<size_t>(v.x()) * 73856093u) ^ (static_cast<size_t>(v.y()) * 19349663u) ^
+           (static_cast<size_t>(v.z()) * 83492791u);
+  }
+};
+struct VoxelEq {
+  bool operator()(const Eigen::Vector3i& a, const Eigen::Vector3i& b) const { return a == b; }
+};
+
+Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
+Pose Exp(const Eigen::Matrix<double, 6, 1>& delta) {  // (translation, rotation vector)
+  Pose p = Pose::Identity();
+  const Eigen::Vector3d w = delta.tail<3>();
+  const double angle = w.norm();
+  p.linear() = angle > 1e-12 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix()
+                             : Eigen::Matrix3d(Eigen::Matrix3d::Identity() + Skew(w));
+  p.translation() = delta.head<3>();
+  return p;
+}
+
+}  // namespace
+
+Pose RelativeMotion(const Pose& older, const Pose& newer) { return older.inverse() * newer; }
+
+PointCloud VoxelDownsample(const PointCloud& cloud, double voxel_m) {
+  std::unordered_map<Eigen::Vector3i, std::pair<Eigen::Vector3d, int>, VoxelHash, VoxelEq> voxels;
+  std::vector<Eigen::Vector3i> order;
+  for (const Eigen::Vector3f& p : cloud.points) {
+    if (!p.allFinite()) continue;
+    const Eigen::Vector3i key = (p.cast<double>() / voxel_m).array().floor().cast<int>();
+    auto [it, inserted] = voxels.try_emplace(key, Eigen::Vector3d::Zero(), 0);
+    if (inserted) order.push_back(key);
+    it->second.first += p.cast<double>();
+    ++it->second.second;
+  }
+  PointCloud out;
+  out.points.reserve(order.size());
+  for (const Eigen::Vector3i& key : order) {  // insertion order keeps the result deterministic
+    const auto& [sum, n] = voxels.at(key);
+    out.points.push_back((sum / n).cast<float>());
+  }
+  return out;
+}
+
+absl::StatusOr<IcpResult> EstimateMotionIcp(const PointCloud& newer, const PointCloud& older,
+                                            const Pose& initial, const IcpOptions& o) {
+  const PointCloud source = VoxelDownsample(newer, o.voxel_m);
+  const PointCloud target = VoxelDownsample(older, o.voxel_m);
+  if (source.size() < 10 || target.size() < 10) {
+    return absl::FailedPreconditionError(absl::StrCat("ICP needs at least 10 voxels per scan, got ",
+                                                      source.size(), " and ", target.size()));
+  }
+  PointKdTree tree(target.points);
+  // Target normals from the covariance of each point's neighbourhood.
+  std::vector<Eigen::Vector3d> normals(target.size(), Eigen::Vector3d::Zero());
+  std::vector<bool> planar(target.size(), false);
+  for (size_t i = 0; i < target.size(); ++i) {
+    const std::vector<Neighbor> nn = tree.Knn(target.points[i], o.normal_neighbors);
+    if (nn.size() < 5) continue;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const Neighbor& n : nn) mean += target.points[n.index].cast<double>();
+    mean /= static_cast<double>(nn.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const Neighbor& n : nn) {
+      const Eigen::Vector3d d = target.points[n.index].cast<double>() - mean;
+      cov += d * d.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+    normals[i] = eig.eigenvectors().col(0);
+    planar[i] = eig.eigenvalues()(0) < 0.3 * eig.eigenvalues()(1);
+  }
+  IcpResult result;
+  Pose T = initial;
+  for (int it = 0; it < o.max_iterations; ++it) {
+    Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+    double sq = 0.0;
+    int used = 0;
+    for (const Eigen::Vector3f& ps : source.points) {
+      const Eigen::Vector3d p = T * ps.cast<double>();
+      const Neighbor nn = tree.Nearest(p.cast<float>());
+      if (nn.index < 0 || nn.squared_distance > o.max_correspondence_m * o.max_correspondence_m ||
+          !planar[nn.index]) {
+        continue;
+      }
+      const Eigen::Vector3d& n = normals[nn.index];
+      const double r = n.dot(p - target.points[nn.index].cast<double>());
+      Eigen::Matrix<double, 6, 1> J;
+      J.head<3>() = n;
+      J.tail<3>() = p.cross(n);
+      const double w = std::abs(r) <= o.huber_m ? 1.0 : o.huber_m / std::abs(r);
+      H += w * J * J.transpose();
+      g += w * J * r;
+      sq += r * r;
+      ++used;
+    }
+    if (used < 6) return absl::FailedPreconditionError("ICP: too few correspondences");
+    const Eigen::Matrix<double, 6, 1> delta = H.ldlt().solve(-g);
+    T = Exp(delta) * T;
+    result.iterations = it + 1;
+    result.correspondences = used;
+    result.rms_residual_m = std::sqrt(sq / used);
+    if (delta.norm() < o.converged_step) break;
+  }
+  result.motion = T;
+  return result;
+}
+
+}  // namespace lidarcast

@@ -1,0 +1,41 @@
+// What a model file says about its weights, without the weights: the network and sensor it was
+// trained for and where it came from. Torch-free, so that tools, the client and the server's
+// request handling can read it without LibTorch headers.
+#pragma once
+
+#include <string>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "lidarcast/geometry/sensor_config.h"
+#include "lidarcast/model/network_config.h"
+
+namespace lidarcast {
+
+inline constexpr int kModelFormatVersion = 1;
+
+struct Provenance {
+  std::string data;  // what it was trained on
+  int epochs = 0;
+  std::string losses;        // e.g. "range 1.0, mask 1.0, chamfer 0.0"
+  std::string code_version;  // lidarcast version that wrote the file
+  std::string notes;
+};
+
+struct ModelMetadata {
+  NetworkConfig network;
+  SensorConfig sensor;
+  Provenance provenance;
+};
+
+// The metadata as stored in a model file: {"network": ..., "sensor": ..., "provenance": ...}.
+std::string ModelMetadataToJson(const ModelMetadata& metadata);
+// The inverse; `where` (a file name) begins every error message.
+absl::StatusOr<ModelMetadata> ModelMetadataFromJson(absl::string_view text,
+                                                    absl::string_view where);
+
+// The network config must describe the sensor's range image.
+absl::Status CheckConsistent(const ModelMetadata& metadata);
+
+}  // namespace lidarcast

@@ -1,0 +1,18 @@
+# lidarcast_network: TCNet in LibTorch, its fast CPU path, model files (the weights with their
+# metadata) and the caching CPU allocator. Its sources, and those of predict and train, share one
+# precompiled <torch/torch.h>.
+lidarcast_library(lidarcast_network ${CMAKE_CURRENT_SOURCE_DIR} lidarcast/network
+  caching_cpu_allocator.cc
+  fast_tcnet.cc
+  model_file.cc
+  pickle_bounds.cc
+  range_tensor.cc
+  tcnet.cc
+  zip_directory.cc
+)
+target_precompile_headers(lidarcast_network PRIVATE <torch/torch.h>)
+target_link_libraries(lidarcast_network PUBLIC lidarcast_model lidarcast_geometry ${TORCH_LIBRARIES}
+                      PRIVATE lidarcast_base lidarcast_warnings)
+if(LIDARCAST_WITH_CUDA)
+  target_compile_definitions(lidarcast_network PUBLIC LIDARCAST_WITH_CUDA=1)
+endif()

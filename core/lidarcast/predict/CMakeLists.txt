@@ -1,0 +1,10 @@
+# lidarcast_predict: predictors of the next F scans from the last P: constant velocity, ray
+# tracing, and the engine that runs a model on batches of windows.
+lidarcast_library(lidarcast_predict ${CMAKE_CURRENT_SOURCE_DIR} lidarcast/predict
+  baselines.cc
+  engine.cc
+  engine_predictor.cc
+)
+target_precompile_headers(lidarcast_predict REUSE_FROM lidarcast_network)
+target_link_libraries(lidarcast_predict PUBLIC lidarcast_network lidarcast_geometry
+                      PRIVATE lidarcast_base lidarcast_warnings)

@@ -1,0 +1,225 @@
+#include "lidarcast/predict/engine.h"
+
+#include <torch/torch.h>
+
+#include <fstream>
+#include <optional>
+#include <sstream>
+#include <string>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "lidarcast/geometry/range_projector.h"
+#include "lidarcast/network/caching_cpu_allocator.h"
+#include "lidarcast/network/fast_tcnet.h"
+#include "lidarcast/network/range_tensor.h"
+
+namespace lidarcast {
+namespace {
+
+absl::StatusOr<torch::Device> ParseDevice(const std::string& name) {
+  try {
+    torch::Device device(name);
+    if (device.is_cuda() && !torch::cuda::is_available()) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("device '", name, "': this LibTorch has no CUDA or no GPU is visible"));
+    }
+    if (!device.is_cpu() && !device.is_cuda()) {
+      return absl::InvalidArgumentError(absl::StrCat("device '", name, "' is not cpu or cuda[:N]"));
+    }
+    return device;
+  } catch (const c10::Error&) {
+    return absl::InvalidArgumentError(absl::StrCat("device '", name, "' is not cpu or cuda[:N]"));
+  }
+}
+
+absl::StatusOr<torch::Dtype> ParsePrecision(const std::string& name, const torch::Device& device) {
+  if (name == "fp32") return torch::kFloat32;
+  if (name == "bf16") return torch::kBFloat16;
+  if (name == "fp16") {
+    if (!device.is_cuda())
+      return absl::InvalidArgumentError("fp16 is offered on CUDA; use bf16 on the CPU");
+    return torch::kHalf;
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat("precision '", name, "' is not fp32, bf16, fp16 or auto"));
+}
+
+}  // namespace
+
+bool CpuHasAvx512Bf16() {
+  static const bool has = [] {
+    std::ifstream in("/proc/cpuinfo");
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.rfind("flags", 0) != 0) continue;
+      std::istringstream words(line);
+      std::string word;
+      while (words >> word) {
+        if (word == "avx512_bf16") return true;
+      }
+      return false;
+    }
+    return false;
+  }();
+  return has;
+}
+
+std::string ResolvePrecision(const std::string& requested, const std::string& device) {
+  if (requested != "auto") return requested;
+  const bool cpu = device.empty() || device == "cpu";
+  return cpu && CpuHasAvx512Bf16() ? "bf16" : "fp32";
+}
+
+struct Engine::Impl {
+  LoadedModel model;
+  torch::Device device{torch::kCPU};
+  std::optional<FastTCNet> fast;
+  torch::Dtype dtype = torch::kFloat32;
+  std::string precision = "fp32";
+  torch::Tensor directions;  // (H, W, 3) on the device
+  float mask_threshold = 0.5f;
+
+  torch::Tensor Logits(const torch::Tensor& standardized) const {
+    if (fast) return fast->Logits(standardized);
+    if (dtype != torch::kFloat32) {
+      return model.net.ptr()->Logits(standardized.to(dtype)).to(torch::kFloat);
+    }
+    return model.net.ptr()->Logits(standardized);
+  }
+
+  // One pass of the network: (B, C, P, H, W) -> F frames.
+  TCNetOutput Forward(const torch::Tensor& past, const torch::Tensor& prior) const {
+    return MapOutputs(Logits(model.net->Standardize(past, prior)), model.metadata.network, prior,
+                      past);
+  }
+};
+
+Engine::Engine(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Engine::~Engine() = default;
+
+absl::StatusOr<std::unique_ptr<Engine>> Engine::Load(const std::filesystem::path& model_path,
+                                                     const EngineOptions& options) {
+  absl::StatusOr<LoadedModel> model = LoadModel(model_path);
+  if (!model.ok()) return model.status();
+  return FromModel(std::move(*model), options);
+}
+
+absl::StatusOr<std::unique_ptr<Engine>> Engine::FromModel(LoadedModel model,
+                                                          const EngineOptions& options) {
+  absl::StatusOr<torch::Device> device = ParseDevice(options.device);
+  if (!device.ok()) return device.status();
+  const std::string precision = ResolvePrecision(options.precision, options.device);
+  absl::StatusOr<torch::Dtype> dtype = ParsePrecision(precision, *device);
+  if (!dtype.ok()) return dtype.status();
+  if (options.threads > 0) torch::set_num_threads(options.threads);
+  if (device->is_cpu() && options.cache_cpu_memory) InstallCachingCpuAllocator();
+  auto impl = std::make_unique<Impl>();
+  impl->device = *device;
+  impl->dtype = *dtype;
+  impl->precision = precision;
+  impl->model = std::move(model);
+  impl->model.net->eval();
+  impl->mask_threshold = impl->model.metadata.network.mask_threshold;
+  try {
+    impl->model.net->to(*device);
+    if (options.fast_path) {
+      absl::StatusOr<FastTCNet> fast = FastTCNet::Build(impl->model.net, *device, {true, *dtype});
+      if (!fast.ok()) return fast.status();
+      impl->fast = std::move(*fast);
+    } else if (*dtype != torch::kFloat32) {
+      impl->model.net->to(*dtype);
+      impl->model.net->mean = impl->model.net->mean.to(torch::kFloat);
+      impl->model.net->std = impl->model.net->std.to(torch::kFloat);
+    }
+    absl::StatusOr<RangeProjector> projector = RangeProjector::Create(impl->model.metadata.sensor);
+    if (!projector.ok()) return projector.status();
+    impl->directions = PixelDirectionTensor(*projector, PixelAnchor::kCenter).to(*device);
+  } catch (const c10::Error& e) {
+    return absl::InternalError(absl::StrCat("setting up the engine: ", e.what_without_backtrace()));
+  }
+  return std::unique_ptr<Engine>(new Engine(std::move(impl)));
+}
+
+const ModelMetadata& Engine::metadata() const { return impl_->model.metadata; }
+std::string Engine::device() const { return impl_->device.str(); }
+std::string Engine::precision() const { return impl_->precision; }
+int Engine::past_frames() const { return impl_->model.metadata.network.past_frames; }
+int Engine::future_frames() const { return impl_->model.metadata.network.future_frames(); }
+
+absl::Status Engine::CheckPrior(const at::Tensor& prior, int64_t batch, int horizon) const {
+  const NetworkConfig& c = impl_->model.metadata.network;
+  if (c.prior == PriorKind::kNone) {
+    if (prior.defined()) return absl::InvalidArgumentError("this model takes no prior");
+    return absl::OkStatus();
+  }
+  const std::vector<int64_t> want = {batch, c.future_frames(), c.height, c.width};
+  if (!prior.defined() || prior.sizes().vec() != want || prior.scalar_type() != torch::kFloat32) {
+    return absl::InvalidArgumentError(absl::StrCat("this model refines a ", PriorKindName(c.prior),
+                                                   " prediction: give it as float32 (",
+                                                   absl::StrJoin(want, ", "), ")"));
+  }
+  if (horizon > c.future_frames()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("a model with a prior predicts at most ", c.future_frames(), " frames"));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<EnginePrediction> Engine::Predict(const at::Tensor& past_in,
+                                                 const PredictOptions& options,
+                                                 const at::Tensor& prior_in) const {
+  const NetworkConfig& c = impl_->model.metadata.network;
+  const int64_t channels = static_cast<int64_t>(c.input_channels().size());
+  if (!past_in.defined()) return absl::InvalidArgumentError("no input tensor");
+  at::Tensor past = past_in;
+  if (past.dim() == 4 && channels == 1) past = past.unsqueeze(1);
+  const std::vector<int64_t> want = {channels, c.past_frames, c.height, c.width};
+  if (past.dim() != 5 || past.size(0) < 1 || past.sizes().slice(1).vec() != want) {
+    return absl::InvalidArgumentError(absl::StrCat("input must be (B, ", absl::StrJoin(want, ", "),
+                                                   ")", channels == 1 ? " or (B, P, H, W)" : "",
+                                                   ", got (", absl::StrJoin(past_in.sizes(), ", "),
+                                                   ")"));
+  }
+  if (past.scalar_type() != torch::kFloat32)
+    return absl::InvalidArgumentError("input must be float32");
+  const int horizon = options.horizon > 0 ? options.horizon : c.future_frames();
+  if (horizon > 100) return absl::InvalidArgumentError("horizon must be at most 100 frames");
+  if (absl::Status s = CheckPrior(prior_in, past.size(0), horizon); !s.ok()) return s;
+  EnginePrediction out;
+  try {
+    torch::InferenceMode guard;
+    torch::Tensor window = past.to(impl_->device);
+    const torch::Tensor prior = prior_in.defined() ? prior_in.to(impl_->device) : torch::Tensor();
+    std::vector<torch::Tensor> ranges, masks, logits;
+    int produced = 0;
+    while (produced < horizon) {
+      const TCNetOutput y = impl_->Forward(window, prior);
+      const torch::Tensor prob = torch::sigmoid(y.mask_logits);
+      ranges.push_back(y.range);
+      masks.push_back(prob);
+      logits.push_back(y.mask_logits);
+      produced += static_cast<int>(y.range.size(1));
+      if (produced >= horizon) break;
+      // Auto-regression (range-only models): the predicted frames, masked, become the newest past.
+      if (channels != 1) {
+        return absl::InvalidArgumentError("horizons beyond F need a range-only model");
+      }
+      const torch::Tensor fed = torch::where(prob >= impl_->mask_threshold, y.range,
+                                             torch::full({}, -1.0f, y.range.options()));
+      window = torch::cat({window.squeeze(1), fed}, 1)
+                   .narrow(1, -c.past_frames, c.past_frames)
+                   .unsqueeze(1)
+                   .contiguous();
+    }
+    out.range = torch::cat(ranges, 1).narrow(1, 0, horizon);
+    out.mask_prob = torch::cat(masks, 1).narrow(1, 0, horizon);
+    out.mask_logits = torch::cat(logits, 1).narrow(1, 0, horizon);
+    if (options.reproject) out.points = out.range.unsqueeze(-1) * impl_->directions;
+  } catch (const c10::Error& e) {
+    return absl::InternalError(absl::StrCat("inference failed: ", e.what_without_backtrace()));
+  }
+  return out;
+}
+
+}  // namespace lidarcast

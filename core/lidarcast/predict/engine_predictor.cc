@@ -1,0 +1,107 @@
+#include "lidarcast/predict/engine_predictor.h"
+
+#include <torch/torch.h>
+
+#include <cstring>
+
+#include "absl/strings/str_cat.h"
+#include "lidarcast/base/parallel_for.h"
+#include "lidarcast/base/status_macros.h"
+#include "lidarcast/predict/baselines.h"
+
+namespace lidarcast {
+
+absl::StatusOr<std::unique_ptr<Predictor>> MakePriorPredictor(const ModelMetadata& metadata) {
+  const NetworkConfig& net = metadata.network;
+  if (net.prior == PriorKind::kNone) return std::unique_ptr<Predictor>();
+  LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(metadata.sensor));
+  return std::unique_ptr<Predictor>(std::make_unique<BaselinePredictor>(
+      BaselineKind::kRayTracing, projector, net.future_frames()));
+}
+
+torch::Tensor StackRangeImages(const std::vector<const std::vector<std::vector<float>>*>& images,
+                               int height, int width) {
+  const int64_t pixels = static_cast<int64_t>(height) * width;
+  const int64_t frames = images.empty() ? 0 : static_cast<int64_t>(images[0]->size());
+  torch::Tensor x = torch::empty({static_cast<int64_t>(images.size()), frames, height, width});
+  for (size_t b = 0; b < images.size(); ++b) {
+    for (int64_t f = 0; f < frames; ++f) {
+      std::memcpy(x[b][f].data_ptr<float>(), (*images[b])[f].data(), pixels * sizeof(float));
+    }
+  }
+  return x;
+}
+
+EnginePredictor::EnginePredictor(const Engine* engine, PredictOptions options)
+    : engine_(engine), options_(options), prior_(MakePriorPredictor(engine->metadata())) {
+  options_.reproject = false;
+}
+
+absl::StatusOr<PredictorOutput> PredictPrior(const Predictor& prior, const PredictorInput& input) {
+  absl::StatusOr<PredictorOutput> out = prior.Predict(input);
+  if (out.ok() || !input.past_poses.empty()) return out;
+  PredictorInput still = input;
+  still.past_poses.assign(input.past_ranges.size(), Pose::Identity());
+  return prior.Predict(still);
+}
+
+absl::StatusOr<PredictorOutput> EnginePredictor::Predict(const PredictorInput& input) const {
+  const PredictorInput* one = &input;
+  LIDARCAST_ASSIGN_OR_RETURN(std::vector<PredictorOutput> out, PredictBatch({&one, 1}));
+  return std::move(out[0]);
+}
+
+absl::StatusOr<std::vector<PredictorOutput>> EnginePredictor::PredictBatch(
+    absl::Span<const PredictorInput* const> inputs) const {
+  const NetworkConfig& net = engine_->metadata().network;
+  const int past = net.past_frames;
+  const int64_t pixels = static_cast<int64_t>(net.height) * net.width;
+  const int64_t batch = static_cast<int64_t>(inputs.size());
+  if (batch == 0) return std::vector<PredictorOutput>{};
+  if (!prior_.ok()) return prior_.status();
+  std::vector<const std::vector<std::vector<float>>*> windows;
+  for (int64_t b = 0; b < batch; ++b) {
+    const auto& ranges = inputs[b]->past_ranges;
+    if (static_cast<int>(ranges.size()) != past) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("a window holds ", past, " range images, not ", ranges.size()));
+    }
+    for (int p = 0; p < past; ++p) {
+      if (static_cast<int64_t>(ranges[p].size()) != pixels) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("range image ", p, " has ", ranges[p].size(), " pixels, not ", pixels));
+      }
+    }
+    windows.push_back(&ranges);
+  }
+  const torch::Tensor x = StackRangeImages(windows, net.height, net.width);
+  torch::Tensor prior;
+  if (*prior_ != nullptr) {
+    std::vector<absl::StatusOr<PredictorOutput>> priors(batch, absl::UnknownError("not run"));
+    internal::ParallelFor(batch, 0, 1, [&](int64_t begin, int64_t end, int) {
+      for (int64_t b = begin; b < end; ++b) priors[b] = PredictPrior(**prior_, *inputs[b]);
+    });
+    std::vector<const std::vector<std::vector<float>>*> prior_ranges;
+    for (const auto& p : priors) {
+      if (!p.ok()) return p.status();
+      prior_ranges.push_back(&p->ranges);
+    }
+    prior = StackRangeImages(prior_ranges, net.height, net.width);
+  }
+  LIDARCAST_ASSIGN_OR_RETURN(EnginePrediction y, engine_->Predict(x, options_, prior));
+  const torch::Tensor range = y.range.to(torch::kCPU, torch::kFloat).contiguous();
+  const torch::Tensor mask = y.mask_prob.to(torch::kCPU, torch::kFloat).contiguous();
+  const int64_t frames = range.size(1);
+  std::vector<PredictorOutput> out(batch);
+  for (int64_t b = 0; b < batch; ++b) {
+    for (int64_t f = 0; f < frames; ++f) {
+      const float* r = range[b][f].data_ptr<float>();
+      const float* m = mask[b][f].data_ptr<float>();
+      out[b].ranges.emplace_back(r, r + pixels);
+      out[b].mask_prob.emplace_back(m, m + pixels);
+    }
+  }
+  return out;
+}
+
+}  // namespace lidarcast

@@ -1,0 +1,194 @@
+#include "lidarcast/server/sensor_session.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+
+#include "absl/strings/str_cat.h"
+#include "lidarcast/io/wire_format.h"
+#include "lidarcast/server/scan_gap.h"
+
+namespace lidarcast::server {
+namespace {
+
+// The pose a fraction `t` of the way from `a` to `b` (translation and rotation interpolated).
+Pose Interpolate(const Pose& a, const Pose& b, double t) {
+  const Eigen::Quaterniond qa(a.rotation()), qb(b.rotation());
+  Pose out = Pose::Identity();
+  out.linear() = qa.slerp(t, qb).toRotationMatrix();
+  out.translation() = (1.0 - t) * a.translation() + t * b.translation();
+  return out;
+}
+
+}  // namespace
+
+SensorSession::SensorSession(std::string sensor_id, int past_frames, int pixels,
+                             SessionSettings settings)
+    : sensor_id_(std::move(sensor_id)),
+      past_frames_(past_frames),
+      pixels_(pixels),
+      settings_(std::move(settings)),
+      ring_(past_frames),
+      last_active_(settings_.time->Now()) {}
+
+absl::StatusOr<AcceptedScan> SensorSession::Accept(uint64_t sequence, int64_t timestamp_us,
+                                                   const std::vector<float>& ranges,
+                                                   const std::optional<Pose>& pose,
+                                                   PredictorInput* window) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (closed_) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("the session of sensor '", sensor_id_, "' is closed"));
+  }
+  if (static_cast<int>(ranges.size()) != pixels_) {
+    return absl::InternalError("range image of the wrong size for the session");
+  }
+  if (accepted_ > 0 && sequence == last_sequence_) {
+    // A client's retry of a call whose answer it lost (see Client::PredictNext).
+    return absl::AlreadyExistsError(absl::StrCat("scan ", sequence, " of sensor '", sensor_id_,
+                                                 "' is a duplicate: it is the last accepted scan"));
+  }
+  if (accepted_ > 0 && sequence < last_sequence_) {
+    return absl::InvalidArgumentError(absl::StrCat("scan ", sequence, " of sensor '", sensor_id_,
+                                                   "' is out of order: the last ",
+                                                   "accepted scan is ", last_sequence_));
+  }
+  if (accepted_ > 0 && sequence - last_sequence_ > settings_.max_sequence_jump) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("scan ", sequence, " of sensor '", sensor_id_, "' jumps more than ",
+                     settings_.max_sequence_jump, " sequence numbers past the last accepted scan ",
+                     last_sequence_));
+  }
+  Undo undo{{}, written_, run_, accepted_, last_sequence_, last_timestamp_us_, last_pose_};
+  AcceptedScan result;
+  if (accepted_ > 0) {
+    const ScanGap gap = FindGap(last_sequence_, last_timestamp_us_, sequence, timestamp_us,
+                                settings_.period_us, settings_.gap_tolerance);
+    if (gap.found) {
+      result.missing_scans = gap.missing;
+      result.gap = gap.why;
+      if (settings_.gap_policy == GapPolicy::kFill && gap.fillable && gap.missing < past_frames_) {
+        for (int64_t k = 1; k <= gap.missing; ++k) {
+          WriteLocked(FilledLocked(last_sequence_ + k, k, gap.missing, pose), &undo);
+        }
+      } else {
+        run_ = 0;
+        result.window_restarted = true;
+      }
+    }
+  }
+  WriteLocked({QuantizeRanges(ranges), pose, false}, &undo);
+  ++accepted_;
+  last_sequence_ = sequence;
+  last_timestamp_us_ = timestamp_us;
+  last_pose_ = pose;
+  last_active_ = settings_.time->Now();
+  undo_ = std::move(undo);
+  if (run_ < static_cast<uint64_t>(past_frames_)) {
+    result.scans_needed = past_frames_ - static_cast<int>(run_);
+    return result;
+  }
+  *window = WindowLocked(&result.filled_inputs);
+  return result;
+}
+
+void SensorSession::WriteLocked(Frame frame, Undo* undo) {
+  const int slot = static_cast<int>(written_ % past_frames_);
+  undo->overwritten.emplace_back(slot, std::move(ring_[slot]));
+  ring_[slot] = std::move(frame);
+  ++written_;
+  run_ = std::min<uint64_t>(run_ + 1, past_frames_);
+}
+
+SensorSession::Frame SensorSession::FilledLocked(uint64_t sequence, int64_t k, int64_t missing,
+                                                 const std::optional<Pose>& next_pose) const {
+  Frame frame;
+  frame.filled = true;
+  if (predicted_sequence_ > 0 && sequence > predicted_sequence_ &&
+      sequence - predicted_sequence_ <= predicted_.size()) {
+    frame.codes = predicted_[sequence - predicted_sequence_ - 1];
+  }
+  if (last_pose_ && next_pose) {
+    frame.pose = Interpolate(*last_pose_, *next_pose, static_cast<double>(k) / (missing + 1));
+  }
+  return frame;
+}
+
+PredictorInput SensorSession::WindowLocked(int* filled) const {
+  PredictorInput in;
+  bool all_poses = true;
+  *filled = 0;
+  for (int i = 0; i < past_frames_; ++i) {
+    const Frame& frame = ring_[(written_ + i) % past_frames_];
+    // A filled scan without a prediction is an empty one: no point anywhere.
+    std::vector<float> image(pixels_, -1.0f);
+    if (!frame.codes.empty()) {
+      for (int p = 0; p < pixels_; ++p) image[p] = DequantizeRange(frame.codes[p]);
+    }
+    in.past_ranges.push_back(std::move(image));
+    all_poses = all_poses && frame.pose.has_value();
+    *filled += frame.filled ? 1 : 0;
+  }
+  if (all_poses) {
+    for (int i = 0; i < past_frames_; ++i) {
+      in.past_poses.push_back(*ring_[(written_ + i) % past_frames_].pose);
+    }
+  }
+  return in;
+}
+
+void SensorSession::RememberPrediction(uint64_t sequence,
+                                       std::vector<std::vector<uint16_t>> frames) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (sequence < predicted_sequence_) return;
+  for (const std::vector<uint16_t>& f : frames) {
+    if (static_cast<int>(f.size()) != pixels_) return;
+  }
+  predicted_ = std::move(frames);
+  predicted_sequence_ = sequence;
+}
+
+bool SensorSession::TryReserveWindow(int max) {
+  int n = queued_windows_.load();
+  while (n < max) {
+    if (queued_windows_.compare_exchange_weak(n, n + 1)) return true;
+  }
+  return false;
+}
+
+bool SensorSession::Revert(uint64_t sequence) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!undo_ || accepted_ == 0 || last_sequence_ != sequence) return false;
+  for (auto it = undo_->overwritten.rbegin(); it != undo_->overwritten.rend(); ++it) {
+    ring_[it->first] = std::move(it->second);
+  }
+  written_ = undo_->written;
+  run_ = undo_->run;
+  accepted_ = undo_->accepted;
+  last_sequence_ = undo_->last_sequence;
+  last_timestamp_us_ = undo_->last_timestamp_us;
+  last_pose_ = undo_->last_pose;
+  undo_.reset();
+  return true;
+}
+
+uint64_t SensorSession::scans_accepted() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return accepted_;
+}
+
+Clock::time_point SensorSession::last_active() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return last_active_;
+}
+
+void SensorSession::Close() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  closed_ = true;
+}
+
+bool SensorSession::closed() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return closed_;
+}
+
+}  // namespace lidarcast::server

@@ -1,0 +1,320 @@
+#include "lidarcast/server/service_state.h"
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "lidarcast/io/wire_format.h"
+#include "lidarcast/network/caching_cpu_allocator.h"
+#include "lidarcast/predict/baselines.h"
+#include "lidarcast/server/structured_log.h"
+
+namespace lidarcast::server {
+
+Clock::time_point SteadyDeadline(std::chrono::system_clock::time_point deadline) {
+  const auto now = std::chrono::system_clock::now();
+  if (deadline >= now + std::chrono::hours(24 * 365)) return Clock::time_point::max();
+  return Clock::now() + std::chrono::duration_cast<Clock::duration>(deadline - now);
+}
+
+absl::StatusOr<std::unique_ptr<ServiceState>> ServiceState::Create(ServiceOptions options,
+                                                                   const Engine* engine,
+                                                                   ModelMetadata metadata,
+                                                                   ServerMetrics* metrics) {
+  if (metadata.network.input_xyz || metadata.network.input_intensity) {
+    return absl::FailedPreconditionError(
+        "the server serves range-only models; this one also takes xyz or intensity inputs");
+  }
+  if (metadata.sensor.height != metadata.network.height ||
+      metadata.sensor.width != metadata.network.width) {
+    return absl::FailedPreconditionError("the model's sensor and network sizes differ");
+  }
+  if (metadata.sensor.max_range_m > kWireMaxRangeM) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("the model's sensor reaches ", metadata.sensor.max_range_m,
+                     " m; the wire format's uint16 ranges end at ", kWireMaxRangeM,
+                     " m, so farther returns would vanish from sessions and answers"));
+  }
+  if (options.max_unanswered_per_stream < 1 || options.max_queued_per_sensor < 1 ||
+      options.max_unwritten_bytes_per_stream < 1 || options.max_unwritten_bytes < 1 ||
+      options.write_stall_timeout_ms < 0 || options.housekeeping_period_ms < 1 ||
+      options.max_sessions < 1 || options.session_idle_timeout_s < 1 ||
+      !(options.gap_tolerance > 0.0 && options.gap_tolerance < 0.5) ||
+      !(options.session_log_per_s > 0.0)) {
+    return absl::InvalidArgumentError(
+        "max_unanswered_per_stream, max_queued_per_sensor, the unwritten-byte budgets, "
+        "housekeeping_period_ms, max_sessions, session_idle_timeout_s and session_log_per_s "
+        "must be positive, write_stall_timeout_ms at least 0, gap_tolerance between 0 and 0.5");
+  }
+  absl::StatusOr<RangeProjector> projector = RangeProjector::Create(metadata.sensor);
+  if (!projector.ok()) return projector.status();
+  const bool warm_up = options.warm_up;
+  if (options.cpu_cache_bytes > 0) SetCachingCpuAllocatorLimit(options.cpu_cache_bytes);
+  std::unique_ptr<ServiceState> state(new ServiceState(
+      std::move(options), engine, std::move(metadata), std::move(*projector), metrics));
+  if (warm_up) {
+    absl::StatusOr<double> seconds = state->WarmUp();
+    if (!seconds.ok()) return seconds.status();
+    LogEvent(LogLevel::kInfo, "warmed_up",
+             {{"seconds", absl::StrCat(*seconds)},
+              {"released_cache_mb", absl::StrCat(state->released_cache_bytes_ >> 20)}});
+  }
+  ServiceState* raw = state.get();
+  state->housekeeping_ = std::make_unique<PeriodicThread>(
+      std::chrono::milliseconds(state->options_.housekeeping_period_ms),
+      [raw] { raw->Housekeep(); });
+  return state;
+}
+
+absl::StatusOr<double> ServiceState::WarmUp() {
+  const Clock::time_point start = Clock::now();
+  if (tcnet_ == nullptr) return 0.0;
+  PredictorInput window;
+  window.past_ranges.assign(past_frames(),
+                            std::vector<float>(projector_.height() * projector_.width(), 10.0f));
+  // With poses a model's prior needs no scan registration, which a featureless window defeats.
+  window.past_poses.assign(past_frames(), Pose::Identity());
+  std::vector<const PredictorInput*> batch;
+  for (int b = 1; b <= options_.batcher.max_batch_size; ++b) {
+    batch.push_back(&window);
+    absl::StatusOr<std::vector<PredictorOutput>> out = tcnet_->PredictBatch(batch);
+    if (!out.ok()) return out.status();
+  }
+  // Each batch size left its own blocks in the caching allocator (2 GB for the shipped model up
+  // to batch 8). The kernels oneDNN built stay; the memory goes, except that of batches of two
+  // and one, which runs of them put back so that the first predictions of one or two sensors are
+  // as fast as later ones (larger batches fault their memory in once, when load brings them).
+  released_cache_bytes_ = ReleaseCachingCpuAllocatorCache();
+  for (int b = std::min(2, options_.batcher.max_batch_size); b >= 1; --b) {
+    batch.assign(b, &window);
+    absl::StatusOr<std::vector<PredictorOutput>> out = tcnet_->PredictBatch(batch);
+    if (!out.ok()) return out.status();
+  }
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+ServiceState::ServiceState(ServiceOptions options, const Engine* engine, ModelMetadata metadata,
+                           RangeProjector projector, ServerMetrics* metrics)
+    : options_(std::move(options)),
+      engine_(engine),
+      metadata_(std::move(metadata)),
+      projector_(std::move(projector)),
+      metrics_(metrics),
+      sessions_(options_.max_sessions),
+      auth_tokens_(std::make_shared<const TokenTable>(options_.auth_tokens)),
+      session_log_(options_.session_log_per_s, 5 * options_.session_log_per_s) {
+  batcher_ = std::make_unique<Batcher>(options_.batcher, metrics_);
+  if (engine_ != nullptr) {
+    tcnet_ = std::make_unique<EnginePredictor>(engine_);
+    batcher_
+        ->AddQueue("tcnet", NetworkBatches(tcnet_.get()),
+                   {options_.batcher.max_batch_size, options_.batcher.max_queue_delay_us})
+        .IgnoreError();  // the first queue of a new batcher
+  }
+  for (BaselineKind kind :
+       {BaselineKind::kIdentity, BaselineKind::kConstantVelocity, BaselineKind::kRayTracing}) {
+    auto p = std::make_unique<BaselinePredictor>(kind, projector_, future_frames());
+    batcher_->AddQueue(p->name(), OneWindowAtATime(p.get()), {}).IgnoreError();
+    baselines_.push_back(std::move(p));
+  }
+}
+
+absl::StatusOr<std::string> ServiceState::Authorize(const grpc::ServerContextBase& context,
+                                                    const std::string& sensor_id) const {
+  std::shared_ptr<const TokenTable> tokens;
+  {
+    absl::MutexLock lock(&tokens_mutex_);
+    tokens = auth_tokens_;
+  }
+  return AuthorizeCaller(context, *tokens, sensor_id);
+}
+
+void ServiceState::ReplaceAuthTokens(TokenTable tokens) {
+  auto table = std::make_shared<const TokenTable>(std::move(tokens));
+  absl::MutexLock lock(&tokens_mutex_);
+  auth_tokens_ = std::move(table);
+}
+
+ServiceState::~ServiceState() {
+  housekeeping_.reset();
+  batcher_->Stop();
+}
+
+std::vector<std::string> ServiceState::predictors() const {
+  std::vector<std::string> names;
+  for (const char* n : {"tcnet", "constant_velocity", "ray_tracing", "identity"}) {
+    if (batcher_->Serves(n)) names.emplace_back(n);
+  }
+  return names;
+}
+
+absl::StatusOr<SessionSettings> ServiceState::ResolveSettings(
+    const v1::SessionOptions& options) const {
+  SessionSettings s;
+  s.predictor = PredictorName(options.predictor());
+  if (!batcher_->Serves(s.predictor)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("unknown predictor '", BoundedEcho(options.predictor()), "'; this server has ",
+                     absl::StrJoin(predictors(), ", ")));
+  }
+  absl::StatusOr<v1::PredictionEncoding> encoding = ResolveEncoding(options.prediction_encoding());
+  if (!encoding.ok()) return encoding.status();
+  s.prediction_encoding = *encoding;
+  s.latest_wins = options.latest_wins();
+  s.max_sequence_jump = options_.max_sequence_jump;
+  s.gap_tolerance = options_.gap_tolerance;
+  switch (options.gap_policy()) {
+    case v1::GAP_POLICY_REWARM:
+      s.gap_policy = GapPolicy::kRewarm;
+      break;
+    case v1::GAP_POLICY_FILL:
+      s.gap_policy = GapPolicy::kFill;
+      break;
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrCat("unknown gap policy ", static_cast<int>(options.gap_policy())));
+  }
+  if (options.period_us() == 0) {
+    s.period_us = model_period_us();
+  } else if (options.period_us() < 1000 || options.period_us() > 10000000) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "period_us must be 0 (the model's) or 1,000 to 10,000,000, not ", options.period_us()));
+  } else {
+    s.period_us = options.period_us();
+  }
+  return s;
+}
+
+absl::StatusOr<DecodedScan> ServiceState::Decode(const v1::Scan& scan) {
+  absl::StatusOr<DecodedScan> decoded = DecodeScan(scan, projector_, options_.max_points_per_scan);
+  if (decoded.ok() && decoded->points > 0) metrics_->RecordPointsPerScan(decoded->points);
+  return decoded;
+}
+
+std::shared_ptr<SensorSession> ServiceState::NewSession(const std::string& sensor_id,
+                                                        const SessionSettings& settings) const {
+  return std::make_shared<SensorSession>(sensor_id, past_frames(),
+                                         projector_.height() * projector_.width(), settings);
+}
+
+absl::StatusOr<std::shared_ptr<WorkItem>> ServiceState::SubmitWindow(
+    PredictorInput window, const SessionSettings& settings, ScanMeta meta,
+    Clock::time_point accepted, Clock::time_point deadline, std::function<bool()> cancelled,
+    PredictionCallback done, const std::shared_ptr<SensorSession>& session) {
+  if (session != nullptr && !session->TryReserveWindow(options_.max_queued_per_sensor)) {
+    metrics_->RecordDropped("sensor_share");
+    return absl::ResourceExhaustedError(
+        absl::StrCat("sensor '", meta.sensor_id, "' already has ", options_.max_queued_per_sensor,
+                     " windows waiting or computing, its share of the queue; retry later"));
+  }
+  auto item = std::make_shared<WorkItem>();
+  item->predictor = settings.predictor;
+  item->sensor_id = meta.sensor_id;
+  item->input = std::move(window);
+  item->submitted = Clock::now();
+  item->deadline = deadline;
+  item->cancelled = std::move(cancelled);
+  const auto encoding = static_cast<v1::PredictionEncoding>(settings.prediction_encoding);
+  meta.period_us = settings.period_us;
+  const bool remember = session != nullptr && settings.gap_policy == GapPolicy::kFill;
+  item->done = [this, meta = std::move(meta), predictor = settings.predictor, encoding, accepted,
+                done = std::move(done), session, remember](absl::StatusOr<WorkResult> result) {
+    if (session != nullptr) session->ReleaseWindow();
+    if (!result.ok()) {
+      done(result.status());
+      return;
+    }
+    if (remember) {
+      std::vector<std::vector<uint16_t>> frames;
+      for (size_t f = 0; f < result->output.ranges.size(); ++f) {
+        frames.push_back(QuantizeRanges(result->output.ranges[f], result->output.mask_prob[f],
+                                        metadata_.network.mask_threshold));
+      }
+      session->RememberPrediction(meta.sequence, std::move(frames));
+    }
+    v1::Prediction prediction;
+    EncodePrediction(result->output, meta, predictor, encoding, projector_,
+                     metadata_.network.mask_threshold, &prediction);
+    v1::Timings* t = prediction.mutable_timings();
+    t->set_queue_seconds(result->queue_seconds);
+    t->set_inference_seconds(result->inference_seconds);
+    t->set_batch_size(result->batch_size);
+    t->set_total_seconds(std::chrono::duration<double>(Clock::now() - accepted).count());
+    done(std::move(prediction));
+  };
+  if (absl::Status s = batcher_->Submit(item); !s.ok()) {
+    if (session != nullptr) session->ReleaseWindow();
+    return s;
+  }
+  return item;
+}
+
+void ServiceState::FillModelInfo(v1::ModelInfo* info) const {
+  const SensorConfig& s = metadata_.sensor;
+  info->set_model_path(options_.model_path);
+  v1::SensorGeometry* g = info->mutable_sensor();
+  g->set_name(s.name);
+  g->set_height(s.height);
+  g->set_width(s.width);
+  g->set_fov_up_deg(s.fov_up_deg);
+  g->set_fov_down_deg(s.fov_down_deg);
+  g->set_min_range_m(s.min_range_m);
+  g->set_max_range_m(s.max_range_m);
+  info->set_past_frames(past_frames());
+  info->set_future_frames(future_frames());
+  for (const std::string& p : predictors()) info->add_predictors(p);
+  for (auto e : {v1::SCAN_ENCODING_POINTS_XYZ_F32, v1::SCAN_ENCODING_POINTS_XYZI_F32,
+                 v1::SCAN_ENCODING_RANGE_IMAGE_U16, v1::SCAN_ENCODING_RANGE_IMAGE_F32}) {
+    info->add_scan_encodings(e);
+  }
+  info->add_prediction_encodings(v1::PREDICTION_ENCODING_POINTS_F32);
+  info->add_prediction_encodings(v1::PREDICTION_ENCODING_RANGE_IMAGE_U16);
+  info->set_range_scale_m(kWireRangeScaleM);
+  info->set_parameters(metadata_.network.ParameterCount());
+  info->set_gmac_per_window(static_cast<double>(metadata_.network.Macs()) * 1e-9);
+  info->set_device(engine_ ? engine_->device() : "none");
+  info->set_precision(options_.precision);
+  info->set_max_points_per_scan(static_cast<uint32_t>(options_.max_points_per_scan));
+  info->set_mask_threshold(metadata_.network.mask_threshold);
+  info->set_metadata_json(ModelMetadataToJson(metadata_));
+  info->set_period_us(model_period_us());
+}
+
+void ServiceState::Housekeep() {
+  ExpireIdleSessions();
+  if (options_.write_stall_timeout_ms > 0) {
+    const int cancelled = write_watchdog_.CancelStalled(
+        Clock::now(), std::chrono::milliseconds(options_.write_stall_timeout_ms));
+    for (int i = 0; i < cancelled; ++i) metrics_->RecordDropped("write_stalled");
+    if (cancelled > 0) {
+      LogEvent(LogLevel::kWarning, "streams_cancelled",
+               {{"reason", "write_stalled"}, {"streams", std::to_string(cancelled)}});
+    }
+  }
+}
+
+void ServiceState::ExpireIdleSessions() {
+  const auto expired = sessions_.ExpireIdle(std::chrono::seconds(options_.session_idle_timeout_s));
+  for (const std::string& id : expired) SessionEnded(id, "session_expired");
+}
+
+void ServiceState::SessionOpened(const SensorSession& session, const char* rpc) {
+  SessionsChanged();
+  int64_t suppressed = 0;
+  if (!session_log_.Allow(&suppressed)) return;
+  LogEvent(LogLevel::kInfo, "session_opened",
+           {{"sensor_id", session.sensor_id()},
+            {"predictor", session.settings().predictor},
+            {"rpc", rpc},
+            {"session_lines_suppressed", std::to_string(suppressed)}});
+}
+
+void ServiceState::SessionEnded(const std::string& sensor_id, const char* event, int64_t scans) {
+  SessionsChanged();
+  int64_t suppressed = 0;
+  if (!session_log_.Allow(&suppressed)) return;
+  LogEvent(LogLevel::kInfo, event,
+           {{"sensor_id", sensor_id},
+            {"scans", scans < 0 ? std::string("unknown") : std::to_string(scans)},
+            {"session_lines_suppressed", std::to_string(suppressed)}});
+}
+
+}  // namespace lidarcast::server

@@ -1,0 +1,161 @@
+// What every RPC of the service shares: the model's geometry, the session store, the batcher and
+// the metrics, and the steps common to the unary calls and the streams.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "lidarcast/geometry/range_projector.h"
+#include "lidarcast/network/model_file.h"
+#include "lidarcast/predict/engine.h"
+#include "lidarcast/predict/engine_predictor.h"
+#include "lidarcast/server/batcher.h"
+#include "lidarcast/server/caller_identity.h"
+#include "lidarcast/server/log_rate_limiter.h"
+#include "lidarcast/server/periodic_thread.h"
+#include "lidarcast/server/scan_codec.h"
+#include "lidarcast/server/server_metrics.h"
+#include "lidarcast/server/session_store.h"
+#include "lidarcast/server/write_watchdog.h"
+#include "lidarcast/v1/lidarcast.pb.h"
+
+namespace lidarcast::server {
+
+struct ServiceOptions {
+  std::string model_path;
+  std::string precision = "fp32";  // as the engine was loaded
+  size_t max_points_per_scan = 500000;
+  int max_sessions = 1024;
+  int session_idle_timeout_s = 300;  // PredictNext sessions
+  // A stream scan whose window has not reached an engine within this time is answered with
+  // DEADLINE_EXCEEDED (0: only the stream's own deadline).
+  int stream_scan_timeout_ms = 1000;
+  // Unanswered scans a stream may have before the server stops reading from it.
+  int max_unanswered_per_stream = 4;
+  // Bytes of answers one stream may have waiting to be written before the server stops reading
+  // from it (one answer always may), and all streams together before new scans are answered with
+  // RESOURCE_EXHAUSTED instead of being computed.
+  int64_t max_unwritten_bytes_per_stream = int64_t{32} << 20;
+  int64_t max_unwritten_bytes = int64_t{256} << 20;
+  // A stream whose answer has waited this long to be written (the client reads nothing) is
+  // cancelled with RESOURCE_EXHAUSTED (0: never).
+  int write_stall_timeout_ms = 10000;
+  // How often the housekeeping thread expires idle sessions and cancels stalled streams.
+  int housekeeping_period_ms = 250;
+  // Windows one sensor session may have queued or computing (RESOURCE_EXHAUSTED beyond).
+  int max_queued_per_sensor = 4;
+  // A scan's sequence number may jump at most this far past the session's last one.
+  uint64_t max_sequence_jump = 1000000;
+  // How far (a fraction of the period) a step between scans may be off a whole number of periods
+  // before it counts as a gap.
+  double gap_tolerance = 0.2;
+  // Session open and end log lines per second at most (bursts of 5 s worth).
+  double session_log_per_s = 20;
+  // Bearer tokens (--auth_tokens); empty: callers are told apart by their mTLS identity only.
+  TokenTable auth_tokens;
+  BatcherOptions batcher;
+  // Run the network once per batch size up to max_batch_size before serving: oneDNN builds its
+  // kernels per shape, and the first call of each size is several times slower.
+  bool warm_up = true;
+  // Bytes of freed CPU tensor blocks the caching allocator may keep for reuse (0: no bound). The
+  // warm-up's blocks of every batch size are released after it either way.
+  size_t cpu_cache_bytes = size_t{1} << 30;
+};
+
+class ServiceState {
+ public:
+  // `engine` may be null: then only the baselines are served.
+  static absl::StatusOr<std::unique_ptr<ServiceState>> Create(ServiceOptions options,
+                                                              const Engine* engine,
+                                                              ModelMetadata metadata,
+                                                              ServerMetrics* metrics);
+  ~ServiceState();
+
+  const ServiceOptions& options() const { return options_; }
+  const ModelMetadata& metadata() const { return metadata_; }
+  const RangeProjector& projector() const { return projector_; }
+  const Engine* engine() const { return engine_; }
+  SessionStore& sessions() { return sessions_; }
+  Batcher& batcher() { return *batcher_; }
+  ServerMetrics& metrics() { return *metrics_; }
+  int past_frames() const { return metadata_.network.past_frames; }
+  // The scan period of the model's sensor (its training data's rate): sessions' default.
+  int64_t model_period_us() const {
+    return static_cast<int64_t>(std::llround(1e6 / metadata_.sensor.scan_rate_hz));
+  }
+  int future_frames() const { return metadata_.network.future_frames(); }
+  std::vector<std::string> predictors() const;
+
+  absl::StatusOr<SessionSettings> ResolveSettings(const v1::SessionOptions& options) const;
+  // The caller's identity for the sensor (see AuthorizeCaller).
+  absl::StatusOr<std::string> Authorize(const grpc::ServerContextBase& context,
+                                        const std::string& sensor_id) const
+      ABSL_LOCKS_EXCLUDED(tokens_mutex_);
+  // A new token table for calls from now on (SIGHUP); sessions keep their owners.
+  void ReplaceAuthTokens(TokenTable tokens) ABSL_LOCKS_EXCLUDED(tokens_mutex_);
+  absl::StatusOr<DecodedScan> Decode(const v1::Scan& scan);
+  std::shared_ptr<SensorSession> NewSession(const std::string& sensor_id,
+                                            const SessionSettings& settings) const;
+  void SessionsChanged() { metrics_->SetActiveSessions(sessions_.size()); }
+  // A session opened or ended (closed, expired, its stream gone): the sessions gauge and one
+  // log line, rate-limited (--session_log_per_s) since clients open and close sessions at will.
+  void SessionOpened(const SensorSession& session, const char* rpc);
+  // `scans`: those it accepted, when known (-1: not logged).
+  void SessionEnded(const std::string& sensor_id, const char* event, int64_t scans = -1);
+
+  WriteWatchdog& write_watchdog() { return write_watchdog_; }
+  // Bytes of stream answers waiting to be written, over all streams.
+  void AddUnwrittenBytes(int64_t delta) { unwritten_bytes_.fetch_add(delta); }
+  int64_t unwritten_bytes() const { return unwritten_bytes_.load(); }
+
+  using PredictionCallback = std::function<void(absl::StatusOr<v1::Prediction>)>;
+  // Queues a window; `done` gets the encoded prediction (or why there is none) exactly once
+  // unless this returns an error or the returned item is withdrawn. With a session, the window
+  // counts against its max_queued_per_sensor until answered (a withdrawer calls ReleaseWindow).
+  absl::StatusOr<std::shared_ptr<WorkItem>> SubmitWindow(
+      PredictorInput window, const SessionSettings& settings, ScanMeta meta,
+      Clock::time_point accepted, Clock::time_point deadline, std::function<bool()> cancelled,
+      PredictionCallback done, const std::shared_ptr<SensorSession>& session = nullptr);
+
+  void FillModelInfo(v1::ModelInfo* info) const;
+  // The warm-up of ServiceOptions::warm_up (called by Create); returns the seconds it took.
+  absl::StatusOr<double> WarmUp();
+  // Ends PredictNext sessions idle for longer than the timeout and cancels streams whose writes
+  // stalled (called every housekeeping_period_ms by the state's own thread).
+  void Housekeep();
+  void ExpireIdleSessions();
+
+ private:
+  ServiceState(ServiceOptions options, const Engine* engine, ModelMetadata metadata,
+               RangeProjector projector, ServerMetrics* metrics);
+
+  const ServiceOptions options_;
+  const Engine* engine_;
+  const ModelMetadata metadata_;
+  const RangeProjector projector_;
+  ServerMetrics* metrics_;
+  SessionStore sessions_;
+  // The predictors the batcher's queues compute with: declared before it, so they outlive it.
+  std::unique_ptr<EnginePredictor> tcnet_;
+  std::vector<std::unique_ptr<Predictor>> baselines_;
+  std::unique_ptr<Batcher> batcher_;
+  size_t released_cache_bytes_ = 0;  // by the warm-up
+  mutable absl::Mutex tokens_mutex_;
+  std::shared_ptr<const TokenTable> auth_tokens_ ABSL_GUARDED_BY(tokens_mutex_);
+  WriteWatchdog write_watchdog_;
+  std::atomic<int64_t> unwritten_bytes_{0};
+  std::unique_ptr<PeriodicThread> housekeeping_;  // started by Create, stopped first
+  LogRateLimiter session_log_;
+};
+
+// A gRPC deadline as a steady-clock time point (max when there is none).
+Clock::time_point SteadyDeadline(std::chrono::system_clock::time_point deadline);
+
+}  // namespace lidarcast::server

@@ -1,0 +1,45 @@
+// A TCNet with random weights and random batch-norm statistics, so that tests of folding and
+// of file round trips see every parameter matter.
+#pragma once
+
+#include <torch/torch.h>
+
+#include "lidarcast/network/model_file.h"
+
+namespace lidarcast::testing {
+
+inline void RandomizeNet(TCNet& net, uint64_t seed) {
+  torch::manual_seed(seed);
+  torch::NoGradGuard no_grad;
+  for (auto& item : net->named_parameters()) {
+    item.value().copy_(torch::randn_like(item.value()) * 0.2);
+  }
+  for (auto& item : net->named_buffers()) {
+    const std::string& name = item.key();
+    if (name.find("running_mean") != std::string::npos)
+      item.value().copy_(torch::randn_like(item.value()) * 0.1);
+    if (name.find("running_var") != std::string::npos)
+      item.value().copy_(torch::rand_like(item.value()) + 0.5);
+  }
+  net->eval();
+}
+
+inline ModelMetadata SmallMetadata() {
+  ModelMetadata m;
+  m.network = SmallNetworkConfig();
+  m.sensor = *SensorPreset("hdl64e");
+  m.sensor.name = "small";
+  m.sensor.height = m.network.height;
+  m.sensor.width = m.network.width;
+  m.provenance.data = "random weights (test)";
+  return m;
+}
+
+// Ranges in (1, 60) with some invalid pixels, (B, 1, P, H, W).
+inline torch::Tensor RandomWindow(int64_t batch, const NetworkConfig& c, uint64_t seed) {
+  torch::manual_seed(seed);
+  torch::Tensor x = torch::rand({batch, 1, c.past_frames, c.height, c.width}) * 59 + 1;
+  return torch::where(torch::rand_like(x) < 0.1, torch::full_like(x, -1.0), x);
+}
+
+}  // namespace lidarcast::testing
