@@ -17,6 +17,7 @@
 #include "absl/flags/usage.h"
 #include "absl/strings/str_cat.h"
 #include "lidarcast/base/file_util.h"
+#include "lidarcast/base/status_macros.h"
 #include "lidarcast/network/model_file.h"
 #include "lidarcast/predict/engine.h"
 #include "lidarcast/server/prediction_service.h"
@@ -124,17 +125,15 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials() {
 }
 
 absl::StatusOr<TokenTable> ReadTokenFile(const std::string& path) {
-  absl::StatusOr<std::string> text = ReadFileBytes(path);
-  if (!text.ok()) return text.status();
-  return TokenTable::Parse(*text);
+  LIDARCAST_ASSIGN_OR_RETURN(std::string text, ReadFileBytes(path));
+  return TokenTable::Parse(text);
 }
 
 absl::StatusOr<ServiceOptions> OptionsFromFlags() {
   ServiceOptions o;
   if (const std::string path = absl::GetFlag(FLAGS_auth_tokens); !path.empty()) {
-    absl::StatusOr<TokenTable> tokens = ReadTokenFile(path);
-    if (!tokens.ok()) return tokens.status();
-    o.auth_tokens = std::move(*tokens);
+    LIDARCAST_ASSIGN_OR_RETURN(TokenTable tokens, ReadTokenFile(path));
+    o.auth_tokens = std::move(tokens);
   }
   o.max_sequence_jump = std::max<uint64_t>(1, absl::GetFlag(FLAGS_max_sequence_jump));
   o.gap_tolerance = absl::GetFlag(FLAGS_gap_tolerance);

@@ -13,6 +13,7 @@
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "lidarcast/base/status_macros.h"
 #include "lidarcast/cli/json_output.h"
 #include "lidarcast/cli/progress_bar.h"
 #include "lidarcast/cli/tool_main.h"
@@ -72,19 +73,17 @@ absl::Status WritePrediction(const fs::path& dir, uint64_t frame, int step,
 }
 
 absl::Status Run() {
-  absl::StatusOr<ClientOptions> options = ClientOptionsFromFlags();
-  if (!options.ok()) return options.status();
-  absl::StatusOr<std::unique_ptr<Client>> client = Client::Connect(*options);
+  LIDARCAST_ASSIGN_OR_RETURN(ClientOptions options, ClientOptionsFromFlags());
+  absl::StatusOr<std::unique_ptr<Client>> client = Client::Connect(options);
   if (!client.ok()) return client.status();
   if (absl::GetFlag(FLAGS_health)) {
     absl::Status h = (*client)->CheckHealth();
-    std::printf("%s: %s\n", options->target.c_str(), h.ok() ? "SERVING" : h.ToString().c_str());
+    std::printf("%s: %s\n", options.target.c_str(), h.ok() ? "SERVING" : h.ToString().c_str());
     return h;
   }
-  absl::StatusOr<v1::ModelInfo> info = (*client)->GetModelInfo();
-  if (!info.ok()) return info.status();
+  LIDARCAST_ASSIGN_OR_RETURN(v1::ModelInfo info, (*client)->GetModelInfo());
   if (absl::GetFlag(FLAGS_info) || absl::GetFlag(FLAGS_sequence).empty()) {
-    std::printf("%s\n", info->DebugString().c_str());
+    std::printf("%s\n", info.DebugString().c_str());
     if (!absl::GetFlag(FLAGS_info)) return absl::InvalidArgumentError("no --sequence to stream");
     return absl::OkStatus();
   }
@@ -93,20 +92,18 @@ absl::Status Run() {
   }
   absl::StatusOr<v1::SessionOptions> session = SessionOptionsFromFlags();
   if (!session.ok()) return session.status();
-  absl::StatusOr<KittiSequence> seq = KittiSequence::Open(absl::GetFlag(FLAGS_sequence));
-  if (!seq.ok()) return seq.status();
+  LIDARCAST_ASSIGN_OR_RETURN(KittiSequence seq, KittiSequence::Open(absl::GetFlag(FLAGS_sequence)));
   const int frames = absl::GetFlag(FLAGS_frames) > 0
-                         ? std::min(absl::GetFlag(FLAGS_frames), seq->num_frames())
-                         : seq->num_frames();
-  const std::vector<Pose> poses = ScanPosesFromFlags(*seq);
+                         ? std::min(absl::GetFlag(FLAGS_frames), seq.num_frames())
+                         : seq.num_frames();
+  const std::vector<Pose> poses = ScanPosesFromFlags(seq);
   std::vector<PointCloud> scans;
   for (int i = 0; i < frames; ++i) {
-    absl::StatusOr<PointCloud> scan = seq->Scan(i);
-    if (!scan.ok()) return scan.status();
-    scans.push_back(std::move(*scan));
+    LIDARCAST_ASSIGN_OR_RETURN(PointCloud scan, seq.Scan(i));
+    scans.push_back(std::move(scan));
   }
-  absl::StatusOr<RangeProjector> projector = RangeProjector::Create(SensorFromModelInfo(*info));
-  if (!projector.ok()) return projector.status();
+  LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector,
+                             RangeProjector::Create(SensorFromModelInfo(info)));
   const fs::path out = absl::GetFlag(FLAGS_out);
   if (!out.empty()) fs::create_directories(out);
 
@@ -121,7 +118,7 @@ absl::Status Run() {
   SensorStreamOptions so;
   so.sensor_id = absl::GetFlag(FLAGS_sensor_id);
   so.session = *session;
-  so.replay_scans = info->past_frames() - 1;
+  so.replay_scans = info.past_frames() - 1;
   auto on_answer = [&](const StreamAnswer& a) {
     const int frame = static_cast<int>(a.sequence);
     std::lock_guard<std::mutex> lock(online.mutex);
@@ -140,7 +137,7 @@ absl::Status Run() {
       if (filled) ++online.filled_predictions;
       online.server_total.push_back(p.timings().total_seconds());
       online.inference.push_back(p.timings().inference_seconds());
-      absl::StatusOr<std::vector<PointCloud>> clouds = PredictionClouds(p, *info);
+      absl::StatusOr<std::vector<PointCloud>> clouds = PredictionClouds(p, info);
       if (!clouds.ok()) return;
       for (size_t s = 0; s < clouds->size(); ++s) {
         const int future = frame + static_cast<int>(s) + 1;
@@ -148,7 +145,7 @@ absl::Status Run() {
           write_failed = true;
         }
         if (future >= frames || (*clouds)[s].empty()) continue;
-        const PointCloud gt = GroundTruth(*projector, scans[future]);
+        const PointCloud gt = GroundTruth(projector, scans[future]);
         if (gt.empty()) continue;
         const bool last_step = s + 1 == clouds->size();
         if (!bev_prefix.empty() && frame == bev_frame && (s == 0 || last_step)) {
@@ -212,7 +209,7 @@ absl::Status Run() {
     return dropper.status();
   }
   const int64_t period_us = session->period_us() > 0 ? session->period_us()
-                            : info->period_us() > 0  ? info->period_us()
+                            : info.period_us() > 0   ? info.period_us()
                                                      : 100000;
   const double rate = absl::GetFlag(FLAGS_rate);
   tools::ProgressBar bar("stream", frames);
@@ -258,7 +255,7 @@ absl::Status Run() {
 
   std::lock_guard<std::mutex> lock(online.mutex);
   nlohmann::json summary = {
-      {"target", options->target},
+      {"target", options.target},
       {"sequence", absl::GetFlag(FLAGS_sequence)},
       {"predictor", session->predictor()},
       {"frames", frames},
@@ -306,7 +303,7 @@ absl::Status Run() {
   std::string json_path = absl::GetFlag(FLAGS_json_out);
   if (json_path.empty() && !out.empty()) json_path = (out / "client_summary.json").string();
   if (!json_path.empty()) {
-    if (absl::Status s = tools::WriteJsonFile(json_path, summary); !s.ok()) return s;
+    LIDARCAST_RETURN_IF_ERROR(tools::WriteJsonFile(json_path, summary));
   }
   if (write_failed) return absl::DataLossError("some prediction files could not be written");
   if (answered.load() != frames) {

@@ -90,15 +90,13 @@ absl::StatusOr<std::vector<std::vector<v1::Scan>>> LoadSequences() {
   }
   std::sort(dirs.begin(), dirs.end());
   for (const auto& dir : dirs) {
-    absl::StatusOr<KittiSequence> seq = KittiSequence::Open(dir);
-    if (!seq.ok()) return seq.status();
+    LIDARCAST_ASSIGN_OR_RETURN(KittiSequence seq, KittiSequence::Open(dir));
     std::vector<v1::Scan> scans;
-    const int n = std::min(seq->num_frames(), std::max(2, absl::GetFlag(FLAGS_frames_per_sensor)));
-    const std::vector<Pose> poses = ScanPosesFromFlags(*seq);
+    const int n = std::min(seq.num_frames(), std::max(2, absl::GetFlag(FLAGS_frames_per_sensor)));
+    const std::vector<Pose> poses = ScanPosesFromFlags(seq);
     for (int i = 0; i < n; ++i) {
-      absl::StatusOr<PointCloud> cloud = seq->Scan(i);
-      if (!cloud.ok()) return cloud.status();
-      scans.push_back(MakeScan("", 0, 0, *cloud));
+      LIDARCAST_ASSIGN_OR_RETURN(PointCloud cloud, seq.Scan(i));
+      scans.push_back(MakeScan("", 0, 0, cloud));
       if (i < static_cast<int>(poses.size())) SetScanPose(poses[i], &scans.back());
     }
     out.push_back(std::move(scans));
@@ -154,9 +152,8 @@ void Record(Tally& t, int sensor, const v1::StreamPredictResponse& r, Clock::tim
 absl::StatusOr<MetricSums> Scrape() {
   const std::string url = absl::GetFlag(FLAGS_metrics_url);
   if (url.empty()) return MetricSums{};
-  absl::StatusOr<std::string> text = HttpGet(url);
-  if (!text.ok()) return text.status();
-  return ParsePrometheusText(*text);
+  LIDARCAST_ASSIGN_OR_RETURN(std::string text, HttpGet(url));
+  return ParsePrometheusText(text);
 }
 
 double Delta(const MetricSums& a, const MetricSums& b, const std::string& name) {
@@ -178,8 +175,7 @@ absl::StatusOr<Run> RunLoad(Client* client, const std::vector<std::vector<v1::Sc
   }
   Tally tally;
   tally.sensors.resize(sensors);
-  absl::StatusOr<MetricSums> before = Scrape();
-  if (!before.ok()) return before.status();
+  LIDARCAST_ASSIGN_OR_RETURN(MetricSums before, Scrape());
   rusage usage_before{};
   getrusage(RUSAGE_SELF, &usage_before);
   const Clock::time_point start = Clock::now() + std::chrono::milliseconds(200);
@@ -379,16 +375,16 @@ absl::StatusOr<Run> RunLoad(Client* client, const std::vector<std::vector<v1::Sc
                                {"longest_gap", st.longest_gap},
                                {"reconnects", st.reconnects}});
   }
-  if (after.ok() && !before->empty()) {
-    const double batches = Delta(*before, *after, "lidarcast_batch_size_count");
+  if (after.ok() && !before.empty()) {
+    const double batches = Delta(before, *after, "lidarcast_batch_size_count");
     r["server"] = {
         {"mean_queue_wait_ms",
-         1e3 * Delta(*before, *after, "lidarcast_queue_wait_seconds_sum") /
-             std::max(1.0, Delta(*before, *after, "lidarcast_queue_wait_seconds_count"))},
+         1e3 * Delta(before, *after, "lidarcast_queue_wait_seconds_sum") /
+             std::max(1.0, Delta(before, *after, "lidarcast_queue_wait_seconds_count"))},
         {"mean_inference_ms_per_batch",
-         1e3 * Delta(*before, *after, "lidarcast_inference_seconds_sum") / std::max(1.0, batches)},
+         1e3 * Delta(before, *after, "lidarcast_inference_seconds_sum") / std::max(1.0, batches)},
         {"mean_batch_size",
-         Delta(*before, *after, "lidarcast_batch_size_sum") / std::max(1.0, batches)},
+         Delta(before, *after, "lidarcast_batch_size_sum") / std::max(1.0, batches)},
         {"batches", batches}};
   }
   run.held = errors == 0 && tally.sent == tally.answered + tally.abandoned && lat.count > 0 &&
@@ -431,19 +427,14 @@ void PrintRun(const Run& run) {
 }
 
 absl::Status Main() {
-  absl::StatusOr<ClientOptions> options = ClientOptionsFromFlags();
-  if (!options.ok()) return options.status();
-  absl::StatusOr<v1::SessionOptions> session = SessionOptionsFromFlags();
-  if (!session.ok()) return session.status();
+  LIDARCAST_ASSIGN_OR_RETURN(ClientOptions options, ClientOptionsFromFlags());
+  LIDARCAST_ASSIGN_OR_RETURN(v1::SessionOptions session, SessionOptionsFromFlags());
   if (!(absl::GetFlag(FLAGS_rate) > 0)) return absl::InvalidArgumentError("--rate must be > 0");
   if (absl::StatusOr<ScanDropper> d = ScanDropperFromFlags(0); !d.ok()) return d.status();
-  absl::StatusOr<std::unique_ptr<Client>> client = Client::Connect(*options);
-  if (!client.ok()) return client.status();
-  if (absl::Status s = (*client)->WaitForReady(std::chrono::seconds(30)); !s.ok()) return s;
-  absl::StatusOr<v1::ModelInfo> info = (*client)->GetModelInfo();
-  if (!info.ok()) return info.status();
-  absl::StatusOr<std::vector<std::vector<v1::Scan>>> sequences = LoadSequences();
-  if (!sequences.ok()) return sequences.status();
+  LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<Client> client, Client::Connect(options));
+  LIDARCAST_RETURN_IF_ERROR(client->WaitForReady(std::chrono::seconds(30)));
+  LIDARCAST_ASSIGN_OR_RETURN(v1::ModelInfo info, client->GetModelInfo());
+  LIDARCAST_ASSIGN_OR_RETURN(std::vector<std::vector<v1::Scan>> sequences, LoadSequences());
 
   std::printf("%7s %9s %9s %8s %8s %8s %8s %8s %7s %7s\n", "sensors", "offered", "achieved",
               "p50 ms", "p90 ms", "p99 ms", "max ms", "late", "unansw", "errkind");
@@ -451,42 +442,38 @@ absl::Status Main() {
   LoadReportInput report_input;
   int capacity = 0;
   auto run_with = [&](int n) -> absl::StatusOr<bool> {
-    absl::StatusOr<Run> run =
-        RunLoad(client->get(), *sequences, n, *session, info->past_frames() - 1,
-                session->period_us() > 0 ? session->period_us()
-                : info->period_us() > 0  ? info->period_us()
-                                         : 100000);
-    if (!run.ok()) return run.status();
-    PrintRun(*run);
-    runs.push_back(run->report);
-    report_input.runs.push_back({run->report, std::move(run->samples)});
-    if (run->held) capacity = std::max(capacity, n);
-    return run->held;
+    LIDARCAST_ASSIGN_OR_RETURN(Run run,
+                               RunLoad(client.get(), sequences, n, session, info.past_frames() - 1,
+                                       session.period_us() > 0 ? session.period_us()
+                                       : info.period_us() > 0  ? info.period_us()
+                                                               : 100000));
+    PrintRun(run);
+    runs.push_back(run.report);
+    report_input.runs.push_back({run.report, std::move(run.samples)});
+    if (run.held) capacity = std::max(capacity, n);
+    return run.held;
   };
   if (!absl::GetFlag(FLAGS_sweep)) {
-    absl::StatusOr<bool> held = run_with(std::max(1, absl::GetFlag(FLAGS_sensors)));
-    if (!held.ok()) return held.status();
+    LIDARCAST_RETURN_IF_ERROR(run_with(std::max(1, absl::GetFlag(FLAGS_sensors))).status());
   } else {
     // Double until a count misses, then step up from the last count that held.
     int missed = 0;
     for (int n = 1; n <= absl::GetFlag(FLAGS_sweep_max); n *= 2) {
-      absl::StatusOr<bool> held = run_with(n);
-      if (!held.ok()) return held.status();
-      if (!*held) {
+      LIDARCAST_ASSIGN_OR_RETURN(bool held, run_with(n));
+      if (!held) {
         missed = n;
         break;
       }
     }
     for (int n = capacity + 1; missed > 0 && n < missed; ++n) {
-      absl::StatusOr<bool> held = run_with(n);
-      if (!held.ok()) return held.status();
-      if (!*held) break;
+      LIDARCAST_ASSIGN_OR_RETURN(bool held, run_with(n));
+      if (!held) break;
     }
   }
   nlohmann::json report = {
-      {"target", options->target},
-      {"model", info->model_path()},
-      {"sensor", absl::StrCat(info->sensor().height(), "x", info->sensor().width())},
+      {"target", options.target},
+      {"model", info.model_path()},
+      {"sensor", absl::StrCat(info.sensor().height(), "x", info.sensor().width())},
       {"runs", runs}};
   if (absl::GetFlag(FLAGS_sweep)) {
     report["capacity_sensors"] = capacity;
@@ -495,8 +482,8 @@ absl::Status Main() {
   }
   LIDARCAST_RETURN_IF_ERROR(tools::WriteJsonFile(absl::GetFlag(FLAGS_json_out), report));
   if (const std::string dir = absl::GetFlag(FLAGS_report); !dir.empty()) {
-    report_input.header = {{"target", options->target},
-                           {"model", info->model_path()},
+    report_input.header = {{"target", options.target},
+                           {"model", info.model_path()},
                            {"sensor", report["sensor"]},
                            {"mode", absl::GetFlag(FLAGS_mode)},
                            {"rate", absl::StrCat(absl::GetFlag(FLAGS_rate), " Hz per sensor")}};

@@ -11,6 +11,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "lidarcast/base/status_macros.h"
 #include "lidarcast/cli/json_output.h"
 #include "lidarcast/cli/network_flags.h"
 #include "lidarcast/cli/tool_main.h"
@@ -108,10 +109,9 @@ absl::Status Main() {
   options.batcher.max_queue_delay_us = absl::GetFlag(FLAGS_max_queue_delay_us);
   ServerMetrics metrics(
       {"bench", m.sensor.name, "cpu", "fp32", m.network.past_frames, m.network.future_frames()});
-  absl::StatusOr<std::unique_ptr<ServiceState>> state =
-      ServiceState::Create(options, engine->get(), m, &metrics);
-  if (!state.ok()) return state.status();
-  PredictionService service(state->get());
+  LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<ServiceState> state,
+                             ServiceState::Create(options, engine->get(), m, &metrics));
+  PredictionService service(state.get());
   grpc::ServerBuilder builder;
   int port = 0;
   builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
@@ -193,7 +193,7 @@ absl::Status Main() {
                                  {"gain", throughput / base}});
   }
   server->Shutdown();
-  (*state)->batcher().Stop();
+  state->batcher().Stop();
   return tools::WriteJsonFile(absl::GetFlag(FLAGS_json_out), out);
 }
 

@@ -4,6 +4,7 @@
 
 #include "absl/flags/flag.h"
 #include "absl/strings/str_join.h"
+#include "lidarcast/base/status_macros.h"
 
 ABSL_FLAG(std::string, sensor, "hdl64e",
           "Sensor: a preset (hdl64e, apollo, vlp16, vlp32c, os1-64, os1-128) or a JSON file with "
@@ -18,9 +19,8 @@ ABSL_FLAG(double, max_range, NAN, "Override: maximum range, metres");
 namespace lidarcast::tools {
 
 absl::StatusOr<SensorConfig> SensorFromFlags() {
-  absl::StatusOr<SensorConfig> config = LoadSensorConfig(absl::GetFlag(FLAGS_sensor));
-  if (!config.ok()) return config.status();
-  SensorConfig c = *config;
+  LIDARCAST_ASSIGN_OR_RETURN(SensorConfig config, LoadSensorConfig(absl::GetFlag(FLAGS_sensor)));
+  SensorConfig c = config;
   bool custom = false;
   auto override_int = [&custom](int flag, int* field) {
     if (flag != 0) *field = flag, custom = true;
@@ -35,7 +35,7 @@ absl::StatusOr<SensorConfig> SensorFromFlags() {
   override_double(absl::GetFlag(FLAGS_min_range), &c.min_range_m);
   override_double(absl::GetFlag(FLAGS_max_range), &c.max_range_m);
   if (custom) c.name += "-custom";
-  if (absl::Status s = c.Validate(); !s.ok()) return s;
+  LIDARCAST_RETURN_IF_ERROR(c.Validate());
   return c;
 }
 

@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "lidarcast/base/file_util.h"
+#include "lidarcast/base/status_macros.h"
 #include "lidarcast/geometry/range_projector.h"
 #include "lidarcast/io/wire_format.h"
 #include "lidarcast/rpc/grpc_status.h"
@@ -169,13 +170,11 @@ absl::StatusOr<std::vector<PointCloud>> PredictionClouds(const v1::Prediction& p
   std::vector<PointCloud> clouds;
   if (prediction.encoding() == v1::PREDICTION_ENCODING_RANGE_IMAGE_U16) {
     const SensorConfig sensor = SensorFromModelInfo(model);
-    absl::StatusOr<RangeProjector> projector = RangeProjector::Create(sensor);
-    if (!projector.ok()) return projector.status();
+    LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(sensor));
     for (const auto& frame : prediction.frames()) {
-      absl::StatusOr<std::vector<float>> range =
-          DecodeRangeImageU16(frame.data(), sensor.height * sensor.width);
-      if (!range.ok()) return range.status();
-      clouds.push_back(projector->Reproject(*range));
+      LIDARCAST_ASSIGN_OR_RETURN(std::vector<float> range,
+                                 DecodeRangeImageU16(frame.data(), sensor.height * sensor.width));
+      clouds.push_back(projector.Reproject(range));
     }
     return clouds;
   }

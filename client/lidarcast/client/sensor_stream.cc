@@ -4,6 +4,7 @@
 
 #include "absl/cleanup/cleanup.h"
 #include "absl/strings/str_cat.h"
+#include "lidarcast/base/status_macros.h"
 
 namespace lidarcast::client {
 namespace {
@@ -33,7 +34,7 @@ absl::StatusOr<std::unique_ptr<SensorStream>> SensorStream::Open(Client* client,
   std::unique_ptr<SensorStream> s(
       new SensorStream(client, std::move(options), std::move(callback)));
   std::lock_guard<std::mutex> lock(s->mutex_);
-  if (absl::Status st = s->OpenCallLocked(); !st.ok()) return st;
+  LIDARCAST_RETURN_IF_ERROR(s->OpenCallLocked());
   return s;
 }
 
@@ -142,7 +143,7 @@ absl::Status SensorStream::ReconnectLocked(std::unique_lock<std::mutex>& lock,
   for (int attempt = 0; attempt < options_.max_reconnect_attempts; ++attempt) {
     if (closing_) return absl::CancelledError("the stream is closing");
     call_->context.TryCancel();
-    if (absl::Status s = OpenCallLocked(); !s.ok()) return s;
+    LIDARCAST_RETURN_IF_ERROR(OpenCallLocked());
     ++reconnects_;
     replay_pending_ = static_cast<int>(recent_.size());
     const std::vector<v1::Scan> replay(recent_.begin(), recent_.end());
@@ -209,7 +210,7 @@ absl::Status SensorStream::PushScan(const v1::Scan& scan, std::vector<StreamAnsw
   }
   for (int attempt = 0; attempt < 2; ++attempt) {
     if (broken_) {
-      if (absl::Status s = ReconnectLocked(lock, failed); !s.ok()) return s;
+      LIDARCAST_RETURN_IF_ERROR(ReconnectLocked(lock, failed));
     }
     outstanding_.push_back(scan.sequence());
     const std::shared_ptr<Call> call = call_;

@@ -3,6 +3,7 @@
 #include "absl/flags/flag.h"
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
+#include "lidarcast/base/status_macros.h"
 
 ABSL_FLAG(std::string, target, "localhost:50051", "Server address (host:port)");
 ABSL_FLAG(std::string, tls_ca, "", "PEM CA bundle: connect with TLS, checking the server with it");
@@ -37,9 +38,8 @@ absl::StatusOr<ClientOptions> ClientOptionsFromFlags() {
                            std::pair{absl::GetFlag(FLAGS_tls_cert), &o.cert_pem},
                            std::pair{absl::GetFlag(FLAGS_tls_key), &o.key_pem}}) {
     if (flag.empty()) continue;
-    absl::StatusOr<std::string> pem = ReadPemFile(flag);
-    if (!pem.ok()) return pem.status();
-    *out = *pem;
+    LIDARCAST_ASSIGN_OR_RETURN(std::string pem, ReadPemFile(flag));
+    *out = pem;
     o.tls = true;
   }
   if (const std::string path = absl::GetFlag(FLAGS_auth_token_file); !path.empty()) {

@@ -25,6 +25,7 @@ struct LoadRunRecord {
   std::vector<LoadSample> samples;
 };
 
+// NOLINTNEXTLINE(bugprone-exception-escape): nlohmann::json members; a failure ends the tool.
 struct LoadReportInput {
   nlohmann::json header;  // target, model, sensor
   std::vector<LoadRunRecord> runs;

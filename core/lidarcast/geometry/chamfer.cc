@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "lidarcast/base/parallel_for.h"
+#include "lidarcast/base/status_macros.h"
 #include "lidarcast/geometry/point_kd_tree.h"
 
 namespace lidarcast {
@@ -69,7 +70,7 @@ ChamferTarget& ChamferTarget::operator=(ChamferTarget&&) noexcept = default;
 
 absl::StatusOr<ChamferResult> ChamferDistance(const ChamferTarget& pred, const ChamferTarget& gt,
                                               const ChamferOptions& options) {
-  if (absl::Status s = CheckNonEmpty(pred.points(), gt.points()); !s.ok()) return s;
+  LIDARCAST_RETURN_IF_ERROR(CheckNonEmpty(pred.points(), gt.points()));
   const double p2g = MeanNearest(pred.points(), options.threads, ExactTo(gt.points(), *gt.tree_));
   const double g2p = MeanNearest(gt.points(), options.threads, ExactTo(pred.points(), *pred.tree_));
   return MakeResult(p2g, g2p, pred.points(), gt.points());
@@ -77,13 +78,13 @@ absl::StatusOr<ChamferResult> ChamferDistance(const ChamferTarget& pred, const C
 
 absl::StatusOr<ChamferResult> ChamferDistance(const Points& pred, const ChamferTarget& gt,
                                               const ChamferOptions& options) {
-  if (absl::Status s = CheckNonEmpty(pred, gt.points()); !s.ok()) return s;
+  LIDARCAST_RETURN_IF_ERROR(CheckNonEmpty(pred, gt.points()));
   return ChamferDistance(ChamferTarget(pred), gt, options);
 }
 
 absl::StatusOr<ChamferResult> ChamferDistance(const Points& pred, const Points& gt,
                                               const ChamferOptions& options) {
-  if (absl::Status s = CheckNonEmpty(pred, gt); !s.ok()) return s;
+  LIDARCAST_RETURN_IF_ERROR(CheckNonEmpty(pred, gt));
   // Build both trees at once; each build is single-threaded inside nanoflann.
   std::unique_ptr<ChamferTarget> pred_target;
   std::thread builder([&] { pred_target = std::make_unique<ChamferTarget>(pred); });
@@ -94,7 +95,7 @@ absl::StatusOr<ChamferResult> ChamferDistance(const Points& pred, const Points& 
 
 absl::StatusOr<ChamferResult> BruteForceChamferDistance(const Points& pred, const Points& gt,
                                                         const ChamferOptions& options) {
-  if (absl::Status s = CheckNonEmpty(pred, gt); !s.ok()) return s;
+  LIDARCAST_RETURN_IF_ERROR(CheckNonEmpty(pred, gt));
   auto brute_to = [](const Points& cloud) {
     return [&cloud](const Eigen::Vector3f& q) {
       double best = std::numeric_limits<double>::infinity();

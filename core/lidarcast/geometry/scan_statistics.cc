@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "lidarcast/base/file_util.h"
+#include "lidarcast/base/status_macros.h"
 
 namespace lidarcast {
 
@@ -124,9 +125,8 @@ absl::StatusOr<ScanStatistics> ScanStatisticsFromJson(const std::string& text) {
 }
 
 absl::StatusOr<ScanStatistics> ReadScanStatistics(const std::filesystem::path& path) {
-  absl::StatusOr<std::string> text = ReadFileBytes(path);
-  if (!text.ok()) return text.status();
-  absl::StatusOr<ScanStatistics> stats = ScanStatisticsFromJson(*text);
+  LIDARCAST_ASSIGN_OR_RETURN(std::string text, ReadFileBytes(path));
+  absl::StatusOr<ScanStatistics> stats = ScanStatisticsFromJson(text);
   if (!stats.ok()) {
     return absl::InvalidArgumentError(absl::StrCat(path.string(), ": ", stats.status().message()));
   }

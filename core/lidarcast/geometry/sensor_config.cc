@@ -10,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "lidarcast/base/file_util.h"
+#include "lidarcast/base/status_macros.h"
 
 namespace lidarcast {
 namespace {
@@ -140,9 +141,8 @@ absl::StatusOr<SensorConfig> SensorConfigFromJson(absl::string_view json_text) {
   std::string preset = "hdl64e";
   absl::Status status = ReadField(object, "preset", &preset);
   if (!status.ok()) return status;
-  absl::StatusOr<SensorConfig> base = SensorPreset(preset);
-  if (!base.ok()) return base.status();
-  config = *base;
+  LIDARCAST_ASSIGN_OR_RETURN(SensorConfig base, SensorPreset(preset));
+  config = base;
   if (!object.contains("name") && object.contains("preset") && object.size() > 1) {
     config.name = "custom";
   }

@@ -12,6 +12,7 @@
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "lidarcast/base/file_util.h"
+#include "lidarcast/base/status_macros.h"
 
 namespace lidarcast {
 namespace {
@@ -106,14 +107,12 @@ absl::Status WriteKittiScan(const std::filesystem::path& path, const PointCloud&
 }
 
 absl::StatusOr<std::vector<Pose>> ReadPoses(const std::filesystem::path& path) {
-  absl::StatusOr<std::string> text = ReadFileBytes(path);
-  if (!text.ok()) return text.status();
+  LIDARCAST_ASSIGN_OR_RETURN(std::string text, ReadFileBytes(path));
   std::vector<Pose> poses;
-  for (const auto& [number, line] : NumberedLines(*text)) {
-    absl::StatusOr<std::vector<double>> values = ParseNumbers(path, number, line, 12);
-    if (!values.ok()) return values.status();
+  for (const auto& [number, line] : NumberedLines(text)) {
+    LIDARCAST_ASSIGN_OR_RETURN(std::vector<double> values, ParseNumbers(path, number, line, 12));
     Pose pose = Pose::Identity();
-    pose.matrix().topRows<3>() = RowMajor3x4(*values);
+    pose.matrix().topRows<3>() = RowMajor3x4(values);
     poses.push_back(pose);
   }
   return poses;
@@ -128,13 +127,11 @@ absl::Status WritePoses(const std::filesystem::path& path, const std::vector<Pos
 }
 
 absl::StatusOr<std::vector<double>> ReadTimes(const std::filesystem::path& path) {
-  absl::StatusOr<std::string> text = ReadFileBytes(path);
-  if (!text.ok()) return text.status();
+  LIDARCAST_ASSIGN_OR_RETURN(std::string text, ReadFileBytes(path));
   std::vector<double> times;
-  for (const auto& [number, line] : NumberedLines(*text)) {
-    absl::StatusOr<std::vector<double>> values = ParseNumbers(path, number, line, 1);
-    if (!values.ok()) return values.status();
-    times.push_back((*values)[0]);
+  for (const auto& [number, line] : NumberedLines(text)) {
+    LIDARCAST_ASSIGN_OR_RETURN(std::vector<double> values, ParseNumbers(path, number, line, 1));
+    times.push_back(values[0]);
   }
   return times;
 }
@@ -153,19 +150,17 @@ Pose KittiCalib::velo_to_cam() const {
 }
 
 absl::StatusOr<KittiCalib> ReadCalib(const std::filesystem::path& path) {
-  absl::StatusOr<std::string> text = ReadFileBytes(path);
-  if (!text.ok()) return text.status();
+  LIDARCAST_ASSIGN_OR_RETURN(std::string text, ReadFileBytes(path));
   KittiCalib calib;
-  for (const auto& [number, line] : NumberedLines(*text)) {
+  for (const auto& [number, line] : NumberedLines(text)) {
     const size_t colon = line.find(':');
     if (colon == absl::string_view::npos || colon == 0) {
       return LineError(path, number, "expected 'KEY: 12 numbers'");
     }
-    absl::StatusOr<std::vector<double>> values =
-        ParseNumbers(path, number, line.substr(colon + 1), 12);
-    if (!values.ok()) return values.status();
+    LIDARCAST_ASSIGN_OR_RETURN(std::vector<double> values,
+                               ParseNumbers(path, number, line.substr(colon + 1), 12));
     calib.matrices[std::string(absl::StripAsciiWhitespace(line.substr(0, colon)))] =
-        RowMajor3x4(*values);
+        RowMajor3x4(values);
   }
   return calib;
 }

@@ -8,6 +8,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
+#include "lidarcast/base/status_macros.h"
 
 namespace lidarcast {
 namespace fs = std::filesystem;
@@ -54,21 +55,18 @@ absl::StatusOr<KittiSequence> KittiSequence::Open(const fs::path& sequence_dir) 
   const size_t frames = seq.scan_paths_.size();
 
   if (const fs::path poses = FindPoses(sequence_dir, seq.id_); !poses.empty()) {
-    absl::StatusOr<std::vector<Pose>> read = ReadPoses(poses);
-    if (!read.ok()) return read.status();
-    if (read->size() != frames) return CountMismatch(poses, read->size(), frames);
-    seq.poses_ = std::move(*read);
+    LIDARCAST_ASSIGN_OR_RETURN(std::vector<Pose> read, ReadPoses(poses));
+    if (read.size() != frames) return CountMismatch(poses, read.size(), frames);
+    seq.poses_ = std::move(read);
   }
   if (const fs::path times = sequence_dir / "times.txt"; fs::is_regular_file(times, ec)) {
-    absl::StatusOr<std::vector<double>> read = ReadTimes(times);
-    if (!read.ok()) return read.status();
-    if (read->size() != frames) return CountMismatch(times, read->size(), frames);
-    seq.times_ = std::move(*read);
+    LIDARCAST_ASSIGN_OR_RETURN(std::vector<double> read, ReadTimes(times));
+    if (read.size() != frames) return CountMismatch(times, read.size(), frames);
+    seq.times_ = std::move(read);
   }
   if (const fs::path calib = sequence_dir / "calib.txt"; fs::is_regular_file(calib, ec)) {
-    absl::StatusOr<KittiCalib> read = ReadCalib(calib);
-    if (!read.ok()) return read.status();
-    seq.calib_ = std::move(*read);
+    LIDARCAST_ASSIGN_OR_RETURN(KittiCalib read, ReadCalib(calib));
+    seq.calib_ = std::move(read);
     seq.has_calib_ = true;
   }
   return seq;

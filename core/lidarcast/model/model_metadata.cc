@@ -5,6 +5,7 @@
 #include <type_traits>
 
 #include "absl/strings/str_cat.h"
+#include "lidarcast/base/status_macros.h"
 
 namespace lidarcast {
 namespace {
@@ -72,8 +73,8 @@ absl::StatusOr<ModelMetadata> ModelMetadataFromJson(absl::string_view text,
 }
 
 absl::Status CheckConsistent(const ModelMetadata& m) {
-  if (absl::Status s = m.network.Validate(); !s.ok()) return s;
-  if (absl::Status s = m.sensor.Validate(); !s.ok()) return s;
+  LIDARCAST_RETURN_IF_ERROR(m.network.Validate());
+  LIDARCAST_RETURN_IF_ERROR(m.sensor.Validate());
   if (m.network.height != m.sensor.height || m.network.width != m.sensor.width) {
     return absl::InvalidArgumentError(
         absl::StrCat("the network expects ", m.network.height, " x ", m.network.width,

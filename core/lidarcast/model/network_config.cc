@@ -8,6 +8,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "lidarcast/base/status_macros.h"
 
 namespace lidarcast {
 namespace {
@@ -255,7 +256,7 @@ absl::StatusOr<NetworkConfig> NetworkConfigFromJson(absl::string_view json_text)
   } catch (const std::invalid_argument& e) {
     return Bad(e.what());
   }
-  if (absl::Status s = c.Validate(); !s.ok()) return s;
+  LIDARCAST_RETURN_IF_ERROR(c.Validate());
   return c;
 }
 

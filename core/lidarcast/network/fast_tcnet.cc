@@ -1,6 +1,7 @@
 #include "lidarcast/network/fast_tcnet.h"
 
 #include "absl/strings/str_cat.h"
+#include "lidarcast/base/status_macros.h"
 
 namespace lidarcast {
 namespace {
@@ -90,9 +91,8 @@ absl::StatusOr<FastTCNet> FastTCNet::Build(TCNet& net, const torch::Device& devi
   auto conv = [&](CustomConv3d& layer, const Normalization& norm, bool act) {
     return FromConv(*layer, norm, act, device, options);
   };
-  absl::StatusOr<Conv> input = conv(net->input_layer, Normalization(nullptr), false);
-  if (!input.ok()) return input.status();
-  fast.input_ = *input;
+  LIDARCAST_ASSIGN_OR_RETURN(Conv input, conv(net->input_layer, Normalization(nullptr), false));
+  fast.input_ = input;
   for (const auto& layer : *net->DownLayers) {
     auto block = layer->as<DownBlockImpl>();
     Stage stage;
@@ -110,9 +110,8 @@ absl::StatusOr<FastTCNet> FastTCNet::Build(TCNet& net, const torch::Device& devi
     stage.skip = block->skip;
     stage.has_first = block->skip;
     if (block->skip) {
-      absl::StatusOr<Conv> a = conv(block->conv_skip, block->norm_skip, true);
-      if (!a.ok()) return a.status();
-      stage.first = *a;
+      LIDARCAST_ASSIGN_OR_RETURN(Conv a, conv(block->conv_skip, block->norm_skip, true));
+      stage.first = a;
     }
     absl::StatusOr<Conv> b = FromTransposed(*block->conv0, block->norm0, device, options);
     absl::StatusOr<Conv> d = conv(block->conv1, block->norm1, true);
@@ -121,9 +120,8 @@ absl::StatusOr<FastTCNet> FastTCNet::Build(TCNet& net, const torch::Device& devi
     stage.third = *d;
     fast.up_.push_back(std::move(stage));
   }
-  absl::StatusOr<Conv> output = conv(net->output_layer, Normalization(nullptr), false);
-  if (!output.ok()) return output.status();
-  fast.output_ = *output;
+  LIDARCAST_ASSIGN_OR_RETURN(Conv output, conv(net->output_layer, Normalization(nullptr), false));
+  fast.output_ = output;
   return fast;
 }
 

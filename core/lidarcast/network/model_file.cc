@@ -10,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "lidarcast/base/file_util.h"
+#include "lidarcast/base/status_macros.h"
 #include "lidarcast/network/pickle_bounds.h"
 #include "lidarcast/network/zip_directory.h"
 
@@ -37,19 +38,18 @@ class BoundedBytesReader final : public caffe2::serialize::ReadAdapterInterface 
 };
 
 absl::StatusOr<c10::IValue> Unpickle(const std::filesystem::path& path) {
-  absl::StatusOr<std::string> bytes = ReadFileBytes(path);
-  if (!bytes.ok()) return bytes.status();
+  LIDARCAST_ASSIGN_OR_RETURN(std::string bytes, ReadFileBytes(path));
   // LibTorch allocates the sizes a file declares before reading them: each record's, and each
   // string's in the pickle (out of memory on a file that declares terabytes; found by
   // tests/fuzz/model_file_fuzzer).
-  absl::StatusOr<std::vector<internal::ZipRecord>> records = internal::ReadZipDirectory(*bytes);
+  absl::StatusOr<std::vector<internal::ZipRecord>> records = internal::ReadZipDirectory(bytes);
   if (!records.ok()) {
     return absl::DataLossError(absl::StrCat(path.string(), ": ", records.status().message()));
   }
   for (const internal::ZipRecord& record : *records) {
     if (!record.stored || !absl::EndsWith(record.name, ".pkl")) continue;
     const absl::string_view pickle =
-        absl::string_view(*bytes).substr(record.data_offset, record.size);
+        absl::string_view(bytes).substr(record.data_offset, record.size);
     if (absl::Status s = internal::CheckPickleBounds(pickle); !s.ok()) {
       return absl::DataLossError(absl::StrCat(path.string(), ": ", record.name, ": ", s.message()));
     }
@@ -58,7 +58,7 @@ absl::StatusOr<c10::IValue> Unpickle(const std::filesystem::path& path) {
   try {
     // What torch::pickle_load does, over the bounded reader.
     caffe2::serialize::PyTorchStreamReader reader(
-        std::make_shared<BoundedBytesReader>(std::move(*bytes)));
+        std::make_shared<BoundedBytesReader>(std::move(bytes)));
     return torch::jit::readArchiveAndTensors("data", "", "", c10::nullopt, c10::nullopt,
                                              c10::nullopt, reader);
   } catch (const c10::Error& e) {
@@ -74,12 +74,11 @@ absl::StatusOr<c10::IValue> Unpickle(const std::filesystem::path& path) {
 
 // The file's top-level dict, checked to be a lidarcast model of this format version.
 absl::StatusOr<c10::Dict<c10::IValue, c10::IValue>> ModelDict(const std::filesystem::path& path) {
-  absl::StatusOr<c10::IValue> value = Unpickle(path);
-  if (!value.ok()) return value.status();
+  LIDARCAST_ASSIGN_OR_RETURN(c10::IValue value, Unpickle(path));
   const std::string where = path.string();
-  if (!value->isGenericDict())
+  if (!value.isGenericDict())
     return absl::InvalidArgumentError(absl::StrCat(where, ": not a lidarcast model file"));
-  c10::Dict<c10::IValue, c10::IValue> dict = value->toGenericDict();
+  c10::Dict<c10::IValue, c10::IValue> dict = value.toGenericDict();
   if (!dict.contains("format") || !dict.at("format").isString() ||
       dict.at("format").toStringRef() != kFormat) {
     return absl::InvalidArgumentError(absl::StrCat(where, ": not a lidarcast model file"));
@@ -159,7 +158,7 @@ absl::Status SetStateDict(TCNet& net, const StateDict& dict) {
 
 absl::Status SaveModel(const std::filesystem::path& path, const ModelMetadata& metadata,
                        TCNet& net) {
-  if (absl::Status s = CheckConsistent(metadata); !s.ok()) return s;
+  LIDARCAST_RETURN_IF_ERROR(CheckConsistent(metadata));
   if (NetworkConfigToJson(net->config()) != NetworkConfigToJson(metadata.network)) {
     return absl::InvalidArgumentError("the metadata's network config is not the network's");
   }
@@ -197,10 +196,10 @@ absl::StatusOr<LoadedModel> LoadModel(const std::filesystem::path& path) {
   if (absl::Status s = CheckConsistent(model.metadata); !s.ok()) {
     return absl::Status(s.code(), absl::StrCat(path.string(), ": ", s.message()));
   }
-  absl::StatusOr<StateDict> weights = TensorDict(dict->at("state_dict"), path.string(), "");
-  if (!weights.ok()) return weights.status();
+  LIDARCAST_ASSIGN_OR_RETURN(StateDict weights,
+                             TensorDict(dict->at("state_dict"), path.string(), ""));
   model.net = TCNet(model.metadata.network);
-  if (absl::Status s = SetStateDict(model.net, *weights); !s.ok()) {
+  if (absl::Status s = SetStateDict(model.net, weights); !s.ok()) {
     return absl::Status(s.code(), absl::StrCat(path.string(), ": ", s.message()));
   }
   model.net->eval();
@@ -208,16 +207,15 @@ absl::StatusOr<LoadedModel> LoadModel(const std::filesystem::path& path) {
 }
 
 absl::StatusOr<StateDict> ReadTorchStateDict(const std::filesystem::path& path) {
-  absl::StatusOr<c10::IValue> value = Unpickle(path);
-  if (!value.ok()) return value.status();
-  if (!value->isGenericDict()) {
+  LIDARCAST_ASSIGN_OR_RETURN(c10::IValue value, Unpickle(path));
+  if (!value.isGenericDict()) {
     return absl::InvalidArgumentError(absl::StrCat(path.string(), ": expected a dict of tensors"));
   }
-  c10::Dict<c10::IValue, c10::IValue> dict = value->toGenericDict();
+  c10::Dict<c10::IValue, c10::IValue> dict = value.toGenericDict();
   if (dict.contains("state_dict") && dict.at("state_dict").isGenericDict()) {
     return TensorDict(dict.at("state_dict"), path.string(), "model.");
   }
-  return TensorDict(*value, path.string(), "model.");
+  return TensorDict(value, path.string(), "model.");
 }
 
 }  // namespace lidarcast

@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "lidarcast/base/parallel_for.h"
+#include "lidarcast/base/status_macros.h"
 
 namespace lidarcast {
 namespace {
@@ -80,7 +81,7 @@ absl::StatusOr<std::vector<PointCloud>> TensorToClouds(const RangeProjector& pro
                                                        const at::Tensor& range,
                                                        const at::Tensor& mask,
                                                        const ReprojectionOptions& options) {
-  if (absl::Status s = CheckImageShape(range, projector, "range"); !s.ok()) return s;
+  LIDARCAST_RETURN_IF_ERROR(CheckImageShape(range, projector, "range"));
   if (mask.defined() && !mask.sizes().equals(range.sizes())) {
     return absl::InvalidArgumentError(
         absl::StrCat("mask ", ShapeOf(mask), " differs from range ", ShapeOf(range)));

@@ -1,6 +1,7 @@
 #include "lidarcast/predict/baselines.h"
 
 #include "absl/strings/str_cat.h"
+#include "lidarcast/base/status_macros.h"
 
 namespace lidarcast {
 namespace {
@@ -41,10 +42,9 @@ absl::StatusOr<Pose> BaselinePredictor::LastMotion(const PredictorInput& in,
                                                    const std::vector<PointCloud>& clouds) const {
   const size_t p = clouds.size();
   if (in.past_poses.size() == p) return RelativeMotion(in.past_poses[p - 2], in.past_poses[p - 1]);
-  absl::StatusOr<IcpResult> icp =
-      EstimateMotionIcp(clouds[p - 1], clouds[p - 2], Pose::Identity(), icp_);
-  if (!icp.ok()) return icp.status();
-  return icp->motion;
+  LIDARCAST_ASSIGN_OR_RETURN(
+      IcpResult icp, EstimateMotionIcp(clouds[p - 1], clouds[p - 2], Pose::Identity(), icp_));
+  return icp.motion;
 }
 
 absl::StatusOr<PredictorOutput> BaselinePredictor::Predict(const PredictorInput& in) const {

@@ -9,6 +9,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "lidarcast/base/status_macros.h"
 #include "lidarcast/geometry/range_projector.h"
 #include "lidarcast/network/caching_cpu_allocator.h"
 #include "lidarcast/network/fast_tcnet.h"
@@ -100,9 +101,8 @@ Engine::~Engine() = default;
 
 absl::StatusOr<std::unique_ptr<Engine>> Engine::Load(const std::filesystem::path& model_path,
                                                      const EngineOptions& options) {
-  absl::StatusOr<LoadedModel> model = LoadModel(model_path);
-  if (!model.ok()) return model.status();
-  return FromModel(std::move(*model), options);
+  LIDARCAST_ASSIGN_OR_RETURN(LoadedModel model, LoadModel(model_path));
+  return FromModel(std::move(model), options);
 }
 
 absl::StatusOr<std::unique_ptr<Engine>> Engine::FromModel(LoadedModel model,
@@ -132,9 +132,9 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::FromModel(LoadedModel model,
       impl->model.net->mean = impl->model.net->mean.to(torch::kFloat);
       impl->model.net->std = impl->model.net->std.to(torch::kFloat);
     }
-    absl::StatusOr<RangeProjector> projector = RangeProjector::Create(impl->model.metadata.sensor);
-    if (!projector.ok()) return projector.status();
-    impl->directions = PixelDirectionTensor(*projector, PixelAnchor::kCenter).to(*device);
+    LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector,
+                               RangeProjector::Create(impl->model.metadata.sensor));
+    impl->directions = PixelDirectionTensor(projector, PixelAnchor::kCenter).to(*device);
   } catch (const c10::Error& e) {
     return absl::InternalError(absl::StrCat("setting up the engine: ", e.what_without_backtrace()));
   }
@@ -185,7 +185,7 @@ absl::StatusOr<EnginePrediction> Engine::Predict(const at::Tensor& past_in,
     return absl::InvalidArgumentError("input must be float32");
   const int horizon = options.horizon > 0 ? options.horizon : c.future_frames();
   if (horizon > 100) return absl::InvalidArgumentError("horizon must be at most 100 frames");
-  if (absl::Status s = CheckPrior(prior_in, past.size(0), horizon); !s.ok()) return s;
+  LIDARCAST_RETURN_IF_ERROR(CheckPrior(prior_in, past.size(0), horizon));
   EnginePrediction out;
   try {
     torch::InferenceMode guard;

@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "lidarcast/base/parallel_for.h"
+#include "lidarcast/base/status_macros.h"
 #include "lidarcast/geometry/point_kd_tree.h"
 #include "lidarcast/geometry/range_projector.h"
 #include "lidarcast/io/kitti_sequence.h"
@@ -19,16 +20,14 @@ absl::StatusOr<WindowDataset> WindowDataset::Load(const std::filesystem::path& r
                                                   const SensorConfig& sensor, int past, int future,
                                                   const std::function<void(int, int)>& progress,
                                                   PriorKind prior, bool prior_distances) {
-  absl::StatusOr<RangeProjector> projector = RangeProjector::Create(sensor);
-  if (!projector.ok()) return projector.status();
+  LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(sensor));
   if (past < 1 || future < 1) return absl::InvalidArgumentError("past and future must be >= 1");
   std::vector<KittiSequence> seqs;
   int total = 0;
   for (const std::string& id : sequences) {
-    absl::StatusOr<KittiSequence> s = KittiSequence::Open(root, id);
-    if (!s.ok()) return s.status();
-    total += s->num_frames();
-    seqs.push_back(std::move(*s));
+    LIDARCAST_ASSIGN_OR_RETURN(KittiSequence s, KittiSequence::Open(root, id));
+    total += s.num_frames();
+    seqs.push_back(std::move(s));
   }
   WindowDataset data;
   data.past_ = past;
@@ -41,9 +40,8 @@ absl::StatusOr<WindowDataset> WindowDataset::Load(const std::filesystem::path& r
     const int n = seqs[q].num_frames();
     torch::Tensor frames = torch::empty({n, sensor.height, sensor.width}, torch::kHalf);
     for (int f = 0; f < n; ++f) {
-      absl::StatusOr<PointCloud> cloud = seqs[q].Scan(f);
-      if (!cloud.ok()) return cloud.status();
-      projector->ProjectInto(*cloud, &image, options);
+      LIDARCAST_ASSIGN_OR_RETURN(PointCloud cloud, seqs[q].Scan(f));
+      projector.ProjectInto(cloud, &image, options);
       frames[f].copy_(
           torch::from_blob(image.range.data(), {sensor.height, sensor.width}, torch::kFloat));
       if (progress) progress(++done, total);
@@ -67,9 +65,8 @@ absl::Status WindowDataset::ComputePriors(const SensorConfig& sensor,
                                           const std::vector<KittiSequence>& seqs,
                                           const std::function<void(int, int)>& progress,
                                           bool distances) {
-  absl::StatusOr<RangeProjector> projector = RangeProjector::Create(sensor);
-  if (!projector.ok()) return projector.status();
-  const BaselinePredictor ray_tracing(BaselineKind::kRayTracing, *projector, future_);
+  LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(sensor));
+  const BaselinePredictor ray_tracing(BaselineKind::kRayTracing, projector, future_);
   std::vector<std::vector<Pose>> poses;
   poses.reserve(seqs.size());
   for (const KittiSequence& s : seqs) {
@@ -105,7 +102,7 @@ absl::Status WindowDataset::ComputePriors(const SensorConfig& sensor,
         const torch::Tensor truth_image = frames_[q][t + past_ + f].to(torch::kFloat).contiguous();
         const float* truth_range = truth_image.data_ptr<float>();
         std::vector<float> weight =
-            PixelChamferWeights(*projector, out->ranges[f],
+            PixelChamferWeights(projector, out->ranges[f],
                                 absl::MakeConstSpan(truth_range, static_cast<size_t>(pixels)));
         prior_distances_[i][f].copy_(
             torch::from_blob(weight.data(), {sensor.height, sensor.width}, torch::kFloat));

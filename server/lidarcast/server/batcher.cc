@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "absl/strings/str_cat.h"
+#include "lidarcast/base/status_macros.h"
 #include "lidarcast/server/structured_log.h"
 
 namespace lidarcast::server {
@@ -26,9 +27,8 @@ BatchFunction OneWindowAtATime(const Predictor* predictor) {
     std::vector<PredictorOutput> out;
     out.reserve(inputs.size());
     for (const PredictorInput* input : inputs) {
-      absl::StatusOr<PredictorOutput> o = predictor->Predict(*input);
-      if (!o.ok()) return o.status();
-      out.push_back(std::move(*o));
+      LIDARCAST_ASSIGN_OR_RETURN(PredictorOutput o, predictor->Predict(*input));
+      out.push_back(std::move(o));
     }
     return out;
   };

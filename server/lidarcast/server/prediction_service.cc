@@ -1,6 +1,7 @@
 #include "lidarcast/server/prediction_service.h"
 
 #include "absl/strings/str_cat.h"
+#include "lidarcast/base/status_macros.h"
 #include "lidarcast/rpc/grpc_status.h"
 #include "lidarcast/server/scan_gap.h"
 #include "lidarcast/server/stream_session.h"
@@ -72,12 +73,11 @@ grpc::ServerUnaryReactor* PredictionService::CloseSession(grpc::CallbackServerCo
 absl::Status PredictionService::CloseSessionOf(const grpc::CallbackServerContext& context,
                                                const std::string& sensor_id,
                                                v1::CloseSessionResponse* response) {
-  if (absl::Status s = ValidateSensorId(sensor_id); !s.ok()) return s;
-  absl::StatusOr<std::string> identity = state_->Authorize(context, sensor_id);
-  if (!identity.ok()) return identity.status();
+  LIDARCAST_RETURN_IF_ERROR(ValidateSensorId(sensor_id));
+  LIDARCAST_ASSIGN_OR_RETURN(std::string identity, state_->Authorize(context, sensor_id));
   std::shared_ptr<SensorSession> session = state_->sessions().Find(sensor_id);
   if (session != nullptr) {
-    if (absl::Status access = CheckUnaryAccess(*session, *identity); !access.ok()) return access;
+    LIDARCAST_RETURN_IF_ERROR(CheckUnaryAccess(*session, identity));
   }
   if (session == nullptr || state_->sessions().Remove(sensor_id, session.get()) == nullptr) {
     return absl::NotFoundError(absl::StrCat("there is no session for sensor '", sensor_id, "'"));
@@ -104,38 +104,35 @@ absl::Status PredictionService::StartPredictNext(grpc::CallbackServerContext* co
                                                  v1::PredictNextResponse* response,
                                                  grpc::ServerUnaryReactor* reactor,
                                                  Clock::time_point start) {
-  absl::StatusOr<SessionSettings> settings = state_->ResolveSettings(request->options());
-  if (!settings.ok()) return settings.status();
-  absl::StatusOr<DecodedScan> scan = state_->Decode(request->scan());
-  if (!scan.ok()) return scan.status();
+  LIDARCAST_ASSIGN_OR_RETURN(SessionSettings settings, state_->ResolveSettings(request->options()));
+  LIDARCAST_ASSIGN_OR_RETURN(DecodedScan scan, state_->Decode(request->scan()));
   const std::string& id = request->scan().sensor_id();
-  absl::StatusOr<std::string> identity = state_->Authorize(*context, id);
-  if (!identity.ok()) return identity.status();
-  settings->owner = *identity;
+  LIDARCAST_ASSIGN_OR_RETURN(std::string identity, state_->Authorize(*context, id));
+  settings.owner = identity;
   bool created = false;
   absl::StatusOr<std::shared_ptr<SensorSession>> session = state_->sessions().GetOrCreate(id, [&] {
     created = true;
-    return state_->NewSession(id, *settings);
+    return state_->NewSession(id, settings);
   });
   if (!session.ok()) return session.status();
-  if (absl::Status access = CheckUnaryAccess(**session, *identity); !access.ok()) return access;
+  LIDARCAST_RETURN_IF_ERROR(CheckUnaryAccess(**session, identity));
   if (created) state_->SessionOpened(**session, "PredictNext");
   PredictorInput window;
-  absl::StatusOr<AcceptedScan> accepted =
-      (*session)->Accept(request->scan().sequence(), request->scan().timestamp_us(), scan->ranges,
-                         scan->pose, &window);
-  if (!accepted.ok()) return accepted.status();
-  if (!accepted->gap.empty()) {
-    state_->metrics().RecordGap(accepted->window_restarted, accepted->missing_scans);
+  LIDARCAST_ASSIGN_OR_RETURN(
+      AcceptedScan accepted,
+      (*session)->Accept(request->scan().sequence(), request->scan().timestamp_us(), scan.ranges,
+                         scan.pose, &window));
+  if (!accepted.gap.empty()) {
+    state_->metrics().RecordGap(accepted.window_restarted, accepted.missing_scans);
   }
-  if (accepted->scans_needed > 0) {
-    FillWarmingUp(request->scan().sequence(), *accepted, response->mutable_warming_up());
+  if (accepted.scans_needed > 0) {
+    FillWarmingUp(request->scan().sequence(), accepted, response->mutable_warming_up());
     Finish(reactor, "PredictNext", start, absl::OkStatus());
     return absl::OkStatus();
   }
   const uint64_t sequence = request->scan().sequence();
   ScanMeta meta = MetaOf(request->scan());
-  meta.filled_inputs = accepted->filled_inputs;
+  meta.filled_inputs = accepted.filled_inputs;
   absl::StatusOr<std::shared_ptr<WorkItem>> item = state_->SubmitWindow(
       std::move(window), (*session)->settings(), std::move(meta), start,
       SteadyDeadline(context->deadline()), [context] { return context->IsCancelled(); },

@@ -5,6 +5,7 @@
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
+#include "lidarcast/base/status_macros.h"
 #include "lidarcast/io/wire_format.h"
 
 namespace lidarcast::server {
@@ -50,12 +51,11 @@ absl::StatusOr<Pose> DecodePose(const v1::Pose& pose) {
 absl::StatusOr<std::vector<float>> ProjectPoints(absl::string_view data, bool with_intensity,
                                                  const RangeProjector& projector, size_t max_points,
                                                  int64_t* count) {
-  absl::StatusOr<PointCloud> cloud = DecodePoints(data, with_intensity, max_points);
-  if (!cloud.ok()) return cloud.status();
-  *count = static_cast<int64_t>(cloud->size());
+  LIDARCAST_ASSIGN_OR_RETURN(PointCloud cloud, DecodePoints(data, with_intensity, max_points));
+  *count = static_cast<int64_t>(cloud.size());
   ProjectionOptions options;
   options.with_attributes = false;
-  RangeImage image = projector.Project(*cloud, options);
+  RangeImage image = projector.Project(cloud, options);
   return std::move(image.range);
 }
 
@@ -78,7 +78,7 @@ absl::Status ValidateSensorId(const std::string& sensor_id) {
 
 absl::StatusOr<DecodedScan> DecodeScan(const v1::Scan& scan, const RangeProjector& projector,
                                        size_t max_points) {
-  if (absl::Status s = ValidateSensorId(scan.sensor_id()); !s.ok()) return s;
+  LIDARCAST_RETURN_IF_ERROR(ValidateSensorId(scan.sensor_id()));
   DecodedScan out;
   const int pixels = projector.height() * projector.width();
   absl::StatusOr<std::vector<float>> ranges;

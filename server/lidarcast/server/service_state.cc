@@ -2,6 +2,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "lidarcast/base/status_macros.h"
 #include "lidarcast/io/wire_format.h"
 #include "lidarcast/network/caching_cpu_allocator.h"
 #include "lidarcast/predict/baselines.h"
@@ -44,12 +45,11 @@ absl::StatusOr<std::unique_ptr<ServiceState>> ServiceState::Create(ServiceOption
         "housekeeping_period_ms, max_sessions, session_idle_timeout_s and session_log_per_s "
         "must be positive, write_stall_timeout_ms at least 0, gap_tolerance between 0 and 0.5");
   }
-  absl::StatusOr<RangeProjector> projector = RangeProjector::Create(metadata.sensor);
-  if (!projector.ok()) return projector.status();
+  LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(metadata.sensor));
   const bool warm_up = options.warm_up;
   if (options.cpu_cache_bytes > 0) SetCachingCpuAllocatorLimit(options.cpu_cache_bytes);
   std::unique_ptr<ServiceState> state(new ServiceState(
-      std::move(options), engine, std::move(metadata), std::move(*projector), metrics));
+      std::move(options), engine, std::move(metadata), std::move(projector), metrics));
   if (warm_up) {
     absl::StatusOr<double> seconds = state->WarmUp();
     if (!seconds.ok()) return seconds.status();
@@ -75,8 +75,7 @@ absl::StatusOr<double> ServiceState::WarmUp() {
   std::vector<const PredictorInput*> batch;
   for (int b = 1; b <= options_.batcher.max_batch_size; ++b) {
     batch.push_back(&window);
-    absl::StatusOr<std::vector<PredictorOutput>> out = tcnet_->PredictBatch(batch);
-    if (!out.ok()) return out.status();
+    LIDARCAST_ASSIGN_OR_RETURN(std::vector<PredictorOutput> out, tcnet_->PredictBatch(batch));
   }
   // Each batch size left its own blocks in the caching allocator (2 GB for the shipped model up
   // to batch 8). The kernels oneDNN built stay; the memory goes, except that of batches of two
@@ -85,8 +84,7 @@ absl::StatusOr<double> ServiceState::WarmUp() {
   released_cache_bytes_ = ReleaseCachingCpuAllocatorCache();
   for (int b = std::min(2, options_.batcher.max_batch_size); b >= 1; --b) {
     batch.assign(b, &window);
-    absl::StatusOr<std::vector<PredictorOutput>> out = tcnet_->PredictBatch(batch);
-    if (!out.ok()) return out.status();
+    LIDARCAST_ASSIGN_OR_RETURN(std::vector<PredictorOutput> out, tcnet_->PredictBatch(batch));
   }
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
@@ -155,9 +153,9 @@ absl::StatusOr<SessionSettings> ServiceState::ResolveSettings(
         absl::StrCat("unknown predictor '", BoundedEcho(options.predictor()), "'; this server has ",
                      absl::StrJoin(predictors(), ", ")));
   }
-  absl::StatusOr<v1::PredictionEncoding> encoding = ResolveEncoding(options.prediction_encoding());
-  if (!encoding.ok()) return encoding.status();
-  s.prediction_encoding = *encoding;
+  LIDARCAST_ASSIGN_OR_RETURN(v1::PredictionEncoding encoding,
+                             ResolveEncoding(options.prediction_encoding()));
+  s.prediction_encoding = encoding;
   s.latest_wins = options.latest_wins();
   s.max_sequence_jump = options_.max_sequence_jump;
   s.gap_tolerance = options_.gap_tolerance;

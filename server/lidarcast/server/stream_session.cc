@@ -1,6 +1,7 @@
 #include "lidarcast/server/stream_session.h"
 
 #include "absl/strings/str_cat.h"
+#include "lidarcast/base/status_macros.h"
 #include "lidarcast/rpc/grpc_status.h"
 #include "lidarcast/server/structured_log.h"
 
@@ -98,11 +99,10 @@ absl::Status StreamSession::EnsureSession(const v1::Scan& scan) {
     }
     return absl::OkStatus();
   }
-  absl::StatusOr<std::string> identity = state_->Authorize(*context_, scan.sensor_id());
-  if (!identity.ok()) return identity.status();
-  settings_.owner = *identity;
+  LIDARCAST_ASSIGN_OR_RETURN(std::string identity, state_->Authorize(*context_, scan.sensor_id()));
+  settings_.owner = identity;
   auto session = state_->NewSession(scan.sensor_id(), settings_);
-  if (absl::Status s = state_->sessions().Replace(session); !s.ok()) return s;
+  LIDARCAST_RETURN_IF_ERROR(state_->sessions().Replace(session));
   session_ = std::move(session);
   state_->SessionOpened(*session_, "StreamPredict");
   return absl::OkStatus();
