@@ -8,6 +8,7 @@ Exit 0: equal; 1: different; 77: PyTorch or NumPy missing (ctest counts it as sk
 """
 import argparse
 import os
+import pickle
 import subprocess
 import sys
 import tempfile
@@ -21,6 +22,14 @@ except ImportError:
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
+
+
+class RunsCode:
+    def __init__(self, command):
+        self.command = command
+
+    def __reduce__(self):
+        return (os.system, (self.command,))
 
 
 def run(*cmd):
@@ -57,6 +66,17 @@ def main():
         refused = res.returncode != 0 and "convert_checkpoint.py" in res.stderr
         failures += 0 if refused else 1
         print(f"unconverted OrderedDict refused with directions: {'ok' if refused else 'FAIL'}")
+        # A checkpoint whose unpickling would run code (os.system through __reduce__) is refused
+        # by convert_checkpoint.py (torch.load weights_only) and the code never runs.
+        marker = os.path.join(d, "code-ran")
+        evil = os.path.join(d, "evil.ckpt")
+        with open(evil, "wb") as f:
+            pickle.dump(RunsCode(f"touch {marker}"), f)
+        res = subprocess.run([sys.executable, os.path.join(ROOT, "tools", "convert_checkpoint.py"),
+                              evil, os.path.join(d, "evil.plain")], capture_output=True, text=True)
+        safe = res.returncode != 0 and not os.path.exists(marker)
+        failures += 0 if safe else 1
+        print(f"checkpoint that runs code on load refused, code not run: {'ok' if safe else 'FAIL'}")
     return 0 if failures == 0 else 1
 
 

@@ -7,6 +7,7 @@
 #include <future>
 #include <mutex>
 
+#include "lidarcast/predict/engine_predictor.h"
 #include "manual_time.h"
 #include "test_server.h"
 

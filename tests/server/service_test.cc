@@ -7,6 +7,7 @@
 
 #include "lidarcast/geometry/range_projector.h"
 #include "lidarcast/io/wire_format.h"
+#include "lidarcast/predict/engine_predictor.h"
 #include "test_server.h"
 
 namespace lidarcast {
@@ -240,6 +241,23 @@ struct BadInput {
   grpc::StatusCode code;
   const char* message;
 };
+
+// A sensor reaching past the wire format's 131.07 m would lose its far returns in every session
+// and answer without a word: such a model is refused when the server starts.
+TEST(Service, AModelWhoseSensorReachesPastTheWireRangeIsRefusedAtStart) {
+  std::unique_ptr<Engine> engine = testing::SmallTestEngine();
+  ModelMetadata m = engine->metadata();
+  server::ServerMetrics metrics(server::ModelLabels{"test", m.sensor.name, "cpu", "fp32",
+                                                    m.network.past_frames,
+                                                    m.network.future_frames()});
+  m.sensor.max_range_m = 150.0;
+  absl::StatusOr<std::unique_ptr<server::ServiceState>> state =
+      server::ServiceState::Create(server::ServiceOptions{}, engine.get(), m, &metrics);
+  EXPECT_EQ(state.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(state.status().message().find("150 m"), std::string::npos) << state.status();
+  m.sensor.max_range_m = 120.0;
+  EXPECT_TRUE(server::ServiceState::Create(server::ServiceOptions{}, engine.get(), m, &metrics).ok());
+}
 
 TEST(Service, EveryBadInputGetsItsStatusAndMessage) {
   server::ServiceOptions options;

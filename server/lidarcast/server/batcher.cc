@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "lidarcast/base/status_macros.h"
+#include "lidarcast/predict/engine_predictor.h"
 #include "lidarcast/server/structured_log.h"
 
 namespace lidarcast::server {

@@ -18,10 +18,13 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "lidarcast/predict/engine_predictor.h"
 #include "lidarcast/predict/predictor.h"
 #include "lidarcast/server/sensor_session.h"
 #include "lidarcast/server/server_metrics.h"
+
+namespace lidarcast {
+class EnginePredictor;
+}  // namespace lidarcast
 
 namespace lidarcast::server {
 

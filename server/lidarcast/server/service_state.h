@@ -13,9 +13,7 @@
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "lidarcast/geometry/range_projector.h"
-#include "lidarcast/network/model_file.h"
-#include "lidarcast/predict/engine.h"
-#include "lidarcast/predict/engine_predictor.h"
+#include "lidarcast/model/model_metadata.h"
 #include "lidarcast/server/batcher.h"
 #include "lidarcast/server/caller_identity.h"
 #include "lidarcast/server/log_rate_limiter.h"
@@ -25,6 +23,12 @@
 #include "lidarcast/server/session_store.h"
 #include "lidarcast/server/write_watchdog.h"
 #include "lidarcast/v1/lidarcast.pb.h"
+
+namespace lidarcast {
+// The engine stays out of this header, so that the request handling compiles without LibTorch.
+class Engine;
+class EnginePredictor;
+}  // namespace lidarcast
 
 namespace lidarcast::server {
 
