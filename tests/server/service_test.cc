@@ -247,16 +247,16 @@ struct BadInput {
 TEST(Service, AModelWhoseSensorReachesPastTheWireRangeIsRefusedAtStart) {
   std::unique_ptr<Engine> engine = testing::SmallTestEngine();
   ModelMetadata m = engine->metadata();
-  server::ServerMetrics metrics(server::ModelLabels{"test", m.sensor.name, "cpu", "fp32",
-                                                    m.network.past_frames,
-                                                    m.network.future_frames()});
+  server::ServerMetrics metrics(server::ModelLabels{
+      "test", m.sensor.name, "cpu", "fp32", m.network.past_frames, m.network.future_frames()});
   m.sensor.max_range_m = 150.0;
   absl::StatusOr<std::unique_ptr<server::ServiceState>> state =
       server::ServiceState::Create(server::ServiceOptions{}, engine.get(), m, &metrics);
   EXPECT_EQ(state.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_NE(state.status().message().find("150 m"), std::string::npos) << state.status();
   m.sensor.max_range_m = 120.0;
-  EXPECT_TRUE(server::ServiceState::Create(server::ServiceOptions{}, engine.get(), m, &metrics).ok());
+  EXPECT_TRUE(
+      server::ServiceState::Create(server::ServiceOptions{}, engine.get(), m, &metrics).ok());
 }
 
 TEST(Service, EveryBadInputGetsItsStatusAndMessage) {

@@ -5,9 +5,9 @@
 #include "lidarcast/base/status_macros.h"
 #include "lidarcast/io/wire_format.h"
 #include "lidarcast/network/caching_cpu_allocator.h"
+#include "lidarcast/predict/baselines.h"
 #include "lidarcast/predict/engine.h"
 #include "lidarcast/predict/engine_predictor.h"
-#include "lidarcast/predict/baselines.h"
 #include "lidarcast/server/structured_log.h"
 
 namespace lidarcast::server {
