@@ -61,6 +61,23 @@ LIDARCAST_REPLICA_2="127.0.0.1:${ports[1]}" LIDARCAST_REPLICA_3="127.0.0.1:${por
   LIDARCAST_PROXY_PLAINTEXT=1 haproxy -db -f "$root/deploy/haproxy/haproxy.cfg" >"$work/haproxy.log" 2>&1 &
 pids+=($!)
 wait_health "127.0.0.1:$proxy_port" || fail "the proxy does not pass health checks through"
+# Prometheus has scraped every replica before the load starts (on a loaded machine its first
+# scrapes can come late, after the kill below).
+$PY - "$prom_port" <<'PY' || fail "Prometheus did not scrape all three replicas within 30 s"
+import json, sys, time, urllib.parse, urllib.request
+query = urllib.parse.quote('up{job="lidarcast"}')
+for _ in range(60):
+    try:
+        r = json.load(urllib.request.urlopen(
+            f"http://127.0.0.1:{sys.argv[1]}/api/v1/query?query={query}", timeout=3))
+        ups = [float(x["value"][1]) for x in r["data"]["result"]]
+        if len(ups) == 3 and all(v == 1.0 for v in ups):
+            sys.exit(0)
+    except (OSError, ValueError, KeyError):  # not up yet, or no answer yet
+        pass
+    time.sleep(0.5)
+sys.exit(1)
+PY
 
 "$build/client/lidarcast-loadtest" --target "127.0.0.1:$proxy_port" --dataset "$work/data" \
   --sensors 6 --rate 10 --duration_s 8 --warmup_s 1 --frames_per_sensor 40 \
