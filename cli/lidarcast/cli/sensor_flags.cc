@@ -19,8 +19,7 @@ ABSL_FLAG(double, max_range, NAN, "Override: maximum range, metres");
 namespace lidarcast::tools {
 
 absl::StatusOr<SensorConfig> SensorFromFlags() {
-  LIDARCAST_ASSIGN_OR_RETURN(SensorConfig config, LoadSensorConfig(absl::GetFlag(FLAGS_sensor)));
-  SensorConfig c = config;
+  LIDARCAST_ASSIGN_OR_RETURN(SensorConfig c, LoadSensorConfig(absl::GetFlag(FLAGS_sensor)));
   bool custom = false;
   auto override_int = [&custom](int flag, int* field) {
     if (flag != 0) *field = flag, custom = true;

@@ -1,5 +1,7 @@
 #include "lidarcast/client_tools/client_flags.h"
 
+#include <utility>
+
 #include "absl/flags/flag.h"
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
@@ -39,7 +41,7 @@ absl::StatusOr<ClientOptions> ClientOptionsFromFlags() {
                            std::pair{absl::GetFlag(FLAGS_tls_key), &o.key_pem}}) {
     if (flag.empty()) continue;
     LIDARCAST_ASSIGN_OR_RETURN(std::string pem, ReadPemFile(flag));
-    *out = pem;
+    *out = std::move(pem);
     o.tls = true;
   }
   if (const std::string path = absl::GetFlag(FLAGS_auth_token_file); !path.empty()) {

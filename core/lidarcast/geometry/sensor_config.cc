@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <utility>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
@@ -142,7 +143,7 @@ absl::StatusOr<SensorConfig> SensorConfigFromJson(absl::string_view json_text) {
   absl::Status status = ReadField(object, "preset", &preset);
   if (!status.ok()) return status;
   LIDARCAST_ASSIGN_OR_RETURN(SensorConfig base, SensorPreset(preset));
-  config = base;
+  config = std::move(base);
   if (!object.contains("name") && object.contains("preset") && object.size() > 1) {
     config.name = "custom";
   }
