@@ -39,6 +39,18 @@ else()
 endif()
 message(STATUS "lidarcast: CUDA ${LIDARCAST_WITH_CUDA}, server ${LIDARCAST_BUILD_SERVER}")
 
+# The CPU network as one oneDNN graph (lidarcast/network/onednn_tcnet.h) needs oneDNN 2.x's
+# headers: Debian 12's libdnnl-dev, the library its LibTorch itself runs on. Without it the CPU
+# engine keeps FastTCNet's ATen path.
+find_package(dnnl CONFIG QUIET)
+find_package(OpenMP QUIET)
+if(dnnl_FOUND AND dnnl_VERSION VERSION_LESS 3 AND OpenMP_CXX_FOUND)
+  set(LIDARCAST_WITH_ONEDNN ON)
+else()
+  set(LIDARCAST_WITH_ONEDNN OFF)
+endif()
+message(STATUS "lidarcast: oneDNN graph ${LIDARCAST_WITH_ONEDNN} (dnnl ${dnnl_VERSION})")
+
 # scripts/sanitize.sh: address (ASAN + UBSAN) or thread (TSAN), for the whole build.
 set(LIDARCAST_SANITIZE "" CACHE STRING "Sanitizers for every target: address or thread")
 if(LIDARCAST_SANITIZE STREQUAL "address")

@@ -9,6 +9,7 @@ add_executable(lidarcast_core_tests
   core/model_file_test.cc
   core/model_metadata_test.cc
   core/npy_test.cc
+  core/onednn_tcnet_test.cc
   core/parallel_for_test.cc
   core/ply_test.cc
   core/projection_test.cc

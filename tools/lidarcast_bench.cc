@@ -27,7 +27,8 @@ ABSL_FLAG(std::string, model, "", "Model file to time (default: random weights, 
 ABSL_FLAG(std::string, configs, "default,small",
           "Architectures with random weights: default, small");
 ABSL_FLAG(std::string, batches, "1,2,4,8", "Batch sizes");
-ABSL_FLAG(std::string, paths, "plain,fast", "plain (the LibTorch module) and/or fast (FastTCNet)");
+ABSL_FLAG(std::string, paths, "plain,fast,onednn",
+          "plain (the LibTorch module), fast (FastTCNet on ATen), onednn (the oneDNN graph)");
 ABSL_FLAG(std::string, precisions, "fp32", "fp32, bf16, fp16 (CUDA)");
 ABSL_FLAG(int, repeats, 5, "Timed forwards per point (the median is reported)");
 ABSL_FLAG(int, warmup, 1, "Untimed forwards first");
@@ -164,8 +165,8 @@ absl::Status Run(const std::vector<std::string>& args) {
   for (const auto& c : configs) {
     for (const auto& precision : precisions) {
       for (const auto& path : paths) {
-        if (path != "plain" && path != "fast")
-          return absl::InvalidArgumentError("--paths takes plain and fast");
+        if (path != "plain" && path != "fast" && path != "onednn")
+          return absl::InvalidArgumentError("--paths takes plain, fast and onednn");
         for (int b : batches) {
           if (path == "plain" && b > absl::GetFlag(FLAGS_plain_max_batch)) continue;
           points.push_back({c, path, precision, b});
@@ -184,10 +185,15 @@ absl::Status Run(const std::vector<std::string>& args) {
     EngineOptions options;
     options.device = absl::GetFlag(FLAGS_device);
     options.threads = absl::GetFlag(FLAGS_threads);
-    options.fast_path = pt.path == "fast";
+    options.fast_path = pt.path != "plain";
+    options.onednn_graph = pt.path == "onednn";
     options.precision = pt.precision;
     LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<Engine> engine,
                                Engine::FromModel(std::move(model), options));
+    if (pt.path == "onednn" && engine->network_path() != "onednn-graph") {
+      return absl::FailedPreconditionError(
+          "--paths onednn: this build or this model has no oneDNN graph");
+    }
     torch::manual_seed(2);
     const torch::Tensor input =
         torch::rand({pt.batch, net.past_frames, net.height, net.width}) * 50 + 1;

@@ -9,6 +9,7 @@
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "lidarcast/base/parallel_for.h"
 #include "lidarcast/base/status_macros.h"
 #include "lidarcast/cli/network_flags.h"
 #include "lidarcast/cli/progress_bar.h"
@@ -101,7 +102,8 @@ absl::Status Run() {
     return absl::InvalidArgumentError("--zero_output needs a model with a prior (--prior)");
   c.data_note = absl::StrCat(c.dataset.string(), " train ", absl::GetFlag(FLAGS_train), " val ",
                              absl::GetFlag(FLAGS_val));
-  if (absl::GetFlag(FLAGS_threads) > 0) torch::set_num_threads(absl::GetFlag(FLAGS_threads));
+  // LibTorch 1.13 may count one core on CPUs its cpuinfo does not know (see engine.cc).
+  torch::set_num_threads(internal::ResolveThreads(absl::GetFlag(FLAGS_threads)));
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
 

@@ -6,6 +6,7 @@
 
 #include "lidarcast/network/caching_cpu_allocator.h"
 #include "lidarcast/network/fast_tcnet.h"
+#include "lidarcast/network/onednn_tcnet.h"
 #include "lidarcast/predict/engine_predictor.h"
 #include "model_test_util.h"
 
@@ -118,18 +119,25 @@ TEST_F(EngineTest, FastAndPlainEnginesAgree) {
   EngineOptions plain_options;
   plain_options.fast_path = false;
   auto plain = Engine::FromModel(Model(), plain_options);
-  auto fast = Engine::FromModel(Model(), {});
-  ASSERT_TRUE(plain.ok() && fast.ok());
-  const torch::Tensor past = testing::RandomWindow(3, (*fast)->metadata().network, 9).squeeze(1);
-  absl::StatusOr<EnginePrediction> a = (*plain)->Predict(past);
-  absl::StatusOr<EnginePrediction> b = (*fast)->Predict(past, {0, true});
-  ASSERT_TRUE(a.ok() && b.ok()) << a.status() << b.status();
-  EXPECT_EQ(b->range.sizes(), (std::vector<int64_t>{3, 5, 16, 128}));
-  EXPECT_LT(MaxRelative(b->range, a->range), 1e-4);
-  EXPECT_LT((b->mask_prob - a->mask_prob).abs().max().item<float>(), 1e-4);
-  EXPECT_TRUE(torch::allclose(torch::sigmoid(b->mask_logits), b->mask_prob));
-  ASSERT_EQ(b->points.sizes(), (std::vector<int64_t>{3, 5, 16, 128, 3}));
-  EXPECT_TRUE(torch::allclose(b->points.norm(2, -1), b->range, 1e-4, 1e-4));
+  ASSERT_TRUE(plain.ok());
+  EXPECT_EQ((*plain)->network_path(), "plain");
+  for (bool graph : {true, false}) {
+    EngineOptions options;
+    options.onednn_graph = graph;
+    auto fast = Engine::FromModel(Model(), options);
+    ASSERT_TRUE(fast.ok());
+    EXPECT_EQ((*fast)->network_path(), graph && OneDnnGraphAvailable() ? "onednn-graph" : "fast");
+    const torch::Tensor past = testing::RandomWindow(3, (*fast)->metadata().network, 9).squeeze(1);
+    absl::StatusOr<EnginePrediction> a = (*plain)->Predict(past);
+    absl::StatusOr<EnginePrediction> b = (*fast)->Predict(past, {0, true});
+    ASSERT_TRUE(a.ok() && b.ok()) << a.status() << b.status();
+    EXPECT_EQ(b->range.sizes(), (std::vector<int64_t>{3, 5, 16, 128}));
+    EXPECT_LT(MaxRelative(b->range, a->range), 1e-4) << (*fast)->network_path();
+    EXPECT_LT((b->mask_prob - a->mask_prob).abs().max().item<float>(), 1e-4);
+    EXPECT_TRUE(torch::allclose(torch::sigmoid(b->mask_logits), b->mask_prob));
+    ASSERT_EQ(b->points.sizes(), (std::vector<int64_t>{3, 5, 16, 128, 3}));
+    EXPECT_TRUE(torch::allclose(b->points.norm(2, -1), b->range, 1e-4, 1e-4));
+  }
 }
 
 TEST_F(EngineTest, HorizonCutsOrRollsOut) {

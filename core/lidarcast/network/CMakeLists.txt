@@ -2,9 +2,11 @@
 # metadata) and the caching CPU allocator. Its sources, and those of predict and train, share one
 # precompiled <torch/torch.h>.
 lidarcast_library(lidarcast_network ${CMAKE_CURRENT_SOURCE_DIR} lidarcast/network
+  batch_norm_folding.cc
   caching_cpu_allocator.cc
   fast_tcnet.cc
   model_file.cc
+  onednn_tcnet.cc
   pickle_bounds.cc
   range_tensor.cc
   tcnet.cc
@@ -15,4 +17,11 @@ target_link_libraries(lidarcast_network PUBLIC lidarcast_model lidarcast_geometr
                       PRIVATE lidarcast_base lidarcast_warnings)
 if(LIDARCAST_WITH_CUDA)
   target_compile_definitions(lidarcast_network PUBLIC LIDARCAST_WITH_CUDA=1)
+endif()
+if(LIDARCAST_WITH_ONEDNN)
+  # On the one file only, so that the precompiled header stays shared with predict and train.
+  set_source_files_properties(onednn_tcnet.cc PROPERTIES
+    COMPILE_DEFINITIONS LIDARCAST_WITH_ONEDNN=1
+    INCLUDE_DIRECTORIES "${OpenMP_CXX_INCLUDE_DIRS}")
+  target_link_libraries(lidarcast_network PRIVATE DNNL::dnnl ${OpenMP_CXX_LIBRARIES})
 endif()

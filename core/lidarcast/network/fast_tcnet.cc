@@ -2,26 +2,12 @@
 
 #include "absl/strings/str_cat.h"
 #include "lidarcast/base/status_macros.h"
+#include "lidarcast/network/batch_norm_folding.h"
 
 namespace lidarcast {
 namespace {
 
 constexpr double kLeakySlope = 0.01;
-
-// Per-output-channel scale and shift of an eval-mode batch norm (identity without one).
-std::pair<torch::Tensor, torch::Tensor> BatchNormAffine(const Normalization& norm,
-                                                        int64_t channels) {
-  if (norm.is_empty() || norm->kind != NormKind::kBatch) {
-    return {torch::ones({channels}), torch::zeros({channels})};
-  }
-  const auto& bn = norm->batch;
-  const torch::Tensor scale = bn->weight / torch::sqrt(bn->running_var + bn->options.eps());
-  return {scale, bn->bias - bn->running_mean * scale};
-}
-
-bool Foldable(const Normalization& norm) {
-  return norm.is_empty() || norm->kind == NormKind::kBatch || norm->kind == NormKind::kNone;
-}
 
 }  // namespace
 

@@ -9,10 +9,12 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "lidarcast/base/parallel_for.h"
 #include "lidarcast/base/status_macros.h"
 #include "lidarcast/geometry/range_projector.h"
 #include "lidarcast/network/caching_cpu_allocator.h"
 #include "lidarcast/network/fast_tcnet.h"
+#include "lidarcast/network/onednn_tcnet.h"
 #include "lidarcast/network/range_tensor.h"
 
 namespace lidarcast {
@@ -76,12 +78,14 @@ struct Engine::Impl {
   LoadedModel model;
   torch::Device device{torch::kCPU};
   std::optional<FastTCNet> fast;
+  std::unique_ptr<OneDnnTCNet> graph;
   torch::Dtype dtype = torch::kFloat32;
   std::string precision = "fp32";
   torch::Tensor directions;  // (H, W, 3) on the device
   float mask_threshold = 0.5f;
 
   torch::Tensor Logits(const torch::Tensor& standardized) const {
+    if (graph) return graph->Logits(standardized);
     if (fast) return fast->Logits(standardized);
     if (dtype != torch::kFloat32) {
       return model.net.ptr()->Logits(standardized.to(dtype)).to(torch::kFloat);
@@ -112,7 +116,9 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::FromModel(LoadedModel model,
   const std::string precision = ResolvePrecision(options.precision, options.device);
   absl::StatusOr<torch::Dtype> dtype = ParsePrecision(precision, *device);
   if (!dtype.ok()) return dtype.status();
-  if (options.threads > 0) torch::set_num_threads(options.threads);
+  // LibTorch 1.13's own default is the cores its cpuinfo recognises, which on some CPUs (this
+  // project's AMD EPYC VMs) is one: "all cores" is resolved here instead.
+  torch::set_num_threads(internal::ResolveThreads(options.threads));
   if (device->is_cpu() && options.cache_cpu_memory) InstallCachingCpuAllocator();
   auto impl = std::make_unique<Impl>();
   impl->device = *device;
@@ -123,7 +129,16 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::FromModel(LoadedModel model,
   impl->mask_threshold = impl->model.metadata.network.mask_threshold;
   try {
     impl->model.net->to(*device);
-    if (options.fast_path) {
+    if (options.fast_path && options.onednn_graph && device->is_cpu() && OneDnnGraphAvailable()) {
+      absl::StatusOr<std::unique_ptr<OneDnnTCNet>> graph =
+          OneDnnTCNet::Build(impl->model.net, *dtype);
+      if (graph.ok()) {
+        impl->graph = std::move(*graph);
+      } else if (!absl::IsUnimplemented(graph.status())) {
+        return graph.status();
+      }
+    }
+    if (options.fast_path && !impl->graph) {
       absl::StatusOr<FastTCNet> fast = FastTCNet::Build(impl->model.net, *device, {true, *dtype});
       if (!fast.ok()) return fast.status();
       impl->fast = std::move(*fast);
@@ -144,6 +159,10 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::FromModel(LoadedModel model,
 const ModelMetadata& Engine::metadata() const { return impl_->model.metadata; }
 std::string Engine::device() const { return impl_->device.str(); }
 std::string Engine::precision() const { return impl_->precision; }
+std::string Engine::network_path() const {
+  if (impl_->graph) return "onednn-graph";
+  return impl_->fast ? "fast" : "plain";
+}
 int Engine::past_frames() const { return impl_->model.metadata.network.past_frames; }
 int Engine::future_frames() const { return impl_->model.metadata.network.future_frames(); }
 

@@ -15,8 +15,11 @@ namespace lidarcast {
 
 struct EngineOptions {
   std::string device = "cpu";  // "cpu", "cuda" or "cuda:N"
-  int threads = 0;             // intra-op CPU threads (process-wide in LibTorch); 0: all cores
-  bool fast_path = true;       // FastTCNet (folded batch norm, oneDNN) instead of the plain module
+  int threads = 0;  // intra-op CPU threads (process-wide in LibTorch); 0: the hardware threads
+  bool fast_path = true;  // FastTCNet (folded batch norm, oneDNN) instead of the plain module
+  // With fast_path on the CPU: the whole network as one oneDNN graph (onednn_tcnet.h) where the
+  // build has it and the model suits it, else FastTCNet's ATen path.
+  bool onednn_graph = true;
   // "fp32", "bf16" (CPU with AVX-512 BF16, CUDA), "fp16" (CUDA) or "auto" (ResolvePrecision).
   std::string precision = "fp32";
   // Install the process-wide caching CPU allocator (caching_cpu_allocator.h) on a CPU engine.
@@ -56,6 +59,8 @@ class Engine {
   const ModelMetadata& metadata() const;
   std::string device() const;
   std::string precision() const;  // as resolved: "fp32", "bf16" or "fp16"
+  // What runs the network: "onednn-graph", "fast" (FastTCNet on ATen) or "plain" (the module).
+  std::string network_path() const;
   int past_frames() const;
   int future_frames() const;
 
