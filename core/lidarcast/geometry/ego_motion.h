@@ -9,7 +9,11 @@
 namespace lidarcast {
 
 struct IcpOptions {
-  double voxel_m = 0.5;
+  double voxel_m = 0.5;  // the older scan's (the target's) voxels
+  // The newer scan's voxels, coarser as in KISS-ICP: fewer correspondences to search per
+  // iteration for about the same motion (docs/PERFORMANCE.md, issue 15). 0: voxel_m.
+  double source_voxel_m = 1.0;
+  int threads = 0;  // for the normals and the correspondences (0: the hardware threads)
   int max_iterations = 30;
   double max_correspondence_m = 2.0;
   double huber_m = 0.2;
