@@ -265,6 +265,7 @@ int Run() {
             {"model", options.model_path},
             {"device", engine ? engine->device() : "none"},
             {"precision", engine ? engine->precision() : "none"},
+            {"network", engine ? engine->network_path() : "none"},
             {"sensor", absl::StrCat(metadata.sensor.name, " ", metadata.sensor.height, "x",
                                     metadata.sensor.width)}});
 
