@@ -3,6 +3,7 @@
 
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
@@ -103,7 +104,9 @@ absl::Status Run() {
   c.data_note = absl::StrCat(c.dataset.string(), " train ", absl::GetFlag(FLAGS_train), " val ",
                              absl::GetFlag(FLAGS_val));
   // LibTorch 1.13 may count one core on CPUs its cpuinfo does not know (see engine.cc).
-  torch::set_num_threads(internal::ResolveThreads(absl::GetFlag(FLAGS_threads)));
+  if (absl::GetFlag(FLAGS_threads) > 0 || std::getenv("OMP_NUM_THREADS") == nullptr) {
+    torch::set_num_threads(internal::ResolveThreads(absl::GetFlag(FLAGS_threads)));
+  }
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
 

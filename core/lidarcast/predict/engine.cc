@@ -2,6 +2,7 @@
 
 #include <torch/torch.h>
 
+#include <cstdlib>
 #include <fstream>
 #include <optional>
 #include <sstream>
@@ -117,8 +118,11 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::FromModel(LoadedModel model,
   absl::StatusOr<torch::Dtype> dtype = ParsePrecision(precision, *device);
   if (!dtype.ok()) return dtype.status();
   // LibTorch 1.13's own default is the cores its cpuinfo recognises, which on some CPUs (this
-  // project's AMD EPYC VMs) is one: "all cores" is resolved here instead.
-  torch::set_num_threads(internal::ResolveThreads(options.threads));
+  // project's AMD EPYC VMs) is one: "all cores" is resolved here instead, unless OMP_NUM_THREADS
+  // says otherwise (LibTorch follows it).
+  if (options.threads > 0 || std::getenv("OMP_NUM_THREADS") == nullptr) {
+    torch::set_num_threads(internal::ResolveThreads(options.threads));
+  }
   if (device->is_cpu() && options.cache_cpu_memory) InstallCachingCpuAllocator();
   auto impl = std::make_unique<Impl>();
   impl->device = *device;
