@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs the benchmarks and writes their JSON to ${BENCH_OUT:-out/bench}: projection (pinned to one
-# core, the target is per core), Chamfer, simulator, and the engine at batch 1 (fast path, fp32 and
-# bf16; the full plain-vs-fast table is `lidarcast-bench engine`, see docs/PERFORMANCE.md).
+# core, the target is per core), Chamfer, simulator, and the engine at batch 1 (the ATen fast path
+# and the oneDNN graph, fp32 and bf16; the full table is `lidarcast-bench engine`, see
+# docs/PERFORMANCE.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -14,11 +15,11 @@ command -v taskset >/dev/null && pin=(taskset -c 0)
 "${pin[@]}" "$B/projection_bench" --benchmark_out="$OUT/projection.json" --benchmark_out_format=json
 "$B/chamfer_bench" --benchmark_out="$OUT/chamfer.json" --benchmark_out_format=json
 "$B/sim_bench" --benchmark_out="$OUT/sim.json" --benchmark_out_format=json
-"${BUILD_DIR:-build}/tools/lidarcast-bench" engine --configs default,small --batches 1 --paths fast \
+"${BUILD_DIR:-build}/tools/lidarcast-bench" engine --configs default,small --batches 1 --paths fast,onednn \
   --precisions fp32,bf16 --repeats 3 --json_out "$OUT/engine.json"
 BUILD=${BUILD_DIR:-build}
 "$BUILD/tools/lidarcast-bench" engine --model models/tcnet-town-64x512.lcm --batches 1,8 \
-  --paths fast --json_out "$OUT/engine_shipped.json"
+  --paths fast,onednn --json_out "$OUT/engine_shipped.json"
 "$BUILD/server/lidarcast-server-bench" --model models/tcnet-town-64x512.lcm \
   --json_out "$OUT/server_shipped.json"
 "$BUILD/server/lidarcast-server-bench" --network default --predictions 8 --concurrency 1,2 \

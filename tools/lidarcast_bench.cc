@@ -191,8 +191,9 @@ absl::Status Run(const std::vector<std::string>& args) {
     LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<Engine> engine,
                                Engine::FromModel(std::move(model), options));
     if (pt.path == "onednn" && engine->network_path() != "onednn-graph") {
-      return absl::FailedPreconditionError(
-          "--paths onednn: this build or this model has no oneDNN graph");
+      std::fprintf(stderr, "\nskipped %s %s b%d: no oneDNN graph here (CPU builds with "
+                   "libdnnl-dev only)\n", pt.config.c_str(), pt.precision.c_str(), pt.batch);
+      continue;
     }
     torch::manual_seed(2);
     const torch::Tensor input =
@@ -237,7 +238,7 @@ int main(int argc, char** argv) {
       argc, argv,
       "Benchmarks of the inference engine.\n"
       "  lidarcast-bench engine [--configs default,small] [--batches 1,2,4,8] [--paths "
-      "plain,fast]\n"
+      "plain,fast,onednn]\n"
       "                         [--precisions fp32,bf16] [--device cpu]\n"
       "Prints ms per forward (median), predictions per second and GFLOP/s, and writes JSON.\n"
       "  lidarcast-bench precision --model M --dataset D --sequences S [--precisions fp32,bf16]\n"
