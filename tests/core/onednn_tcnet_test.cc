@@ -75,6 +75,19 @@ TEST_F(OneDnnTCNetTest, PriorAndColumnFoldAndTheDefaultStageShapes) {
   }
 }
 
+TEST_F(OneDnnTCNetTest, ABatchPastTheArenaBudgetRunsInChunksWithTheSameAnswers) {
+  const NetworkConfig c = SmallNetworkConfig();
+  TCNet net(c);
+  testing::RandomizeNet(net, 12);
+  torch::NoGradGuard no_grad;
+  const torch::Tensor x = net->Standardize(testing::RandomWindow(5, c, 13));
+  // A budget of one byte: every window on its own (plans of batch 1 only).
+  absl::StatusOr<std::unique_ptr<OneDnnTCNet>> chunked = OneDnnTCNet::Build(net, torch::kFloat, 1);
+  ASSERT_TRUE(chunked.ok()) << chunked.status();
+  EXPECT_LT(MaxRelative((*chunked)->Logits(x), net->Logits(x)), 1e-4);
+  EXPECT_EQ((*chunked)->plans_built(), 1);
+}
+
 TEST_F(OneDnnTCNetTest, RefusesWhatItCannotRun) {
   NetworkConfig c = SmallNetworkConfig();
   c.norm = NormKind::kGroup;

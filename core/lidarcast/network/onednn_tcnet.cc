@@ -23,7 +23,7 @@ namespace lidarcast {
 
 struct OneDnnTCNet::Impl {};
 bool OneDnnGraphAvailable() { return false; }
-absl::StatusOr<std::unique_ptr<OneDnnTCNet>> OneDnnTCNet::Build(TCNet&, torch::Dtype) {
+absl::StatusOr<std::unique_ptr<OneDnnTCNet>> OneDnnTCNet::Build(TCNet&, torch::Dtype, int64_t) {
   return absl::UnimplementedError("this build has no oneDNN graph (libdnnl-dev was not found)");
 }
 torch::Tensor OneDnnTCNet::Logits(const torch::Tensor&) const {
@@ -89,6 +89,7 @@ struct OneDnnTCNet::Impl {
   memory::data_type dtype = memory::data_type::f32;
   std::vector<Value> values;  // values[0]: the input
   std::vector<Layer> layers;
+  int64_t max_chunk = 1;  // windows per call at most (the arena budget)
 
   mutable absl::Mutex mu;
   mutable std::map<int64_t, std::vector<std::unique_ptr<Plan>>> idle ABSL_GUARDED_BY(mu);
@@ -422,7 +423,8 @@ bool Plain(const Options& o) {
 
 }  // namespace
 
-absl::StatusOr<std::unique_ptr<OneDnnTCNet>> OneDnnTCNet::Build(TCNet& net, torch::Dtype dtype) {
+absl::StatusOr<std::unique_ptr<OneDnnTCNet>> OneDnnTCNet::Build(TCNet& net, torch::Dtype dtype,
+                                                                int64_t arena_budget_bytes) {
   if (net->is_training()) {
     return absl::FailedPreconditionError("the oneDNN graph needs the net in eval mode");
   }
@@ -508,7 +510,10 @@ absl::StatusOr<std::unique_ptr<OneDnnTCNet>> OneDnnTCNet::Build(TCNet& net, torc
     y = conv(*net->output_layer, Normalization(nullptr), false, x);
     if (!y.ok()) return y.status();
     // Build batch 1 now: an architecture oneDNN cannot run fails here, not on the first request.
-    impl->ReturnPlan(1, impl->TakePlan(1));
+    std::unique_ptr<Impl::Plan> one = impl->TakePlan(1);
+    impl->max_chunk =
+        std::max<int64_t>(1, arena_budget_bytes / std::max<int64_t>(1, one->arena_bytes));
+    impl->ReturnPlan(1, std::move(one));
   } catch (const dnnl::error& e) {
     return absl::InternalError(absl::StrCat("building the oneDNN graph: ", e.what()));
   } catch (const c10::Error& e) {
@@ -532,20 +537,23 @@ torch::Tensor OneDnnTCNet::Logits(const torch::Tensor& standardized) const {
                                       torch::dtype(torch::kFloat));
   // oneDNN's OpenMP threads follow the calling thread's setting; LibTorch's may have changed.
   if (omp_get_max_threads() != at::get_num_threads()) omp_set_num_threads(at::get_num_threads());
-  std::unique_ptr<Impl::Plan> plan;
-  try {
-    plan = impl_->TakePlan(batch);
-    const torch::Tensor arena = torch::empty({plan->arena_bytes}, torch::dtype(torch::kUInt8));
-    auto* base = static_cast<uint8_t*>(arena.data_ptr());
-    for (auto& [m, at] : plan->arena_memories) m.set_data_handle(base + at);
-    plan->input.set_data_handle(input.data_ptr());
-    plan->output.set_data_handle(output.data_ptr());
-    for (auto& step : plan->steps) step.primitive.execute(plan->stream, step.args);
-    plan->stream.wait();
-  } catch (const dnnl::error& e) {
-    TORCH_CHECK(false, "oneDNN: ", e.what());
+  for (int64_t first = 0; first < batch; first += impl_->max_chunk) {
+    const int64_t n = std::min(impl_->max_chunk, batch - first);
+    std::unique_ptr<Impl::Plan> plan;
+    try {
+      plan = impl_->TakePlan(n);
+      const torch::Tensor arena = torch::empty({plan->arena_bytes}, torch::dtype(torch::kUInt8));
+      auto* base = static_cast<uint8_t*>(arena.data_ptr());
+      for (auto& [m, at] : plan->arena_memories) m.set_data_handle(base + at);
+      plan->input.set_data_handle(input.narrow(0, first, n).data_ptr());
+      plan->output.set_data_handle(output.narrow(0, first, n).data_ptr());
+      for (auto& step : plan->steps) step.primitive.execute(plan->stream, step.args);
+      plan->stream.wait();
+    } catch (const dnnl::error& e) {
+      TORCH_CHECK(false, "oneDNN: ", e.what());
+    }
+    impl_->ReturnPlan(n, std::move(plan));
   }
-  impl_->ReturnPlan(batch, std::move(plan));
   return output;
 }
 

@@ -22,8 +22,12 @@ bool OneDnnGraphAvailable();
 class OneDnnTCNet {
  public:
   // net must be in eval mode; dtype kFloat32 or kBFloat16 (CPUs with AVX-512 BF16). Models with
-  // group or instance norm, which cannot be folded, are refused (UNIMPLEMENTED).
-  static absl::StatusOr<std::unique_ptr<OneDnnTCNet>> Build(TCNet& net, torch::Dtype dtype);
+  // group or instance norm, which cannot be folded, are refused (UNIMPLEMENTED). A batch whose
+  // activations would take more than arena_budget_bytes runs in chunks that fit: past the
+  // caching allocator's bound, every call would fault in fresh pages (at 64 x 2048 that made 8
+  // sensors slower than 1: docs/PERFORMANCE.md, issue 15).
+  static absl::StatusOr<std::unique_ptr<OneDnnTCNet>> Build(
+      TCNet& net, torch::Dtype dtype, int64_t arena_budget_bytes = int64_t{256} << 20);
   ~OneDnnTCNet();
   OneDnnTCNet(const OneDnnTCNet&) = delete;
   OneDnnTCNet& operator=(const OneDnnTCNet&) = delete;
