@@ -43,8 +43,7 @@ message(STATUS "lidarcast: CUDA ${LIDARCAST_WITH_CUDA}, server ${LIDARCAST_BUILD
 # headers: Debian 12's libdnnl-dev, the library its LibTorch itself runs on. Without it the CPU
 # engine keeps FastTCNet's ATen path.
 find_package(dnnl CONFIG QUIET)
-find_package(OpenMP QUIET)
-if(dnnl_FOUND AND dnnl_VERSION VERSION_LESS 3 AND OpenMP_CXX_FOUND)
+if(dnnl_FOUND AND dnnl_VERSION VERSION_LESS 3)
   set(LIDARCAST_WITH_ONEDNN ON)
 else()
   set(LIDARCAST_WITH_ONEDNN OFF)

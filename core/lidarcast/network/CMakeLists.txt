@@ -20,8 +20,6 @@ if(LIDARCAST_WITH_CUDA)
 endif()
 if(LIDARCAST_WITH_ONEDNN)
   # On the one file only, so that the precompiled header stays shared with predict and train.
-  set_source_files_properties(onednn_tcnet.cc PROPERTIES
-    COMPILE_DEFINITIONS LIDARCAST_WITH_ONEDNN=1
-    INCLUDE_DIRECTORIES "${OpenMP_CXX_INCLUDE_DIRS}")
-  target_link_libraries(lidarcast_network PRIVATE DNNL::dnnl ${OpenMP_CXX_LIBRARIES})
+  set_source_files_properties(onednn_tcnet.cc PROPERTIES COMPILE_DEFINITIONS LIDARCAST_WITH_ONEDNN=1)
+  target_link_libraries(lidarcast_network PRIVATE DNNL::dnnl)
 endif()

@@ -10,8 +10,6 @@
 #include "torch/version.h"
 
 #if LIDARCAST_WITH_ONEDNN
-#include <omp.h>
-
 #include <oneapi/dnnl/dnnl.hpp>
 
 #include "lidarcast/network/batch_norm_folding.h"
@@ -535,8 +533,9 @@ torch::Tensor OneDnnTCNet::Logits(const torch::Tensor& standardized) const {
   const Value& out = impl_->values[impl_->layers.back().output];
   torch::Tensor output = torch::empty({batch, out.channels, out.depth, out.height, out.width},
                                       torch::dtype(torch::kFloat));
-  // oneDNN's OpenMP threads follow the calling thread's setting; LibTorch's may have changed.
-  if (omp_get_max_threads() != at::get_num_threads()) omp_set_num_threads(at::get_num_threads());
+  // oneDNN runs as many OpenMP threads as the calling thread's setting, which LibTorch sets to its
+  // own count the first time a thread asks for it.
+  (void)at::get_num_threads();
   for (int64_t first = 0; first < batch; first += impl_->max_chunk) {
     const int64_t n = std::min(impl_->max_chunk, batch - first);
     std::unique_ptr<Impl::Plan> plan;
