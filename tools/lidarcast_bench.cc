@@ -191,8 +191,10 @@ absl::Status Run(const std::vector<std::string>& args) {
     LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<Engine> engine,
                                Engine::FromModel(std::move(model), options));
     if (pt.path == "onednn" && engine->network_path() != "onednn-graph") {
-      std::fprintf(stderr, "\nskipped %s %s b%d: no oneDNN graph here (CPU builds with "
-                   "libdnnl-dev only)\n", pt.config.c_str(), pt.precision.c_str(), pt.batch);
+      std::fprintf(stderr,
+                   "\nskipped %s %s b%d: no oneDNN graph here (CPU builds with "
+                   "libdnnl-dev only)\n",
+                   pt.config.c_str(), pt.precision.c_str(), pt.batch);
       continue;
     }
     torch::manual_seed(2);

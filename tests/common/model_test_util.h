@@ -24,6 +24,21 @@ inline void RandomizeNet(TCNet& net, uint64_t seed) {
   net->eval();
 }
 
+// The small architecture with the given normalisation and padding, random weights, eval mode.
+inline TCNet RandomSmallNet(NormKind norm, bool circular, uint64_t seed) {
+  NetworkConfig c = SmallNetworkConfig();
+  c.norm = norm;
+  c.circular_padding = circular;
+  TCNet net(c);
+  RandomizeNet(net, seed);
+  return net;
+}
+
+// Largest difference relative to the largest magnitude of the reference b.
+inline double MaxRelative(const torch::Tensor& a, const torch::Tensor& b) {
+  return ((a - b).abs().max() / b.abs().max().clamp_min(1e-12)).item<double>();
+}
+
 inline ModelMetadata SmallMetadata() {
   ModelMetadata m;
   m.network = SmallNetworkConfig();

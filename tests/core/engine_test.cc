@@ -13,20 +13,14 @@
 namespace lidarcast {
 namespace {
 
-double MaxRelative(const torch::Tensor& a, const torch::Tensor& b) {
-  return ((a - b).abs().max() / b.abs().max().clamp_min(1e-12)).item<double>();
-}
+using testing::MaxRelative;
 
 TEST(FastTCNet, EqualsThePlainForward) {
   for (NormKind norm : {NormKind::kBatch, NormKind::kGroup, NormKind::kNone}) {
     for (bool circular : {true, false}) {
-      NetworkConfig c = SmallNetworkConfig();
-      c.norm = norm;
-      c.circular_padding = circular;
-      TCNet net(c);
-      testing::RandomizeNet(net, 4);
+      TCNet net = testing::RandomSmallNet(norm, circular, 4);
       torch::NoGradGuard no_grad;
-      const torch::Tensor x = net->Standardize(testing::RandomWindow(2, c, 5));
+      const torch::Tensor x = net->Standardize(testing::RandomWindow(2, net->config(), 5));
       const torch::Tensor plain = net->Logits(x);
       for (bool onednn : {true, false}) {
         absl::StatusOr<FastTCNet> fast =

@@ -10,9 +10,7 @@
 namespace lidarcast {
 namespace {
 
-double MaxRelative(const torch::Tensor& a, const torch::Tensor& b) {
-  return ((a - b).abs().max() / b.abs().max().clamp_min(1e-12)).item<double>();
-}
+using testing::MaxRelative;
 
 class OneDnnTCNetTest : public ::testing::Test {
  protected:
@@ -24,11 +22,8 @@ class OneDnnTCNetTest : public ::testing::Test {
 TEST_F(OneDnnTCNetTest, EqualsThePlainForwardInFp32AndBf16) {
   for (NormKind norm : {NormKind::kBatch, NormKind::kNone}) {
     for (bool circular : {true, false}) {
-      NetworkConfig c = SmallNetworkConfig();
-      c.norm = norm;
-      c.circular_padding = circular;
-      TCNet net(c);
-      testing::RandomizeNet(net, 4);
+      TCNet net = testing::RandomSmallNet(norm, circular, 4);
+      const NetworkConfig& c = net->config();
       torch::NoGradGuard no_grad;
       for (int64_t batch : {1, 3}) {
         const torch::Tensor x = net->Standardize(testing::RandomWindow(batch, c, 5 + batch));
