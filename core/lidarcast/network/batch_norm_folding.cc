@@ -19,4 +19,14 @@ bool Foldable(const Normalization& norm) {
   return norm.is_empty() || norm->kind == NormKind::kBatch || norm->kind == NormKind::kNone;
 }
 
+FoldedConv FoldConv(CustomConv3dImpl& conv, const Normalization& norm) {
+  const torch::Tensor w = conv.conv->weight.detach().to(torch::kCPU, torch::kFloat);
+  const int64_t co = w.size(0);
+  const torch::Tensor b = conv.conv->bias.defined()
+                              ? conv.conv->bias.detach().to(torch::kCPU, torch::kFloat)
+                              : torch::zeros({co});
+  auto [scale, shift] = BatchNormAffine(norm, co);
+  return {(w * scale.view({-1, 1, 1, 1, 1})).contiguous(), b * scale + shift};
+}
+
 }  // namespace lidarcast

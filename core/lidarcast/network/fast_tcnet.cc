@@ -17,14 +17,9 @@ absl::StatusOr<FastTCNet::Conv> FastTCNet::FromConv(CustomConv3dImpl& conv,
                                                     const FastOptions& options) {
   torch::NoGradGuard no_grad;
   Conv out;
-  const torch::Tensor w = conv.conv->weight.detach().to(torch::kCPU, torch::kFloat);
-  const int64_t co = w.size(0);
-  torch::Tensor bias = conv.conv->bias.defined()
-                           ? conv.conv->bias.detach().to(torch::kCPU, torch::kFloat)
-                           : torch::zeros({co});
-  auto [scale, shift] = BatchNormAffine(norm, co);
-  out.weight = (w * scale.view({-1, 1, 1, 1, 1})).to(device, options.dtype).contiguous();
-  out.bias = (bias * scale + shift).to(device, options.dtype);
+  const FoldedConv folded = FoldConv(conv, norm);
+  out.weight = folded.weight.to(device, options.dtype).contiguous();
+  out.bias = folded.bias.to(device, options.dtype);
   out.padding = conv.padding;
   const auto stride = conv.conv->options.stride();
   out.stride = {(*stride)[0], (*stride)[1], (*stride)[2]};

@@ -376,25 +376,10 @@ bool OneDnnGraphAvailable() { return true; }
 
 namespace {
 
-struct Folded {
-  torch::Tensor weight, bias;
-};
-
-// A convolution with its batch norm folded in: weight (O, I, KD, KH, KW) and bias, float32.
-Folded FoldConv(CustomConv3dImpl& conv, const Normalization& norm) {
-  const torch::Tensor w = conv.conv->weight.detach().to(torch::kCPU, torch::kFloat);
-  const int64_t co = w.size(0);
-  const torch::Tensor b = conv.conv->bias.defined()
-                              ? conv.conv->bias.detach().to(torch::kCPU, torch::kFloat)
-                              : torch::zeros({co});
-  auto [scale, shift] = BatchNormAffine(norm, co);
-  return {(w * scale.view({-1, 1, 1, 1, 1})).contiguous(), b * scale + shift};
-}
-
 // A ConvTranspose3d with kernel (t, sh, sw), stride (1, sh, sw) and no padding, weight
 // (I, O, t, sh, sw), as a convolution over time (kernel flipped in time, t - 1 frames of zero
 // padding) to sh * sw * O channels, ordered (i, j, o) for kDepthToSpace.
-Folded FoldTransposed(torch::nn::ConvTranspose3dImpl& conv, const Normalization& norm) {
+FoldedConv FoldTransposed(torch::nn::ConvTranspose3dImpl& conv, const Normalization& norm) {
   const torch::Tensor w = conv.weight.detach().to(torch::kCPU, torch::kFloat);
   const int64_t ci = w.size(0), co = w.size(1), t = w.size(2), sh = w.size(3), sw = w.size(4);
   const torch::Tensor k = w.flip({2}).permute({3, 4, 1, 0, 2}).reshape({sh * sw * co, ci, t, 1, 1});
@@ -450,7 +435,7 @@ absl::StatusOr<std::unique_ptr<OneDnnTCNet>> OneDnnTCNet::Build(TCNet& net, torc
     if (!Plain(layer.conv->options)) {
       return absl::UnimplementedError("the oneDNN graph takes TCNet's convolutions only");
     }
-    Folded f = FoldConv(layer, norm);
+    FoldedConv f = FoldConv(layer, norm);
     const auto stride = *layer.conv->options.stride();
     return impl->AddConv(
         from, std::move(f.weight), std::move(f.bias), {stride[0], stride[1], stride[2]},
@@ -497,7 +482,7 @@ absl::StatusOr<std::unique_ptr<OneDnnTCNet>> OneDnnTCNet::Build(TCNet& net, torc
             "the oneDNN graph takes transposed convolutions whose "
             "spatial kernel equals their stride, over time 1");
       }
-      Folded f = FoldTransposed(up, block->norm0);
+      FoldedConv f = FoldTransposed(up, block->norm0);
       x = impl->AddConv(x, std::move(f.weight), std::move(f.bias), {1, 1, 1}, {kernel[0] - 1, 0, 0},
                         false, true);
       x = impl->AddDepthToSpace(x, stride[1], stride[2]);
