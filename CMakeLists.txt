@@ -41,8 +41,14 @@ message(STATUS "lidarcast: CUDA ${LIDARCAST_WITH_CUDA}, server ${LIDARCAST_BUILD
 
 # The CPU network as one oneDNN graph (lidarcast/network/onednn_tcnet.h) needs oneDNN 2.x's
 # headers: Debian 12's libdnnl-dev, the library its LibTorch itself runs on. Without it the CPU
-# engine keeps FastTCNet's ATen path.
-find_package(dnnl CONFIG QUIET)
+# engine keeps FastTCNet's ATen path. Debian's dnnl-config.cmake requires OpenCL (its GPU runtime)
+# and fails the whole configure without it, so it is asked only where OpenCL is there.
+find_package(OpenCL QUIET)
+if(OpenCL_FOUND)
+  find_package(dnnl CONFIG QUIET)
+else()
+  message(STATUS "lidarcast: no OpenCL (ocl-icd-opencl-dev), so oneDNN's config is not asked")
+endif()
 if(dnnl_FOUND AND dnnl_VERSION VERSION_LESS 3)
   set(LIDARCAST_WITH_ONEDNN ON)
 else()

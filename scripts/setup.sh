@@ -9,6 +9,7 @@ BUILD_PACKAGES=(
   build-essential cmake ninja-build pkg-config
   libtorch-dev            # the network, tensors (LibTorch 1.13, CPU)
   libdnnl-dev             # the CPU network as one oneDNN graph (oneDNN 2.6, the library LibTorch runs on)
+  ocl-icd-opencl-dev      # only because libdnnl-dev's CMake config requires OpenCL's (its GPU runtime)
   libeigen3-dev           # small fixed-size geometry (points, poses)
   libabsl-dev             # absl::Status, strings, command-line flags
   nlohmann-json3-dev      # JSON configs and machine-readable reports
