@@ -28,7 +28,12 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(absl REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(PNG REQUIRED)
-find_package(embree 3 REQUIRED)
+# Embree 3 (Debian 12) or 4 (Debian 13): the simulator's ray caster speaks both.
+find_package(embree 4 QUIET)
+if(NOT embree_FOUND)
+  find_package(embree 3 REQUIRED)
+endif()
+string(REGEX MATCH "^[0-9]+" LIDARCAST_EMBREE_MAJOR "${embree_VERSION}")
 find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
 
 # CUDA is used only when the LibTorch found was built with it (Debian's is CPU-only).

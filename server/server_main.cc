@@ -15,10 +15,12 @@
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
 #include "absl/flags/usage.h"
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "lidarcast/base/file_util.h"
 #include "lidarcast/base/status_macros.h"
 #include "lidarcast/network/model_file.h"
+#include "lidarcast/predict/cuda_forward.h"
 #include "lidarcast/predict/engine.h"
 #include "lidarcast/server/prediction_service.h"
 #include "lidarcast/server/structured_log.h"
@@ -35,11 +37,16 @@ ABSL_FLAG(std::string, precision, "auto",
           "fp32, bf16 (CPU with AVX-512 BF16, CUDA), fp16 (CUDA) or auto (bf16 on a CPU with "
           "AVX-512 BF16, else fp32)");
 ABSL_FLAG(int, threads, 0, "Intra-op CPU threads of the engine (0: all cores)");
-ABSL_FLAG(int, engines, 1, "Engine workers taking batches from the queue at once");
-ABSL_FLAG(int, max_batch_size, 8, "Windows per engine call at most");
-ABSL_FLAG(int, max_queue_delay_us, 0,
+ABSL_FLAG(int, engines, 0,
+          "Engine workers taking batches from the queue at once; on CUDA each has its own "
+          "stream (0: 1 on the CPU, 2 on CUDA)");
+ABSL_FLAG(int, max_batch_size, 0, "Windows per engine call at most (0: 8 on the CPU, 32 on CUDA)");
+ABSL_FLAG(int, max_queue_delay_us, -1,
           "How long a window waits for others to join its batch (0: batch what is queued when "
-          "an engine frees up)");
+          "an engine frees up; -1: 0 on the CPU, 1000 on CUDA)");
+ABSL_FLAG(bool, cuda_graphs, true,
+          "CUDA: replay a CUDA graph per batch size, captured at start-up for every padded "
+          "batch size up to --max_batch_size");
 ABSL_FLAG(int, max_queue_size, 64, "Windows queued at most; more are refused (RESOURCE_EXHAUSTED)");
 ABSL_FLAG(int, max_sessions, 1024, "Sensor sessions held at most");
 ABSL_FLAG(int, session_idle_timeout_s, 300, "PredictNext sessions idle this long are closed");
@@ -153,10 +160,16 @@ absl::StatusOr<ServiceOptions> OptionsFromFlags() {
   o.max_sessions = std::max(1, absl::GetFlag(FLAGS_max_sessions));
   o.session_idle_timeout_s = std::max(1, absl::GetFlag(FLAGS_session_idle_timeout_s));
   o.stream_scan_timeout_ms = std::max(0, absl::GetFlag(FLAGS_stream_scan_timeout_ms));
-  o.batcher.max_batch_size = std::max(1, absl::GetFlag(FLAGS_max_batch_size));
-  o.batcher.max_queue_delay_us = std::max(0, absl::GetFlag(FLAGS_max_queue_delay_us));
+  // GPUs batch for throughput: a millisecond of waiting is 1% of a 10 Hz sensor's period and
+  // lets windows that arrive together share a graph launch; CPUs gain nothing from waiting.
+  const bool cuda = absl::StartsWith(absl::GetFlag(FLAGS_device), "cuda");
+  const int batch = absl::GetFlag(FLAGS_max_batch_size);
+  const int delay = absl::GetFlag(FLAGS_max_queue_delay_us);
+  const int engines = absl::GetFlag(FLAGS_engines);
+  o.batcher.max_batch_size = batch > 0 ? batch : (cuda ? 32 : 8);
+  o.batcher.max_queue_delay_us = delay >= 0 ? delay : (cuda ? 1000 : 0);
   o.batcher.max_queue_size = std::max(1, absl::GetFlag(FLAGS_max_queue_size));
-  o.batcher.workers = std::max(1, absl::GetFlag(FLAGS_engines));
+  o.batcher.workers = engines > 0 ? engines : (cuda ? 2 : 1);
   return o;
 }
 
@@ -193,6 +206,12 @@ int Run() {
     eo.device = absl::GetFlag(FLAGS_device);
     eo.precision = options.precision;
     eo.threads = absl::GetFlag(FLAGS_threads);
+    eo.cuda_streams = options.batcher.workers;
+    eo.cuda_graphs = absl::GetFlag(FLAGS_cuda_graphs);
+    eo.max_batch_size = options.batcher.max_batch_size;
+    for (int64_t b : CapturedBatchSizes(eo.max_batch_size)) {
+      eo.warm_batch_sizes.push_back(static_cast<int>(b));
+    }
     absl::StatusOr<std::unique_ptr<Engine>> e = Engine::Load(options.model_path, eo);
     if (!e.ok()) return Fail(e.status());
     engine = std::move(*e);
@@ -264,8 +283,12 @@ int Run() {
             {"metrics_port", std::to_string(absl::GetFlag(FLAGS_metrics_port))},
             {"model", options.model_path},
             {"device", engine ? engine->device() : "none"},
+            {"device_name", engine ? engine->device_name() : "none"},
             {"precision", engine ? engine->precision() : "none"},
             {"network", engine ? engine->network_path() : "none"},
+            {"engines", std::to_string(options.batcher.workers)},
+            {"max_batch_size", std::to_string(options.batcher.max_batch_size)},
+            {"max_queue_delay_us", std::to_string(options.batcher.max_queue_delay_us)},
             {"sensor", absl::StrCat(metadata.sensor.name, " ", metadata.sensor.height, "x",
                                     metadata.sensor.width)}});
 

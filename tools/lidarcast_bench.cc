@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/flags/flag.h"
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
@@ -34,6 +35,8 @@ ABSL_FLAG(int, repeats, 5, "Timed forwards per point (the median is reported)");
 ABSL_FLAG(int, warmup, 1, "Untimed forwards first");
 ABSL_FLAG(int, plain_max_batch, 8, "Largest batch timed on the plain path (it is slow on CPU)");
 ABSL_FLAG(std::string, device, "cpu", "cpu or cuda[:N]");
+ABSL_FLAG(std::string, cuda_graphs, "on",
+          "CUDA: on, off or on,off (each batch size's pass captured once and replayed)");
 ABSL_FLAG(int, threads, 0, "CPU threads (0: all cores)");
 ABSL_FLAG(std::string, json_out, "engine_bench.json", "Where the JSON goes");
 ABSL_FLAG(std::string, dataset, "", "precision: dataset root holding sequences/");
@@ -160,7 +163,15 @@ absl::Status Run(const std::vector<std::string>& args) {
   struct Point {
     std::string config, path, precision;
     int batch;
+    bool graphs;
   };
+  const bool cuda = absl::StartsWith(absl::GetFlag(FLAGS_device), "cuda");
+  std::vector<bool> graph_modes;
+  for (absl::string_view mode : absl::StrSplit(absl::GetFlag(FLAGS_cuda_graphs), ',')) {
+    if (mode != "on" && mode != "off")
+      return absl::InvalidArgumentError("--cuda_graphs takes on, off or on,off");
+    if (cuda || graph_modes.empty()) graph_modes.push_back(cuda && mode == "on");
+  }
   std::vector<Point> points;
   for (const auto& c : configs) {
     for (const auto& precision : precisions) {
@@ -169,13 +180,22 @@ absl::Status Run(const std::vector<std::string>& args) {
           return absl::InvalidArgumentError("--paths takes plain, fast and onednn");
         for (int b : batches) {
           if (path == "plain" && b > absl::GetFlag(FLAGS_plain_max_batch)) continue;
-          points.push_back({c, path, precision, b});
+          for (bool graphs : graph_modes) points.push_back({c, path, precision, b, graphs});
         }
       }
     }
   }
   tools::ProgressBar bar("bench", static_cast<int64_t>(points.size()));
   nlohmann::json rows = nlohmann::json::array();
+  // Written after every point, so that a run stopped at a time limit keeps what it measured.
+  auto write_json = [&](bool complete) {
+    const nlohmann::json out = {{"benchmark", "engine"},
+                                {"threads", torch::get_num_threads()},
+                                {"repeats", absl::GetFlag(FLAGS_repeats)},
+                                {"complete", complete},
+                                {"results", rows}};
+    return tools::WriteJsonFile(absl::GetFlag(FLAGS_json_out), out);
+  };
   for (size_t i = 0; i < points.size(); ++i) {
     const Point& pt = points[i];
     bar.Update(static_cast<int64_t>(i),
@@ -188,12 +208,14 @@ absl::Status Run(const std::vector<std::string>& args) {
     options.fast_path = pt.path != "plain";
     options.onednn_graph = pt.path == "onednn";
     options.precision = pt.precision;
+    options.cuda_graphs = pt.graphs;
+    options.max_batch_size = pt.batch;
     LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<Engine> engine,
                                Engine::FromModel(std::move(model), options));
     if (pt.path == "onednn" && engine->network_path() != "onednn-graph") {
       std::fprintf(stderr,
                    "\nskipped %s %s b%d: no oneDNN graph here (CPU builds with "
-                   "libdnnl-dev only)\n",
+                   "libdnnl-dev only; bf16 needs AVX-512)\n",
                    pt.config.c_str(), pt.precision.c_str(), pt.batch);
       continue;
     }
@@ -212,24 +234,24 @@ absl::Status Run(const std::vector<std::string>& args) {
                     {"predictions_per_s", pt.batch * 1000.0 / ms},
                     {"gflop_per_s", gflops},
                     {"gmac_per_window", net.Macs() / 1e9},
-                    {"device", engine->device()}});
+                    {"cuda_graphs", pt.graphs},
+                    {"network_path", engine->network_path()},
+                    {"device", engine->device()},
+                    {"device_name", engine->device_name()}});
+    LIDARCAST_RETURN_IF_ERROR(write_json(false));
   }
   bar.Finish();
-  std::printf("%-8s %-10s %-6s %-5s %6s %12s %14s %10s\n", "config", "size", "path", "prec",
+  std::printf("%-8s %-10s %-17s %-5s %6s %12s %14s %10s\n", "config", "size", "path", "prec",
               "batch", "ms/forward", "predictions/s", "GFLOP/s");
   for (const auto& r : rows) {
-    std::printf("%-8s %4dx%-5d %-6s %-5s %6d %12.1f %14.2f %10.1f\n",
+    std::printf("%-8s %4dx%-5d %-17s %-5s %6d %12.2f %14.2f %10.1f\n",
                 r["config"].get<std::string>().c_str(), r["height"].get<int>(),
-                r["width"].get<int>(), r["path"].get<std::string>().c_str(),
+                r["width"].get<int>(), r["network_path"].get<std::string>().c_str(),
                 r["precision"].get<std::string>().c_str(), r["batch"].get<int>(),
                 r["ms_per_forward"].get<double>(), r["predictions_per_s"].get<double>(),
                 r["gflop_per_s"].get<double>());
   }
-  const nlohmann::json out = {{"benchmark", "engine"},
-                              {"threads", torch::get_num_threads()},
-                              {"repeats", absl::GetFlag(FLAGS_repeats)},
-                              {"results", rows}};
-  return tools::WriteJsonFile(absl::GetFlag(FLAGS_json_out), out);
+  return write_json(true);
 }
 
 }  // namespace

@@ -52,6 +52,9 @@ ABSL_FLAG(
     bool, zero_output, false,
     "With --init: the output layer starts at zero (a model with a prior begins as its prior)");
 ABSL_FLAG(bool, mirror, false, "Mirror half of the training batches left-right (augmentation)");
+ABSL_FLAG(std::string, device, "cpu", "Where to train: cpu, cuda or cuda:N");
+ABSL_FLAG(double, max_minutes, 0,
+          "Stop after this many minutes with a checkpoint and last.lcm (0: no limit)");
 
 namespace lidarcast {
 namespace {
@@ -99,6 +102,8 @@ absl::Status Run() {
   c.seed = absl::GetFlag(FLAGS_seed);
   c.zero_output = absl::GetFlag(FLAGS_zero_output);
   c.mirror_augment = absl::GetFlag(FLAGS_mirror);
+  c.device = absl::GetFlag(FLAGS_device);
+  c.max_minutes = absl::GetFlag(FLAGS_max_minutes);
   if (c.zero_output && c.network.prior == PriorKind::kNone)
     return absl::InvalidArgumentError("--zero_output needs a model with a prior (--prior)");
   c.data_note = absl::StrCat(c.dataset.string(), " train ", absl::GetFlag(FLAGS_train), " val ",
@@ -141,7 +146,10 @@ absl::Status Run() {
                 e.train_loss, e.val_loss, e.val_range, e.val_mask, e.seconds);
   }
   std::printf("%s: best validation loss %.4f; logs in %s/log.csv and log.json\n",
-              result.interrupted ? "interrupted, checkpoint written (--resume continues)" : "done",
+              result.time_limit_reached
+                  ? "time limit reached, checkpoint and last.lcm written (--resume continues)"
+              : result.interrupted ? "interrupted, checkpoint written (--resume continues)"
+                                   : "done",
               result.best_val_loss, c.out_dir.c_str());
   return absl::OkStatus();
 }

@@ -474,6 +474,12 @@ absl::Status Main() {
       {"target", options.target},
       {"model", info.model_path()},
       {"sensor", absl::StrCat(info.sensor().height(), "x", info.sensor().width())},
+      {"device", info.device()},
+      {"device_name", info.device_name()},
+      {"precision", info.precision()},
+      {"network_path", info.network_path()},
+      {"engines", info.engines()},
+      {"max_batch_size", info.max_batch_size()},
       {"runs", runs}};
   if (absl::GetFlag(FLAGS_sweep)) {
     report["capacity_sensors"] = capacity;
@@ -485,6 +491,8 @@ absl::Status Main() {
     report_input.header = {{"target", options.target},
                            {"model", info.model_path()},
                            {"sensor", report["sensor"]},
+                           {"device", absl::StrCat(info.device(), " (", info.device_name(), "), ",
+                                                   info.precision(), ", ", info.network_path())},
                            {"mode", absl::GetFlag(FLAGS_mode)},
                            {"rate", absl::StrCat(absl::GetFlag(FLAGS_rate), " Hz per sensor")}};
     report_input.sweep = absl::GetFlag(FLAGS_sweep);

@@ -34,9 +34,8 @@ spec:
           imagePullPolicy: IfNotPresent
           args:
             - --model=/opt/lidarcast/models/tcnet-town-64x512.lcm
-            - --device=cuda
-            - --max_batch_size=16
-            - --max_queue_delay_us=2000
+            # CUDA defaults: 2 engines (streams), batches up to 32, 1 ms batching delay.
+            - --device=cuda:0
             - --address=0.0.0.0:50051
             - --metrics_port=9464
             - --threads=2

@@ -25,7 +25,8 @@ loadtest() {  # name model extra-server-flags...
     --metrics_address 127.0.0.1 --metrics_port "$metrics" --device "$device" "$@" \
     > "$out/server_$name.log" 2>&1 &
   pid=$!
-  for _ in $(seq 1 120); do
+  # On CUDA the server autotunes and captures every padded batch size before it listens.
+  for _ in $(seq 1 240); do
     "$build/client/lidarcast-client" --target "127.0.0.1:$port" --health > /dev/null 2>&1 && break
     sleep 0.5
   done
@@ -149,13 +150,14 @@ precisions=fp32,bf16,fp16
 batches=1,2,4,8,16,32,64
 configs="default"
 [ "$cpu" = 1 ] && { device=cpu; precisions=fp32; batches=1,2; configs=small; }
+# lidarcast-bench writes its JSON after every point: a part stopped at its limit keeps what ran.
 part engine_bench_default 120 "$build/tools/lidarcast-bench" engine --device "$device" \
   --configs "$configs" --paths fast --precisions "$precisions" --batches "$batches" --repeats 5 \
-  --json_out "$out/engine_default.json"
+  --cuda_graphs on,off --json_out "$out/engine_default.json"
 part engine_bench_shipped 90 "$build/tools/lidarcast-bench" engine --device "$device" \
   --model "$root/models/tcnet-town-64x512.lcm" --paths fast \
   --precisions "$([ $cpu = 1 ] && echo fp32 || echo fp32,bf16,fp16)" \
-  --batches "$([ $cpu = 1 ] && echo 1 || echo "$batches")" --repeats 5 \
+  --batches "$([ $cpu = 1 ] && echo 1 || echo "$batches")" --repeats 5 --cuda_graphs on,off \
   --json_out "$out/engine_shipped.json"
 
 # 7. The server under load, from the same machine.
@@ -168,28 +170,30 @@ export build out device cpu sim_frames
 part loadtest_shipped 150 bash "$root/scripts/gpu/run.sh" --loadtest shipped "$root/models/tcnet-town-64x512.lcm"
 if [ "$cpu" = 0 ]; then
   "$build/tools/lidarcast-model" init --network default --out "$out/default-64x2048.lcm" >> "$log" 2>&1
-  part loadtest_64x2048 120 bash "$root/scripts/gpu/run.sh" --loadtest full "$out/default-64x2048.lcm" --max_queue_delay_us 2000 \
-    --max_batch_size 32
+  # The server's CUDA defaults: 2 engines (streams), batches up to 32, 1 ms batching delay.
+  part loadtest_64x2048 150 bash "$root/scripts/gpu/run.sh" --loadtest full "$out/default-64x2048.lcm"
 fi
 
 # 8. Training for a fixed time.
 train_s=$((train_minutes * 60))
 left=$((540 - $(elapsed) - 30))
-if ! "$build/tools/lidarcast-train" --help 2>&1 | grep -q -- "--device"; then
-  note "- train: skipped, lidarcast-train has no CUDA path yet (it trains on the CPU only)"
-elif [ "$left" -lt 60 ]; then
+if [ "$left" -lt 90 ]; then
   note "- train: skipped, $left s left of the 9 minutes"
 else
-  [ "$train_s" -gt "$left" ] && train_s=$left
+  [ "$train_s" -gt $((left - 60)) ] && train_s=$((left - 60))
   train_width=2048
   train_net=default
   [ "$cpu" = 1 ] && { train_width=128; train_net=small; }
   part simulate_train 60 "$build/tools/lidarcast-sim" --out "$out/train_sim" --sequences 00-01 \
     --frames "$([ $cpu = 1 ] && echo 12 || echo 60)" --seed 11 --sensor_width "$train_width" \
     $([ $cpu = 1 ] && echo --sensor_height 16)
-  part train "$train_s" "$build/tools/lidarcast-train" --dataset "$out/train_sim" --train 00 \
+  # --max_minutes stops it with a checkpoint and last.lcm; the part's limit is a backstop.
+  part train $((train_s + 45)) "$build/tools/lidarcast-train" --dataset "$out/train_sim" --train 00 \
     --val 01 --network "$train_net" --sensor_width "$train_width" \
-    $([ $cpu = 1 ] && echo --sensor_height 16) --device "$device" --out "$out/train" --epochs 1000
+    $([ $cpu = 1 ] && echo --sensor_height 16) --device "$device" --out "$out/train" --epochs 1000 \
+    --max_minutes "$(awk -v s="$train_s" 'BEGIN {print s / 60}')" --max_val_batches 4
+  [ -f "$out/train/log.json" ] && cp "$out/train/log.json" "$out/train_log.json"
+  note "- train: $(grep -E 'time limit reached|^done:|^interrupted' "$log" | tail -1)"
   ls "$out/train"/*.lcm > /dev/null 2>&1 && note "- trained model(s): $(ls "$out/train"/*.lcm | xargs -n1 basename | tr '\n' ' ')"
 fi
 
@@ -209,9 +213,10 @@ def table(title, header, rows):
 for name in ("engine_default.json", "engine_shipped.json"):
     r = load(name)
     if r:
-        table(name, ("config", "precision", "batch", "ms per forward", "predictions/s"),
-              [(str(p.get("config")), str(p.get("precision")), str(p.get("batch")),
-                f"{p.get('ms_per_forward', 0):.2f}", f"{p.get('predictions_per_s', 0):.1f}")
+        table(name, ("config", "path", "precision", "batch", "ms per forward", "predictions/s"),
+              [(str(p.get("config")), str(p.get("network_path")), str(p.get("precision")),
+                str(p.get("batch")), f"{p.get('ms_per_forward', 0):.2f}",
+                f"{p.get('predictions_per_s', 0):.1f}")
                for p in r.get("results", [])])
 for name in ("loadtest_shipped.json", "loadtest_full.json"):
     r = load(name)

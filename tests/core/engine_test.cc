@@ -23,11 +23,15 @@ TEST(FastTCNet, EqualsThePlainForward) {
       const torch::Tensor x = net->Standardize(testing::RandomWindow(2, net->config(), 5));
       const torch::Tensor plain = net->Logits(x);
       for (bool onednn : {true, false}) {
-        absl::StatusOr<FastTCNet> fast =
-            FastTCNet::Build(net, torch::kCPU, {onednn, torch::kFloat});
-        ASSERT_TRUE(fast.ok()) << fast.status();
-        EXPECT_LT(MaxRelative(fast->Logits(x), plain), 1e-4)
-            << NormKindName(norm) << " circular " << circular << " onednn " << onednn;
+        // Channels-last (the CUDA layout) is asked of the ATen path; oneDNN ignores it.
+        for (bool channels_last : {false, true}) {
+          absl::StatusOr<FastTCNet> fast =
+              FastTCNet::Build(net, torch::kCPU, {onednn, torch::kFloat, channels_last});
+          ASSERT_TRUE(fast.ok()) << fast.status();
+          EXPECT_LT(MaxRelative(fast->Logits(x), plain), 1e-4)
+              << NormKindName(norm) << " circular " << circular << " onednn " << onednn
+              << " channels_last " << channels_last;
+        }
       }
     }
   }

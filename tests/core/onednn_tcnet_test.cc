@@ -5,6 +5,7 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "lidarcast/predict/engine.h"
 #include "model_test_util.h"
 
 namespace lidarcast {
@@ -37,6 +38,7 @@ TEST_F(OneDnnTCNetTest, EqualsThePlainForwardInFp32AndBf16) {
         EXPECT_LT(MaxRelative(y, plain), 1e-4) << what;
         absl::StatusOr<std::unique_ptr<OneDnnTCNet>> bf16 =
             OneDnnTCNet::Build(net, torch::kBFloat16);
+        if (!CpuHasAvx512Bf16() && absl::IsUnimplemented(bf16.status())) continue;  // no AVX-512
         ASSERT_TRUE(bf16.ok()) << bf16.status();
         // bf16 keeps 8 bits of mantissa: a few per cent of the largest logit after 14 layers.
         EXPECT_LT(MaxRelative((*bf16)->Logits(x), plain), 5e-2) << what;

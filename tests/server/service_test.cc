@@ -39,6 +39,12 @@ TEST(Service, GetModelInfoDescribesTheModel) {
   EXPECT_EQ(info.predictors(0), "tcnet");
   EXPECT_FLOAT_EQ(info.range_scale_m(), kWireRangeScaleM);
   EXPECT_NE(info.metadata_json().find("\"network\""), std::string::npos);
+  EXPECT_EQ(info.device(), "cpu");
+  EXPECT_FALSE(info.device_name().empty());
+  EXPECT_GT(info.device_memory_bytes(), 0);
+  EXPECT_FALSE(info.network_path().empty());
+  EXPECT_GE(info.engines(), 1);
+  EXPECT_GE(info.max_batch_size(), 1);
 }
 
 TEST(Service, PredictNextWarmsUpThenPredictsWhatTheEngineGivesOffline) {

@@ -263,6 +263,39 @@ TEST_F(TrainerTest, ZeroOutputStartsAsThePrior) {
   EXPECT_GT(started->net->output_layer->conv->weight.abs().max().item<float>(), 0.0f);
 }
 
+TEST_F(TrainerTest, TimeLimitStopsWithACheckpointAndAModel) {
+  TrainConfig timed = config_;
+  timed.max_minutes = 1e-9;  // passes during the first batch
+  int batches = 0;
+  absl::StatusOr<TrainResult> r = Train(timed, [&](const TrainProgress& p) {
+    if (std::string(p.phase) == "train") ++batches;
+  });
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_TRUE(r->time_limit_reached);
+  EXPECT_TRUE(r->interrupted);
+  EXPECT_EQ(batches, 1);
+  EXPECT_TRUE(LoadModel(config_.out_dir / "last.lcm").ok());
+  TrainConfig again = config_;
+  again.resume = true;
+  int64_t first_batch = -1;
+  absl::StatusOr<TrainResult> rest = Train(again, [&](const TrainProgress& p) {
+    if (std::string(p.phase) == "train" && first_batch < 0) first_batch = p.batch;
+  });
+  ASSERT_TRUE(rest.ok()) << rest.status();
+  EXPECT_EQ(first_batch, 2);
+  EXPECT_FALSE(rest->time_limit_reached);
+}
+
+TEST_F(TrainerTest, RefusesDevicesItCannotUse) {
+  TrainConfig bad = config_;
+  bad.device = "tpu";
+  EXPECT_EQ(Train(bad, {}).status().code(), absl::StatusCode::kInvalidArgument);
+  if (!torch::cuda::is_available()) {
+    bad.device = "cuda";
+    EXPECT_EQ(Train(bad, {}).status().code(), absl::StatusCode::kFailedPrecondition);
+  }
+}
+
 TEST_F(TrainerTest, RefusesMismatchedSetups) {
   TrainConfig bad = config_;
   bad.sensor.width = 256;

@@ -10,6 +10,7 @@ lidarcast_library(lidarcast_network ${CMAKE_CURRENT_SOURCE_DIR} lidarcast/networ
   pickle_bounds.cc
   range_tensor.cc
   tcnet.cc
+  torch_device.cc
   zip_directory.cc
 )
 target_precompile_headers(lidarcast_network PRIVATE <torch/torch.h>)

@@ -9,6 +9,10 @@ namespace {
 
 constexpr double kLeakySlope = 0.01;
 
+at::MemoryFormat MemoryFormat(const FastOptions& options) {
+  return options.channels_last ? at::MemoryFormat::ChannelsLast3d : at::MemoryFormat::Contiguous;
+}
+
 }  // namespace
 
 absl::StatusOr<FastTCNet::Conv> FastTCNet::FromConv(CustomConv3dImpl& conv,
@@ -18,7 +22,7 @@ absl::StatusOr<FastTCNet::Conv> FastTCNet::FromConv(CustomConv3dImpl& conv,
   torch::NoGradGuard no_grad;
   Conv out;
   const FoldedConv folded = FoldConv(conv, norm);
-  out.weight = folded.weight.to(device, options.dtype).contiguous();
+  out.weight = folded.weight.to(device, options.dtype).contiguous(MemoryFormat(options));
   out.bias = folded.bias.to(device, options.dtype);
   out.padding = conv.padding;
   const auto stride = conv.conv->options.stride();
@@ -46,7 +50,9 @@ absl::StatusOr<FastTCNet::Conv> FastTCNet::FromTransposed(torch::nn::ConvTranspo
   auto [scale, shift] = BatchNormAffine(norm, co);
   const torch::Tensor row_scale = scale.repeat_interleave(sh * sw);
   Conv out;
-  out.weight = (k * row_scale.view({-1, 1, 1, 1, 1})).to(device, options.dtype).contiguous();
+  out.weight = (k * row_scale.view({-1, 1, 1, 1, 1}))
+                   .to(device, options.dtype)
+                   .contiguous(MemoryFormat(options));
   out.bias = shift.repeat_interleave(sh * sw).to(device, options.dtype);
   out.padding = {t - 1, 0, 0};
   out.up_h = sh;
@@ -69,6 +75,7 @@ absl::StatusOr<FastTCNet> FastTCNet::Build(TCNet& net, const torch::Device& devi
   FastTCNet fast;
   fast.options_ = options;
   fast.onednn_ = options.use_onednn && device.is_cpu() && at::hasMKLDNN();
+  if (fast.onednn_) fast.options_.channels_last = false;
   auto conv = [&](CustomConv3d& layer, const Normalization& norm, bool act) {
     return FromConv(*layer, norm, act, device, options);
   };
@@ -119,9 +126,15 @@ torch::Tensor FastTCNet::Run(const Conv& conv, torch::Tensor x) const {
   if (conv.up_h > 0) {
     const int64_t b = y.size(0), t = y.size(2), h = y.size(3), w = y.size(4);
     const int64_t co = y.size(1) / (conv.up_h * conv.up_w);
-    y = y.view({b, co, conv.up_h, conv.up_w, t, h, w})
-            .permute({0, 1, 4, 5, 2, 6, 3})
-            .reshape({b, co, t, h * conv.up_h, w * conv.up_w});
+    const torch::Tensor split = y.view({b, co, conv.up_h, conv.up_w, t, h, w});
+    if (options_.channels_last) {
+      // Written straight into NDHWC order (b, t, H, W, co), then viewed as (b, co, t, H, W).
+      y = split.permute({0, 4, 5, 2, 6, 3, 1})
+              .reshape({b, t, h * conv.up_h, w * conv.up_w, co})
+              .permute({0, 4, 1, 2, 3});
+    } else {
+      y = split.permute({0, 1, 4, 5, 2, 6, 3}).reshape({b, co, t, h * conv.up_h, w * conv.up_w});
+    }
   }
   if (!conv.norm.is_empty()) y = conv.norm.ptr()->forward(y);
   if (conv.activation) y = at::leaky_relu_(y, kLeakySlope);
@@ -129,7 +142,7 @@ torch::Tensor FastTCNet::Run(const Conv& conv, torch::Tensor x) const {
 }
 
 torch::Tensor FastTCNet::Logits(const torch::Tensor& standardized) const {
-  torch::Tensor x = Run(input_, standardized.to(options_.dtype));
+  torch::Tensor x = Run(input_, standardized.to(options_.dtype).contiguous(MemoryFormat(options_)));
   std::vector<torch::Tensor> skips;
   for (const Stage& s : down_) {
     x = Run(s.second, Run(s.first, x));
@@ -142,7 +155,7 @@ torch::Tensor FastTCNet::Logits(const torch::Tensor& standardized) const {
     }
     x = Run(s.third, Run(s.second, x));
   }
-  return Run(output_, x).to(torch::kFloat);
+  return Run(output_, x).to(torch::kFloat).contiguous();
 }
 
 }  // namespace lidarcast

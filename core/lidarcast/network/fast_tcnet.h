@@ -18,6 +18,9 @@ namespace lidarcast {
 struct FastOptions {
   bool use_onednn = true;                // CPU only; CUDA uses cuDNN through at::conv3d
   torch::Dtype dtype = torch::kFloat32;  // kBFloat16 (CPU with AVX-512 BF16, CUDA) or kHalf (CUDA)
+  // Activations and weights channels-last (NDHWC), the layout of cuDNN's tensor-core kernels;
+  // without oneDNN only (oneDNN picks its own layout).
+  bool channels_last = false;
 };
 
 class FastTCNet {

@@ -414,6 +414,12 @@ absl::StatusOr<std::unique_ptr<OneDnnTCNet>> OneDnnTCNet::Build(TCNet& net, torc
   if (dtype != torch::kFloat32 && dtype != torch::kBFloat16) {
     return absl::InvalidArgumentError("the oneDNN graph runs fp32 or bf16");
   }
+  const auto isa = static_cast<unsigned>(dnnl::get_effective_cpu_isa());
+  const auto avx512 = static_cast<unsigned>(dnnl::cpu_isa::avx512_core);
+  if (dtype == torch::kBFloat16 && (isa & avx512) != avx512) {
+    // oneDNN 2.x has bf16 convolutions from AVX-512 on; the engine then takes the ATen path.
+    return absl::UnimplementedError("oneDNN has no bf16 convolutions on this CPU (no AVX-512)");
+  }
   torch::NoGradGuard no_grad;
   auto impl = std::make_unique<Impl>();
   impl->dtype = dtype == torch::kBFloat16 ? memory::data_type::bf16 : memory::data_type::f32;

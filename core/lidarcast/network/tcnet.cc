@@ -135,11 +135,15 @@ TCNetImpl::TCNetImpl(const NetworkConfig& c) : config_(c) {
 }
 
 torch::Tensor TCNetImpl::Standardize(const torch::Tensor& past, const torch::Tensor& prior) const {
-  std::vector<int64_t> channels;
-  for (int c : config_.input_channels()) channels.push_back(c);
-  const torch::Tensor index = torch::tensor(channels, torch::kLong).to(past.device());
-  const torch::Tensor m = mean.index_select(0, index).view({1, -1, 1, 1, 1});
-  const torch::Tensor s = std.index_select(0, index).view({1, -1, 1, 1, 1});
+  // Picked on the device (no index tensor copied from the host), so that a CUDA graph can
+  // capture the whole pass.
+  std::vector<torch::Tensor> means, stds;
+  for (int c : config_.input_channels()) {
+    means.push_back(mean[c]);
+    stds.push_back(std[c]);
+  }
+  const torch::Tensor m = torch::stack(means).view({1, -1, 1, 1, 1});
+  const torch::Tensor s = torch::stack(stds).view({1, -1, 1, 1, 1});
   const torch::Tensor valid = past != -1.0;
   torch::Tensor x = torch::where(valid, (past - m) / s, torch::zeros({}, past.options()));
   if (config_.prior != PriorKind::kNone) {

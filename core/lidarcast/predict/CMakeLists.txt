@@ -2,6 +2,7 @@
 # tracing, and the engine that runs a model on batches of windows.
 lidarcast_library(lidarcast_predict ${CMAKE_CURRENT_SOURCE_DIR} lidarcast/predict
   baselines.cc
+  cuda_forward.cc
   engine.cc
   engine_predictor.cc
 )

@@ -17,25 +17,11 @@
 #include "lidarcast/network/fast_tcnet.h"
 #include "lidarcast/network/onednn_tcnet.h"
 #include "lidarcast/network/range_tensor.h"
+#include "lidarcast/network/torch_device.h"
+#include "lidarcast/predict/cuda_forward.h"
 
 namespace lidarcast {
 namespace {
-
-absl::StatusOr<torch::Device> ParseDevice(const std::string& name) {
-  try {
-    torch::Device device(name);
-    if (device.is_cuda() && !torch::cuda::is_available()) {
-      return absl::FailedPreconditionError(
-          absl::StrCat("device '", name, "': this LibTorch has no CUDA or no GPU is visible"));
-    }
-    if (!device.is_cpu() && !device.is_cuda()) {
-      return absl::InvalidArgumentError(absl::StrCat("device '", name, "' is not cpu or cuda[:N]"));
-    }
-    return device;
-  } catch (const c10::Error&) {
-    return absl::InvalidArgumentError(absl::StrCat("device '", name, "' is not cpu or cuda[:N]"));
-  }
-}
 
 absl::StatusOr<torch::Dtype> ParsePrecision(const std::string& name, const torch::Device& device) {
   if (name == "fp32") return torch::kFloat32;
@@ -84,6 +70,8 @@ struct Engine::Impl {
   std::string precision = "fp32";
   torch::Tensor directions;  // (H, W, 3) on the device
   float mask_threshold = 0.5f;
+  std::unique_ptr<CudaForward> cuda;  // on a CUDA device
+  DeviceDescription description;
 
   torch::Tensor Logits(const torch::Tensor& standardized) const {
     if (graph) return graph->Logits(standardized);
@@ -99,6 +87,24 @@ struct Engine::Impl {
     return MapOutputs(Logits(model.net->Standardize(past, prior)), model.metadata.network, prior,
                       past);
   }
+
+  absl::Status StartCuda(const EngineOptions& options) {
+    const NetworkConfig& c = model.metadata.network;
+    CudaForwardOptions co;
+    co.lanes = options.cuda_streams;
+    co.graphs = options.cuda_graphs;
+    co.cudnn_benchmark = options.cudnn_benchmark;
+    const std::vector<int64_t> window = {static_cast<int64_t>(c.input_channels().size()),
+                                         c.past_frames, c.height, c.width};
+    absl::StatusOr<std::unique_ptr<CudaForward>> created = CudaForward::Create(
+        [this](const at::Tensor& past, const at::Tensor& prior) { return Forward(past, prior); },
+        device.has_index() ? device.index() : 0, window,
+        c.prior == PriorKind::kNone ? 0 : c.future_frames(), directions,
+        std::max(1, options.max_batch_size), co);
+    if (!created.ok()) return created.status();
+    cuda = std::move(*created);
+    return cuda->Warm({options.warm_batch_sizes.begin(), options.warm_batch_sizes.end()});
+  }
 };
 
 Engine::Engine(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -112,7 +118,7 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::Load(const std::filesystem::path
 
 absl::StatusOr<std::unique_ptr<Engine>> Engine::FromModel(LoadedModel model,
                                                           const EngineOptions& options) {
-  absl::StatusOr<torch::Device> device = ParseDevice(options.device);
+  absl::StatusOr<torch::Device> device = ParseTorchDevice(options.device);
   if (!device.ok()) return device.status();
   const std::string precision = ResolvePrecision(options.precision, options.device);
   absl::StatusOr<torch::Dtype> dtype = ParsePrecision(precision, *device);
@@ -125,6 +131,7 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::FromModel(LoadedModel model,
   }
   if (device->is_cpu() && options.cache_cpu_memory) InstallCachingCpuAllocator();
   auto impl = std::make_unique<Impl>();
+  impl->description = DescribeDevice(options.device);
   impl->device = *device;
   impl->dtype = *dtype;
   impl->precision = precision;
@@ -143,7 +150,8 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::FromModel(LoadedModel model,
       }
     }
     if (options.fast_path && !impl->graph) {
-      absl::StatusOr<FastTCNet> fast = FastTCNet::Build(impl->model.net, *device, {true, *dtype});
+      absl::StatusOr<FastTCNet> fast =
+          FastTCNet::Build(impl->model.net, *device, {true, *dtype, device->is_cuda()});
       if (!fast.ok()) return fast.status();
       impl->fast = std::move(*fast);
     } else if (*dtype != torch::kFloat32) {
@@ -154,6 +162,9 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::FromModel(LoadedModel model,
     LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector,
                                RangeProjector::Create(impl->model.metadata.sensor));
     impl->directions = PixelDirectionTensor(projector, PixelAnchor::kCenter).to(*device);
+    if (device->is_cuda()) {
+      LIDARCAST_RETURN_IF_ERROR(impl->StartCuda(options));
+    }
   } catch (const c10::Error& e) {
     return absl::InternalError(absl::StrCat("setting up the engine: ", e.what_without_backtrace()));
   }
@@ -163,9 +174,12 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::FromModel(LoadedModel model,
 const ModelMetadata& Engine::metadata() const { return impl_->model.metadata; }
 std::string Engine::device() const { return impl_->device.str(); }
 std::string Engine::precision() const { return impl_->precision; }
+std::string Engine::device_name() const { return impl_->description.name; }
+int64_t Engine::device_memory_bytes() const { return impl_->description.memory_bytes; }
 std::string Engine::network_path() const {
   if (impl_->graph) return "onednn-graph";
-  return impl_->fast ? "fast" : "plain";
+  const std::string path = impl_->fast ? "fast" : "plain";
+  return impl_->cuda && impl_->cuda->captured_graphs() > 0 ? path + "+cuda-graphs" : path;
 }
 int Engine::past_frames() const { return impl_->model.metadata.network.past_frames; }
 int Engine::future_frames() const { return impl_->model.metadata.network.future_frames(); }
@@ -210,6 +224,37 @@ absl::StatusOr<EnginePrediction> Engine::Predict(const at::Tensor& past_in,
   if (horizon > 100) return absl::InvalidArgumentError("horizon must be at most 100 frames");
   LIDARCAST_RETURN_IF_ERROR(CheckPrior(prior_in, past.size(0), horizon));
   EnginePrediction out;
+  if (impl_->cuda && horizon <= c.future_frames()) {
+    // The common case on a GPU: one pass, graphed, outputs on the host.
+    LIDARCAST_ASSIGN_OR_RETURN(CudaPassOutput pass,
+                               impl_->cuda->Run(past, prior_in, options.reproject));
+    out.range = pass.range.narrow(1, 0, horizon);
+    out.mask_prob = pass.mask_prob.narrow(1, 0, horizon);
+    out.mask_logits = pass.mask_logits.narrow(1, 0, horizon);
+    if (options.reproject) out.points = pass.points.narrow(1, 0, horizon);
+    return out;
+  }
+  if (impl_->cuda) {
+    // Roll-outs beyond F run eagerly on a lane's stream.
+    absl::Status rolled;
+    LIDARCAST_RETURN_IF_ERROR(impl_->cuda->RunOnLane([&] {
+      rolled = RollOut(past, prior_in, horizon, options.reproject, &out);
+      if (!rolled.ok()) return;
+      for (at::Tensor* t : {&out.range, &out.mask_prob, &out.mask_logits, &out.points}) {
+        if (t->defined()) *t = t->to(torch::kCPU);
+      }
+    }));
+    return rolled.ok() ? absl::StatusOr<EnginePrediction>(std::move(out)) : rolled;
+  }
+  LIDARCAST_RETURN_IF_ERROR(RollOut(past, prior_in, horizon, options.reproject, &out));
+  return out;
+}
+
+absl::Status Engine::RollOut(const at::Tensor& past, const at::Tensor& prior_in, int horizon,
+                             bool reproject, EnginePrediction* result) const {
+  const NetworkConfig& c = impl_->model.metadata.network;
+  const int64_t channels = static_cast<int64_t>(c.input_channels().size());
+  EnginePrediction& out = *result;
   try {
     torch::InferenceMode guard;
     torch::Tensor window = past.to(impl_->device);
@@ -238,11 +283,11 @@ absl::StatusOr<EnginePrediction> Engine::Predict(const at::Tensor& past_in,
     out.range = torch::cat(ranges, 1).narrow(1, 0, horizon);
     out.mask_prob = torch::cat(masks, 1).narrow(1, 0, horizon);
     out.mask_logits = torch::cat(logits, 1).narrow(1, 0, horizon);
-    if (options.reproject) out.points = out.range.unsqueeze(-1) * impl_->directions;
+    if (reproject) out.points = out.range.unsqueeze(-1) * impl_->directions;
   } catch (const c10::Error& e) {
     return absl::InternalError(absl::StrCat("inference failed: ", e.what_without_backtrace()));
   }
-  return out;
+  return absl::OkStatus();
 }
 
 }  // namespace lidarcast

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "lidarcast/network/model_file.h"
@@ -24,6 +25,14 @@ struct EngineOptions {
   std::string precision = "fp32";
   // Install the process-wide caching CPU allocator (caching_cpu_allocator.h) on a CPU engine.
   bool cache_cpu_memory = true;
+  // CUDA (cuda_forward.h): batches run at once, each on its own stream with its own pinned
+  // buffers and graphs; CUDA graphs per batch size; cuDNN autotuning; the batch sizes warmed up
+  // and captured at load (others on first use); the largest batch the caller sends.
+  int cuda_streams = 1;
+  bool cuda_graphs = true;
+  bool cudnn_benchmark = true;
+  std::vector<int> warm_batch_sizes;
+  int max_batch_size = 64;
 };
 
 // Whether this CPU has AVX-512 BF16 (the avx512_bf16 flag of /proc/cpuinfo).
@@ -38,9 +47,10 @@ struct PredictOptions {
   // Frames to predict: 0 for the network's F; fewer are cut, more are rolled out
   // auto-regressively (predicted frames, masked, are fed back as the newest past frames).
   int horizon = 0;
-  bool reproject = false;  // also return the points, on the engine's device
+  bool reproject = false;  // also return the points (re-projected on the engine's device)
 };
 
+// On the CPU engine's device or, for a CUDA engine, copied back to the host.
 struct EnginePrediction {
   at::Tensor range;        // (B, F', H, W) metres
   at::Tensor mask_prob;    // (B, F', H, W) probability that the pixel holds a point
@@ -58,8 +68,12 @@ class Engine {
 
   const ModelMetadata& metadata() const;
   std::string device() const;
+  // The device's model name ("NVIDIA H100 80GB HBM3", or the CPU's) and memory in bytes.
+  std::string device_name() const;
+  int64_t device_memory_bytes() const;
   std::string precision() const;  // as resolved: "fp32", "bf16" or "fp16"
-  // What runs the network: "onednn-graph", "fast" (FastTCNet on ATen) or "plain" (the module).
+  // What runs the network: "onednn-graph", "fast" (FastTCNet on ATen or cuDNN), "plain" (the
+  // module), with "+cuda-graphs" when CUDA graphs replay it.
   std::string network_path() const;
   int past_frames() const;
   int future_frames() const;
@@ -75,6 +89,9 @@ class Engine {
  private:
   struct Impl;
   absl::Status CheckPrior(const at::Tensor& prior, int64_t batch, int horizon) const;
+  // Eager passes until horizon frames (fed back auto-regressively beyond F).
+  absl::Status RollOut(const at::Tensor& past, const at::Tensor& prior, int horizon, bool reproject,
+                       EnginePrediction* out) const;
   explicit Engine(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };

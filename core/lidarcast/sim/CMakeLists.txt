@@ -14,3 +14,4 @@ lidarcast_library(lidarcast_sim ${CMAKE_CURRENT_SOURCE_DIR} lidarcast/sim
 target_link_libraries(lidarcast_sim PUBLIC lidarcast_io lidarcast_geometry lidarcast_base
                       PRIVATE lidarcast_viz embree nlohmann_json::nlohmann_json
                               lidarcast_warnings Threads::Threads)
+target_compile_definitions(lidarcast_sim PRIVATE LIDARCAST_EMBREE_MAJOR=${LIDARCAST_EMBREE_MAJOR})

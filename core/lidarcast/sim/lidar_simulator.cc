@@ -1,6 +1,10 @@
 #include "lidarcast/sim/lidar_simulator.h"
 
+#if LIDARCAST_EMBREE_MAJOR >= 4
+#include <embree4/rtcore.h>
+#else
 #include <embree3/rtcore.h>
+#endif
 
 #include <algorithm>
 #include <cmath>
@@ -163,8 +167,10 @@ PointCloud LidarSimulator::Scan(const SweepPoses& poses, const std::vector<Agent
   }
 
   auto cast_beams = [&](int first_beam, int last_beam) {
+#if LIDARCAST_EMBREE_MAJOR < 4
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
+#endif
     // Column-major rolling shutter: one pose per firing.
     for (int i = 0; i < steps; ++i) {
       const Eigen::Isometry3d fire =
@@ -202,7 +208,11 @@ PointCloud LidarSimulator::Scan(const SweepPoses& poses, const std::vector<Agent
         rh.ray.time = 0.0f;
         rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
         rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+#if LIDARCAST_EMBREE_MAJOR >= 4
+        rtcIntersect1(top, &rh);
+#else
         rtcIntersect1(top, &context, &rh);
+#endif
         if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
         const unsigned inst = rh.hit.instID[0];
         const MeshScene& object = inst == kStaticInstance

@@ -1,4 +1,4 @@
-// Ray casting of a LiDAR sweep through Embree 3 against the static town and the agents.
+// Ray casting of a LiDAR sweep through Embree (3 or 4) against the static town and the agents.
 #pragma once
 
 #include <Eigen/Geometry>

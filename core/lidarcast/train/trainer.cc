@@ -16,6 +16,7 @@
 #include "lidarcast/network/caching_cpu_allocator.h"
 #include "lidarcast/network/model_file.h"
 #include "lidarcast/network/range_tensor.h"
+#include "lidarcast/network/torch_device.h"
 #include "lidarcast/train/losses.h"
 #include "lidarcast/train/window_dataset.h"
 
@@ -28,8 +29,15 @@ struct Losses {
   torch::Tensor total, range, mask, chamfer;
 };
 
-Losses ComputeLosses(TCNet& net, const WindowBatch& batch, const torch::Tensor& directions,
+WindowBatch OnDevice(const WindowBatch& batch, const torch::Device& device) {
+  if (device.is_cpu()) return batch;
+  auto move = [&](const torch::Tensor& t) { return t.defined() ? t.to(device) : t; };
+  return {move(batch.past), move(batch.future), move(batch.prior), move(batch.prior_distance)};
+}
+
+Losses ComputeLosses(TCNet& net, const WindowBatch& host_batch, const torch::Tensor& directions,
                      const TrainConfig& c, bool with_chamfer) {
+  const WindowBatch batch = OnDevice(host_batch, directions.device());
   const torch::Tensor& future = batch.future;
   const TCNetOutput y = net->forward(batch.past.unsqueeze(1), batch.prior);
   Losses l;
@@ -218,11 +226,12 @@ absl::StatusOr<TrainResult> Train(const TrainConfig& c,
   LIDARCAST_ASSIGN_OR_RETURN(WindowDataset train, load(c.train_sequences));
   LIDARCAST_ASSIGN_OR_RETURN(WindowDataset val, load(c.val_sequences));
   LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(c.sensor));
-  const torch::Tensor directions = PixelDirectionTensor(projector, PixelAnchor::kCenter);
+  LIDARCAST_ASSIGN_OR_RETURN(const torch::Device device, ParseTorchDevice(c.device));
+  const torch::Tensor directions = PixelDirectionTensor(projector, PixelAnchor::kCenter).to(device);
 
   // Training allocates the same large activation and gradient tensors every step; caching them
   // avoids faulting fresh pages in each time (as in the engine).
-  InstallCachingCpuAllocator();
+  if (device.is_cpu()) InstallCachingCpuAllocator();
   torch::manual_seed(c.seed);
   TCNet net(c.network);
   if (c.network.prior != PriorKind::kNone) ZeroOutputLayer(net);
@@ -231,7 +240,14 @@ absl::StatusOr<TrainResult> Train(const TrainConfig& c,
     LIDARCAST_RETURN_IF_ERROR(InitFromModel(net, init));
     if (c.zero_output) ZeroOutputLayer(net);
   }
+  net->to(device);
   torch::optim::Adam optimizer(net->parameters(), torch::optim::AdamOptions(c.learning_rate));
+  const auto started = std::chrono::steady_clock::now();
+  auto out_of_time = [&] {
+    return c.max_minutes > 0 &&
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count() >=
+               c.max_minutes * 60.0;
+  };
   Checkpoint ck;
   if (c.resume) {
     LIDARCAST_ASSIGN_OR_RETURN(ck, LoadCheckpoint(c.out_dir, net, optimizer));
@@ -276,13 +292,19 @@ absl::StatusOr<TrainResult> Train(const TrainConfig& c,
       sum_chamfer += l.chamfer.item<double>();
       ++counted;
       if (progress) progress({epoch + 1, b + 1, batches, sum / counted, "train"});
-      if (stop != nullptr && stop->load()) {
+      const bool timed_out = out_of_time();
+      if ((stop != nullptr && stop->load()) || timed_out) {
         ck.epoch = epoch;
         ck.batch = b + 1;
         LIDARCAST_RETURN_IF_ERROR(SaveCheckpoint(c.out_dir, ck, net, optimizer, c));
+        if (timed_out) {
+          LIDARCAST_RETURN_IF_ERROR(SaveModel(
+              c.out_dir / "last.lcm", Metadata(c, epoch, losses + ", stopped mid-epoch"), net));
+        }
         result.epochs = ck.log;
         result.best_val_loss = ck.best_val;
         result.interrupted = true;
+        result.time_limit_reached = timed_out;
         return result;
       }
     }

@@ -46,7 +46,11 @@ struct TrainConfig {
   // Each training batch mirrored left-right (y to -y) with probability 1/2: the range images'
   // columns reversed, which is exact for the projection (pixel centres are symmetric in yaw).
   bool mirror_augment = false;
-  std::string data_note;  // provenance: what the data is
+  std::string data_note;       // provenance: what the data is
+  std::string device = "cpu";  // "cpu", "cuda" or "cuda:N": where the network and batches live
+  // Wall-clock limit (0: none): when it passes, training stops after the current batch with a
+  // checkpoint (resumable) and last.lcm, as on interrupt.
+  double max_minutes = 0.0;
 };
 
 struct EpochLog {
@@ -68,7 +72,8 @@ struct TrainProgress {
 struct TrainResult {
   std::vector<EpochLog> epochs;
   double best_val_loss = 0.0;
-  bool interrupted = false;
+  bool interrupted = false;         // stopped by `stop` or by max_minutes
+  bool time_limit_reached = false;  // by max_minutes
 };
 
 // stop, when set (e.g. by SIGINT), ends training after the current batch with a checkpoint.

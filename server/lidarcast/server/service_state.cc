@@ -271,6 +271,13 @@ void ServiceState::FillModelInfo(v1::ModelInfo* info) const {
   info->set_parameters(metadata_.network.ParameterCount());
   info->set_gmac_per_window(static_cast<double>(metadata_.network.Macs()) * 1e-9);
   info->set_device(engine_ ? engine_->device() : "none");
+  if (engine_ != nullptr) {
+    info->set_device_name(engine_->device_name());
+    info->set_device_memory_bytes(engine_->device_memory_bytes());
+    info->set_network_path(engine_->network_path());
+  }
+  info->set_engines(options_.batcher.workers);
+  info->set_max_batch_size(options_.batcher.max_batch_size);
   info->set_precision(options_.precision);
   info->set_max_points_per_scan(static_cast<uint32_t>(options_.max_points_per_scan));
   info->set_mask_threshold(metadata_.network.mask_threshold);
