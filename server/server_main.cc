@@ -215,6 +215,9 @@ int Run() {
     absl::StatusOr<std::unique_ptr<Engine>> e = Engine::Load(options.model_path, eo);
     if (!e.ok()) return Fail(e.status());
     engine = std::move(*e);
+    if (const std::string error = engine->cuda_graph_error(); !error.empty()) {
+      LogEvent(LogLevel::kWarning, "cuda_graphs_off", {{"error", error}});
+    }
     metadata = engine->metadata();
     options.precision = engine->precision();
   }

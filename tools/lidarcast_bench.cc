@@ -237,7 +237,8 @@ absl::Status Run(const std::vector<std::string>& args) {
                     {"cuda_graphs", pt.graphs},
                     {"network_path", engine->network_path()},
                     {"device", engine->device()},
-                    {"device_name", engine->device_name()}});
+                    {"device_name", engine->device_name()},
+                    {"cuda_graph_error", engine->cuda_graph_error()}});
     LIDARCAST_RETURN_IF_ERROR(write_json(false));
   }
   bar.Finish();

@@ -218,6 +218,11 @@ for name in ("engine_default.json", "engine_shipped.json"):
                 str(p.get("batch")), f"{p.get('ms_per_forward', 0):.2f}",
                 f"{p.get('predictions_per_s', 0):.1f}")
                for p in r.get("results", [])])
+        errors = sorted({p["cuda_graph_error"] for p in r.get("results", []) if p.get("cuda_graph_error")})
+        for e in errors:
+            print(f"\nCUDA graph capture failed (those points ran eagerly): {e}")
+        if not r.get("complete", True):
+            print("\n(stopped at its time limit: the points above are those that ran)")
 for name in ("loadtest_shipped.json", "loadtest_full.json"):
     r = load(name)
     if r:

@@ -91,7 +91,8 @@ TEST_F(CudaEngineTest, GraphedAndEagerPassesEqualTheCpuEngine) {
     options.warm_batch_sizes = {1, 4};
     std::unique_ptr<Engine> gpu = Make(options);
     ASSERT_NE(gpu, nullptr);
-    EXPECT_EQ(gpu->network_path(), graphs ? "fast+cuda-graphs" : "fast");
+    EXPECT_EQ(gpu->network_path(), graphs ? "fast+cuda-graphs" : "fast") << gpu->cuda_graph_error();
+    EXPECT_EQ(gpu->cuda_graph_error(), "");
     EXPECT_NE(gpu->device_name().find_first_not_of(' '), std::string::npos);
     // 3 and 5 are padded (to 3 and 6), 4 was warmed, 8 is captured on first use, 11 is beyond.
     for (int64_t batch : {1, 3, 4, 5, 8, 11}) {

@@ -227,6 +227,11 @@ class CudaForwardImpl final : public CudaForward {
     return captured_graphs_;
   }
 
+  std::string graph_error() const override {
+    absl::MutexLock lock(&lanes_mu_);
+    return graph_error_;
+  }
+
  private:
   // A lane taken from the free list for the lifetime of the hold.
   struct LaneHold {
@@ -278,27 +283,52 @@ class CudaForwardImpl final : public CudaForward {
       }
       for (int i = 0; i < 3; ++i) Compute(cap);
       lane.stream.synchronize();
-      if (options_.graphs) {
-        Captured graphed;
-        graphed.past = cap.past;
-        graphed.prior = cap.prior;
-        cap = Captured();
-        graphed.graph = std::make_unique<at::cuda::CUDAGraph>();
-        graphed.graph->capture_begin(lane.pool);
-        Compute(graphed);
-        graphed.graph->capture_end();
-        graphed.graph->replay();
-        lane.stream.synchronize();
-        cap = std::move(graphed);
+      bool graphed = false;
+      if (options_.graphs && graph_error().empty()) {
+        std::string error;
+        graphed = TryGraph(lane, cap, &error);
+        if (!graphed) {
+          absl::MutexLock lock(&lanes_mu_);
+          graph_error_ = absl::StrCat("batch ", batch, ": ", error);
+        }
       }
       lane.captured.emplace(batch, std::move(cap));
+      absl::MutexLock lock(&lanes_mu_);
+      if (graphed) ++captured_graphs_;
     } catch (const c10::Error& e) {
-      return absl::InternalError(absl::StrCat("CUDA warm-up or capture at batch ", batch, ": ",
-                                              e.what_without_backtrace()));
+      return absl::InternalError(
+          absl::StrCat("CUDA warm-up at batch ", batch, ": ", e.what_without_backtrace()));
     }
-    absl::MutexLock lock(&lanes_mu_);
-    if (options_.graphs) ++captured_graphs_;
     return absl::OkStatus();
+  }
+
+  // Captures cap's pass into a graph whose static outputs replace cap's. Where capture fails,
+  // cap stays eager (the error is reported by graph_error()) rather than the engine failing.
+  bool TryGraph(Lane& lane, Captured& cap, std::string* error) {
+    Captured graphed;
+    graphed.past = cap.past;
+    graphed.prior = cap.prior;
+    graphed.graph = std::make_unique<at::cuda::CUDAGraph>();
+    try {
+      graphed.graph->capture_begin(lane.pool);
+      try {
+        Compute(graphed);
+      } catch (const c10::Error&) {
+        try {
+          graphed.graph->capture_end();  // leaves the stream out of capture mode
+        } catch (const c10::Error&) {
+        }
+        throw;
+      }
+      graphed.graph->capture_end();
+      graphed.graph->replay();
+      lane.stream.synchronize();
+    } catch (const c10::Error& e) {
+      *error = e.what_without_backtrace();
+      return false;
+    }
+    cap = std::move(graphed);
+    return true;
   }
 
   const std::function<TCNetOutput(const at::Tensor&, const at::Tensor&)> pass_;
@@ -315,6 +345,7 @@ class CudaForwardImpl final : public CudaForward {
                                               // belong to whoever holds it (LaneHold)
   std::vector<int> free_lanes_ ABSL_GUARDED_BY(lanes_mu_);
   int captured_graphs_ ABSL_GUARDED_BY(lanes_mu_) = 0;
+  std::string graph_error_ ABSL_GUARDED_BY(lanes_mu_);  // the first failed capture
 };
 
 }  // namespace

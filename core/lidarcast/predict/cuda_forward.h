@@ -68,6 +68,8 @@ class CudaForward {
   virtual absl::Status RunOnLane(const std::function<void()>& fn) = 0;
   // How many graphs are captured, over all lanes.
   virtual int captured_graphs() const = 0;
+  // Why a capture failed (the batch sizes from then on run eagerly); empty when none did.
+  virtual std::string graph_error() const = 0;
 };
 
 }  // namespace lidarcast

@@ -181,6 +181,9 @@ std::string Engine::network_path() const {
   const std::string path = impl_->fast ? "fast" : "plain";
   return impl_->cuda && impl_->cuda->captured_graphs() > 0 ? path + "+cuda-graphs" : path;
 }
+std::string Engine::cuda_graph_error() const {
+  return impl_->cuda ? impl_->cuda->graph_error() : std::string();
+}
 int Engine::past_frames() const { return impl_->model.metadata.network.past_frames; }
 int Engine::future_frames() const { return impl_->model.metadata.network.future_frames(); }
 

@@ -75,6 +75,8 @@ class Engine {
   // What runs the network: "onednn-graph", "fast" (FastTCNet on ATen or cuDNN), "plain" (the
   // module), with "+cuda-graphs" when CUDA graphs replay it.
   std::string network_path() const;
+  // CUDA: why capturing a CUDA graph failed (those batch sizes then run eagerly); else empty.
+  std::string cuda_graph_error() const;
   int past_frames() const;
   int future_frames() const;
 
