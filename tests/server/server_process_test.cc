@@ -153,6 +153,32 @@ TEST_F(ServerProcess, ServesHealthAndDrainsInFlightStreamsOnSigterm) {
   EXPECT_NE(log.find("\"sensor_id\":\"car-1\""), std::string::npos) << log;
 }
 
+TEST_F(ServerProcess, ReportsTheDeviceAndTheBatchingDefaultsOfTheCpu) {
+  StartServer();
+  auto stub = v1::LidarCast::NewStub(channel_);
+  grpc::ClientContext ctx;
+  v1::ModelInfo info;
+  ASSERT_TRUE(stub->GetModelInfo(&ctx, {}, &info).ok());
+  EXPECT_EQ(info.device(), "cpu");
+  EXPECT_FALSE(info.device_name().empty());
+  EXPECT_EQ(info.engines(), 1);
+  EXPECT_EQ(info.max_batch_size(), 8);
+  EXPECT_NE(Log().find("\"max_queue_delay_us\":\"0\""), std::string::npos) << Log();
+}
+
+TEST_F(ServerProcess, RefusesADeviceItCannotUse) {
+  for (const std::string device : {"tpu", "cuda:7"}) {
+    const std::vector<std::string> args = {
+        LIDARCAST_SERVER_BINARY, "--model=" LIDARCAST_SOURCE_DIR "/models/tcnet-town-64x512.lcm",
+        "--metrics_port=0", "--device=" + device};
+    log_ = (dir() / "server.log").string();
+    pid_ = Spawn(args, log_);
+    ASSERT_GT(pid_, 0);
+    EXPECT_EQ(WaitExit(60), 1) << device;
+    EXPECT_NE(Log().find("device '" + device + "'"), std::string::npos) << Log();
+  }
+}
+
 TEST_F(ServerProcess, RefusesToStartOnAMissingModelWithAClearMessage) {
   const std::vector<std::string> args = {LIDARCAST_SERVER_BINARY, "--model=/nonexistent.lcm",
                                          "--metrics_port=0"};
