@@ -19,14 +19,19 @@ command -v debootstrap > /dev/null || { echo "trixie.sh: debootstrap not install
 chroot_dir=${LIDARCAST_TRIXIE_ROOT:-${XDG_CACHE_HOME:-$HOME/.cache}/lidarcast/trixie}
 packages=(g++ cmake ninja-build pkgconf libtorch-dev libeigen3-dev libabsl-dev nlohmann-json3-dev
   libnanoflann-dev libpng-dev libcairo2-dev libembree-dev libgrpc++-dev protobuf-compiler
-  protobuf-compiler-grpc prometheus-cpp-dev libgtest-dev libgmock-dev libbenchmark-dev python3)
-if [ ! -f "$chroot_dir/.lidarcast-ready" ]; then
-  mkdir -p "$(dirname "$chroot_dir")"
-  [ -d "$chroot_dir/usr" ] || debootstrap --variant=minbase trixie "$chroot_dir" http://deb.debian.org/debian
+  protobuf-compiler-grpc prometheus-cpp-dev libgtest-dev libgmock-dev libbenchmark-dev python3
+  python3-yaml openssl)
+mkdir -p "$(dirname "$chroot_dir")"
+[ -d "$chroot_dir/usr" ] || debootstrap --variant=minbase trixie "$chroot_dir" http://deb.debian.org/debian
+missing=()
+for pkg in "${packages[@]}"; do
+  chroot "$chroot_dir" dpkg-query -W -f='${Status}' "$pkg" 2> /dev/null | grep -q "install ok installed" ||
+    missing+=("$pkg")
+done
+if [ ${#missing[@]} -gt 0 ]; then
   cp /etc/resolv.conf "$chroot_dir/etc/resolv.conf"
   chroot "$chroot_dir" apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive chroot "$chroot_dir" apt-get install -y -qq --no-install-recommends "${packages[@]}"
-  touch "$chroot_dir/.lidarcast-ready"
+  DEBIAN_FRONTEND=noninteractive chroot "$chroot_dir" apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 echo "trixie.sh: LibTorch $(chroot "$chroot_dir" dpkg-query -W -f='${Version}' libtorch-dev)"
 rm -rf "$chroot_dir/src"
@@ -80,5 +85,8 @@ ONE
   if grep -q FAILED /tmp/trixie_syntax.txt; then exit 1; fi
   exit 0
 fi
+# The tests read /proc (cpuinfo, meminfo, /dev/fd for process substitution).
+mountpoint -q "$chroot_dir/proc" || mount -t proc proc "$chroot_dir/proc"
+trap 'umount "$chroot_dir/proc" 2> /dev/null || true' EXIT
 chroot "$chroot_dir" bash -c 'cd /src && cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release \
   && cmake --build build --parallel "$(nproc)" && cd build && ctest --output-on-failure --parallel "$(nproc)"'

@@ -373,11 +373,13 @@ DeviceDescription DescribeDevice(const std::string& device) {
   return DescribeCpu();
 }
 
+// NOLINTBEGIN(performance-unnecessary-value-param): the CUDA build moves them.
 absl::StatusOr<std::unique_ptr<CudaForward>> CudaForward::Create(
     std::function<TCNetOutput(const at::Tensor&, const at::Tensor&)>, int, std::vector<int64_t>,
     int64_t, at::Tensor, int64_t, const CudaForwardOptions&) {
   return absl::UnimplementedError("this build's LibTorch has no CUDA");
 }
+// NOLINTEND(performance-unnecessary-value-param)
 
 #endif  // LIDARCAST_WITH_CUDA
 
