@@ -50,6 +50,15 @@ inline ModelMetadata SmallMetadata() {
   return m;
 }
 
+// The small architecture as a model file would load it: SmallMetadata, random weights, eval mode.
+inline LoadedModel RandomSmallModel(uint64_t seed) {
+  LoadedModel m;
+  m.metadata = SmallMetadata();
+  m.net = TCNet(m.metadata.network);
+  RandomizeNet(m.net, seed);
+  return m;
+}
+
 // Ranges in (1, 60) with some invalid pixels, (B, 1, P, H, W).
 inline torch::Tensor RandomWindow(int64_t batch, const NetworkConfig& c, uint64_t seed) {
   torch::manual_seed(seed);

@@ -47,10 +47,7 @@ TEST(CudaForward, IsUnavailableWithoutCuda) {
   if (torch::cuda::is_available()) GTEST_SKIP() << "a GPU is visible";
   EngineOptions options;
   options.device = "cuda";
-  LoadedModel m;
-  m.metadata = testing::SmallMetadata();
-  m.net = TCNet(m.metadata.network);
-  EXPECT_EQ(Engine::FromModel(std::move(m), options).status().code(),
+  EXPECT_EQ(Engine::FromModel(testing::RandomSmallModel(1), options).status().code(),
             absl::StatusCode::kFailedPrecondition);
 #if !LIDARCAST_WITH_CUDA
   EXPECT_EQ(CudaForward::Create({}, 0, {1, 5, 16, 128}, 0, {}, 8, {}).status().code(),
@@ -63,13 +60,7 @@ class CudaEngineTest : public ::testing::Test {
   void SetUp() override {
     if (!torch::cuda::is_available()) GTEST_SKIP() << "no GPU visible";
   }
-  static LoadedModel Model() {
-    LoadedModel m;
-    m.metadata = testing::SmallMetadata();
-    m.net = TCNet(m.metadata.network);
-    testing::RandomizeNet(m.net, 8);
-    return m;
-  }
+  static LoadedModel Model() { return testing::RandomSmallModel(8); }
   static std::unique_ptr<Engine> Make(const EngineOptions& options) {
     absl::StatusOr<std::unique_ptr<Engine>> e = Engine::FromModel(Model(), options);
     EXPECT_TRUE(e.ok()) << e.status();

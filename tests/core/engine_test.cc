@@ -104,13 +104,7 @@ TEST(FastTCNet, NeedsEvalMode) {
 
 class EngineTest : public ::testing::Test {
  protected:
-  static LoadedModel Model() {
-    LoadedModel m;
-    m.metadata = testing::SmallMetadata();
-    m.net = TCNet(m.metadata.network);
-    testing::RandomizeNet(m.net, 8);
-    return m;
-  }
+  static LoadedModel Model() { return testing::RandomSmallModel(8); }
 };
 
 TEST_F(EngineTest, FastAndPlainEnginesAgree) {
