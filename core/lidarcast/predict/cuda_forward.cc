@@ -12,6 +12,7 @@
 
 #if LIDARCAST_WITH_CUDA
 #include <ATen/cuda/CUDAContext.h>
+#include <ATen/cuda/CUDAEvent.h>
 #include <ATen/cuda/CUDAGraph.h>
 #include <c10/cuda/CUDAGuard.h>
 #include <c10/cuda/CUDAStream.h>
@@ -102,6 +103,20 @@ at::Tensor Pinned(const at::Tensor& have, std::vector<int64_t> shape) {
   return torch::empty(shape, torch::TensorOptions().dtype(torch::kFloat).pinned_memory(true));
 }
 
+// Captures of every engine in the process exclude all their other GPU work: a capture in CUDA's
+// global mode fails when another thread allocates device or pinned memory, or synchronises.
+absl::Mutex& CaptureMutex() {
+  static absl::Mutex* mu = new absl::Mutex();
+  return *mu;
+}
+
+// The lane's stream waits for what the caller's stream has queued (inputs it may still write).
+void AfterCallersWork(const c10::cuda::CUDAStream& lane, c10::DeviceIndex device) {
+  at::cuda::CUDAEvent ready;
+  ready.record(c10::cuda::getCurrentCUDAStream(device));
+  ready.block(lane);
+}
+
 std::vector<int64_t> WithBatch(int64_t batch, const std::vector<int64_t>& rest) {
   std::vector<int64_t> shape = {batch};
   shape.insert(shape.end(), rest.begin(), rest.end());
@@ -121,6 +136,8 @@ class CudaForwardImpl final : public CudaForward {
         max_batch_(max_batch),
         options_(options) {
     at::globalContext().setBenchmarkCuDNN(options.cudnn_benchmark);
+    // The weights were prepared on the default stream, which the lanes' streams do not wait for.
+    c10::cuda::getCurrentCUDAStream(device_.index()).synchronize();
     for (int i = 0; i < options.lanes; ++i) {
       lanes_.push_back(std::make_unique<Lane>(
           c10::cuda::getStreamFromPool(/*isHighPriority=*/false, device_.index())));
@@ -153,9 +170,12 @@ class CudaForwardImpl final : public CudaForward {
     Captured& cap = lane.captured.at(padded);
     const int64_t rows = std::max(max_batch_, padded);  // of the pinned buffers
     const std::vector<int64_t> frames = {cap.range.size(1), cap.range.size(2), cap.range.size(3)};
-    absl::ReaderMutexLock no_capture(&capture_mu_);
+    absl::ReaderMutexLock no_capture(&CaptureMutex());
     try {
       c10::cuda::CUDAGuard device_guard(device_);
+      if (past.is_cuda() || (prior.defined() && prior.is_cuda())) {
+        AfterCallersWork(lane.stream, device_.index());
+      }
       c10::cuda::CUDAStreamGuard stream_guard(lane.stream);
       torch::InferenceMode inference;
       // Host inputs pass through pinned buffers so that their copies to the device are
@@ -210,9 +230,10 @@ class CudaForwardImpl final : public CudaForward {
 
   absl::Status RunOnLane(const std::function<void()>& fn) override {
     LaneHold hold(this);
-    absl::ReaderMutexLock no_capture(&capture_mu_);
+    absl::ReaderMutexLock no_capture(&CaptureMutex());
     try {
       c10::cuda::CUDAGuard device_guard(device_);
+      AfterCallersWork(hold.lane->stream, device_.index());
       c10::cuda::CUDAStreamGuard stream_guard(hold.lane->stream);
       fn();
       hold.lane->stream.synchronize();
@@ -266,11 +287,10 @@ class CudaForwardImpl final : public CudaForward {
   }
 
   // Warm-up (cuDNN autotunes each new shape on its first call) and capture of one batch size on
-  // one lane. Every other GPU call of this object waits meanwhile: a capture in the global mode
-  // forbids other threads' allocations on the device.
+  // one lane, while every other GPU call of every CudaForward waits (CaptureMutex).
   absl::Status Capture(Lane& lane, int64_t batch) {
     if (lane.captured.count(batch)) return absl::OkStatus();
-    absl::MutexLock exclusive(&capture_mu_);
+    absl::MutexLock exclusive(&CaptureMutex());
     try {
       c10::cuda::CUDAGuard device_guard(device_);
       c10::cuda::CUDAStreamGuard stream_guard(lane.stream);
@@ -338,8 +358,6 @@ class CudaForwardImpl final : public CudaForward {
   const at::Tensor directions_;
   const int64_t max_batch_;
   const CudaForwardOptions options_;
-  // Captures exclusive, everything else shared.
-  absl::Mutex capture_mu_;
   mutable absl::Mutex lanes_mu_;
   std::vector<std::unique_ptr<Lane>> lanes_;  // fixed after construction; a lane's own fields
                                               // belong to whoever holds it (LaneHold)
