@@ -80,16 +80,19 @@ absl::StatusOr<LoadedModel> GetModel(const std::string& config) {
   return RandomModel(config);
 }
 
-double MedianMs(const Engine& engine, const torch::Tensor& input) {
+absl::StatusOr<double> MedianMs(const Engine& engine, const torch::Tensor& input) {
   // A model with a prior gets one of the input's shape (P = F): the network's time only.
   const torch::Tensor prior =
       engine.metadata().network.prior == PriorKind::kNone ? torch::Tensor() : input.clone();
-  for (int i = 0; i < absl::GetFlag(FLAGS_warmup); ++i) (void)engine.Predict(input, {}, prior);
+  for (int i = 0; i < absl::GetFlag(FLAGS_warmup); ++i) {
+    LIDARCAST_RETURN_IF_ERROR(engine.Predict(input, {}, prior).status());
+  }
   std::vector<double> ms;
   for (int i = 0; i < std::max(1, absl::GetFlag(FLAGS_repeats)); ++i) {
     const auto start = std::chrono::steady_clock::now();
     absl::StatusOr<EnginePrediction> p = engine.Predict(input, {}, prior);
-    if (p.ok() && p->range.is_cuda()) torch::cuda::synchronize();
+    if (!p.ok()) return p.status();  // a failed forward is not timed
+    if (p->range.is_cuda()) torch::cuda::synchronize();
     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
                      .count());
   }
@@ -222,7 +225,13 @@ absl::Status Run(const std::vector<std::string>& args) {
     torch::manual_seed(2);
     const torch::Tensor input =
         torch::rand({pt.batch, net.past_frames, net.height, net.width}) * 50 + 1;
-    const double ms = MedianMs(*engine, input);
+    const absl::StatusOr<double> timed = MedianMs(*engine, input);
+    if (!timed.ok()) {
+      std::fprintf(stderr, "\nfailed %s %s %s b%d: %s\n", pt.config.c_str(), pt.path.c_str(),
+                   pt.precision.c_str(), pt.batch, std::string(timed.status().message()).c_str());
+      continue;
+    }
+    const double ms = *timed;
     const double gflops = 2.0 * static_cast<double>(net.Macs()) * pt.batch / (ms * 1e-3) / 1e9;
     rows.push_back({{"config", pt.config},
                     {"height", net.height},

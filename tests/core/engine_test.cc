@@ -146,6 +146,20 @@ TEST_F(EngineTest, HorizonCutsOrRollsOut) {
   EXPECT_FALSE(torch::allclose(twelve.range.narrow(1, 5, 5), five.range));
 }
 
+TEST_F(EngineTest, Bf16OnTheCpuRunsOrIsRefusedAtLoad) {
+  EngineOptions options;
+  options.precision = "bf16";
+  absl::StatusOr<std::unique_ptr<Engine>> engine = Engine::FromModel(Model(), options);
+  if (!engine.ok()) {
+    // Without AVX-512 LibTorch has no bf16 convolutions: refused now, not on the first request.
+    EXPECT_FALSE(CpuHasAvx512Bf16());
+    EXPECT_EQ(engine.status().code(), absl::StatusCode::kFailedPrecondition) << engine.status();
+    return;
+  }
+  const torch::Tensor past = testing::RandomWindow(2, (*engine)->metadata().network, 3).squeeze(1);
+  EXPECT_TRUE((*engine)->Predict(past).ok());
+}
+
 TEST_F(EngineTest, RejectsBadInputAndOptions) {
   auto engine = Engine::FromModel(Model(), {});
   ASSERT_TRUE(engine.ok());

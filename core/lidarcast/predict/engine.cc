@@ -2,6 +2,7 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <fstream>
 #include <optional>
@@ -37,23 +38,34 @@ absl::StatusOr<torch::Dtype> ParsePrecision(const std::string& name, const torch
 
 }  // namespace
 
-bool CpuHasAvx512Bf16() {
-  static const bool has = [] {
+namespace {
+
+// The flags line of /proc/cpuinfo, read once.
+const std::vector<std::string>& CpuFlags() {
+  static const std::vector<std::string> flags = [] {
+    std::vector<std::string> out;
     std::ifstream in("/proc/cpuinfo");
     std::string line;
     while (std::getline(in, line)) {
       if (line.rfind("flags", 0) != 0) continue;
       std::istringstream words(line);
       std::string word;
-      while (words >> word) {
-        if (word == "avx512_bf16") return true;
-      }
-      return false;
+      while (words >> word) out.push_back(word);
+      break;
     }
-    return false;
+    return out;
   }();
-  return has;
+  return flags;
 }
+
+bool CpuHas(const std::string& flag) {
+  const std::vector<std::string>& flags = CpuFlags();
+  return std::find(flags.begin(), flags.end(), flag) != flags.end();
+}
+
+}  // namespace
+
+bool CpuHasAvx512Bf16() { return CpuHas("avx512_bf16"); }
 
 std::string ResolvePrecision(const std::string& requested, const std::string& device) {
   if (requested != "auto") return requested;
@@ -123,6 +135,12 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::FromModel(LoadedModel model,
   const std::string precision = ResolvePrecision(options.precision, options.device);
   absl::StatusOr<torch::Dtype> dtype = ParsePrecision(precision, *device);
   if (!dtype.ok()) return dtype.status();
+  if (device->is_cpu() && *dtype == torch::kBFloat16 &&
+      !(CpuHas("avx512bw") && CpuHas("avx512vl") && CpuHas("avx512dq"))) {
+    // oneDNN's bf16 convolutions (the only ones LibTorch has on the CPU) need AVX-512.
+    return absl::FailedPreconditionError(
+        "bf16 on the CPU needs AVX-512 (avx512bw, avx512vl, avx512dq): use fp32 or auto");
+  }
   // LibTorch 1.13's own default is the cores its cpuinfo recognises, which on some CPUs (this
   // project's AMD EPYC VMs) is one: "all cores" is resolved here instead, unless OMP_NUM_THREADS
   // says otherwise (LibTorch follows it).
