@@ -213,8 +213,13 @@ absl::Status Run(const std::vector<std::string>& args) {
     options.precision = pt.precision;
     options.cuda_graphs = pt.graphs;
     options.max_batch_size = pt.batch;
-    LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<Engine> engine,
-                               Engine::FromModel(std::move(model), options));
+    absl::StatusOr<std::unique_ptr<Engine>> made = Engine::FromModel(std::move(model), options);
+    if (!made.ok()) {
+      std::fprintf(stderr, "\nskipped %s %s %s b%d: %s\n", pt.config.c_str(), pt.path.c_str(),
+                   pt.precision.c_str(), pt.batch, std::string(made.status().message()).c_str());
+      continue;
+    }
+    const std::unique_ptr<Engine> engine = std::move(*made);
     if (pt.path == "onednn" && engine->network_path() != "onednn-graph") {
       std::fprintf(stderr,
                    "\nskipped %s %s b%d: no oneDNN graph here (CPU builds with "
