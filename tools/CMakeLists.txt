@@ -15,3 +15,4 @@ target_compile_definitions(lidarcast-model PRIVATE LIDARCAST_VERSION="${PROJECT_
 lidarcast_tool(lidarcast-train lidarcast_train.cc)
 lidarcast_tool(lidarcast-eval lidarcast_eval.cc)
 lidarcast_tool(lidarcast-compare-scans lidarcast_compare_scans.cc)
+lidarcast_tool(lidarcast-train-fusion lidarcast_train_fusion.cc)

@@ -40,6 +40,7 @@ std::string ModelMetadataToJson(const ModelMetadata& m) {
                         {"losses", m.provenance.losses},
                         {"code_version", m.provenance.code_version},
                         {"notes", m.provenance.notes}}}};
+  if (m.fusion) j["fusion"] = nlohmann::json::parse(FusionSelectorToJson(*m.fusion));
   return j.dump();
 }
 
@@ -69,6 +70,12 @@ absl::StatusOr<ModelMetadata> ModelMetadataFromJson(absl::string_view text,
     if (s.ok()) s = ReadField(p, "notes", &m.provenance.notes);
     if (!s.ok()) return absl::InvalidArgumentError(absl::StrCat(where, ": ", s.message()));
   }
+  if (j.contains("fusion")) {
+    absl::StatusOr<FusionSelector> fusion = FusionSelectorFromJson(j["fusion"].dump());
+    if (!fusion.ok())
+      return absl::InvalidArgumentError(absl::StrCat(where, ": ", fusion.status().message()));
+    m.fusion = *std::move(fusion);
+  }
   return m;
 }
 
@@ -81,6 +88,13 @@ absl::Status CheckConsistent(const ModelMetadata& m) {
                      " range images but the sensor '", m.sensor.name, "' gives ", m.sensor.height,
                      " x ", m.sensor.width));
   }
+  const bool fusion_prior = m.network.prior == PriorKind::kFusion;
+  if (fusion_prior != m.fusion.has_value()) {
+    return absl::InvalidArgumentError(fusion_prior
+                                          ? "a fusion model needs its selector (\"fusion\")"
+                                          : "a selector (\"fusion\") belongs to fusion models only");
+  }
+  if (m.fusion) LIDARCAST_RETURN_IF_ERROR(m.fusion->Validate());
   return absl::OkStatus();
 }
 

@@ -183,14 +183,22 @@ absl::StatusOr<NormKind> ParseNormKind(absl::string_view name) {
 }
 
 absl::string_view PriorKindName(PriorKind kind) {
-  return kind == PriorKind::kRayTracing ? "ray_tracing" : "none";
+  switch (kind) {
+    case PriorKind::kRayTracing:
+      return "ray_tracing";
+    case PriorKind::kFusion:
+      return "fusion";
+    case PriorKind::kNone:
+      break;
+  }
+  return "none";
 }
 
 absl::StatusOr<PriorKind> ParsePriorKind(absl::string_view name) {
-  for (PriorKind k : {PriorKind::kNone, PriorKind::kRayTracing}) {
+  for (PriorKind k : {PriorKind::kNone, PriorKind::kRayTracing, PriorKind::kFusion}) {
     if (PriorKindName(k) == name) return k;
   }
-  return Bad(absl::StrCat("prior '", name, "' is not none or ray_tracing"));
+  return Bad(absl::StrCat("prior '", name, "' is not none, ray_tracing or fusion"));
 }
 
 std::string NetworkConfigToJson(const NetworkConfig& c) {

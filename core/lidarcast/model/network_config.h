@@ -21,7 +21,9 @@ enum class NormKind { kBatch, kGroup, kInstance, kNone };
 // clamped to the range interval, where base is the prior where it has a point, else the newest
 // past frame, else the mean range; mask logit = c1 + kPriorMaskLogit where the prior has a point,
 // c1 - kPriorMaskLogit where not. With c0 = c1 = 0 the output is the prior itself.
-enum class PriorKind { kNone, kRayTracing };
+// kFusion: the prior is the per-pixel choice of a learned selector among the baselines' candidates
+// (ModelMetadata::fusion, fusion_selector.h).
+enum class PriorKind { kNone, kRayTracing, kFusion };
 
 inline constexpr float kPriorRangeScaleM = 1.0f;
 inline constexpr float kPriorMaskLogit = 4.0f;

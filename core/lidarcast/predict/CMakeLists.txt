@@ -5,6 +5,8 @@ lidarcast_library(lidarcast_predict ${CMAKE_CURRENT_SOURCE_DIR} lidarcast/predic
   cuda_forward.cc
   engine.cc
   engine_predictor.cc
+  fused_predictor.cc
+  fusion_candidates.cc
 )
 target_precompile_headers(lidarcast_predict REUSE_FROM lidarcast_network)
 target_link_libraries(lidarcast_predict PUBLIC lidarcast_network lidarcast_geometry

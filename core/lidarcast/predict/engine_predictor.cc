@@ -8,6 +8,7 @@
 #include "lidarcast/base/parallel_for.h"
 #include "lidarcast/base/status_macros.h"
 #include "lidarcast/predict/baselines.h"
+#include "lidarcast/predict/fused_predictor.h"
 
 namespace lidarcast {
 
@@ -15,6 +16,12 @@ absl::StatusOr<std::unique_ptr<Predictor>> MakePriorPredictor(const ModelMetadat
   const NetworkConfig& net = metadata.network;
   if (net.prior == PriorKind::kNone) return std::unique_ptr<Predictor>();
   LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(metadata.sensor));
+  if (net.prior == PriorKind::kFusion) {
+    if (!metadata.fusion) return absl::InvalidArgumentError("a fusion model needs its selector");
+    LIDARCAST_RETURN_IF_ERROR(metadata.fusion->Validate());
+    return std::unique_ptr<Predictor>(
+        std::make_unique<FusedPredictor>(*metadata.fusion, projector, net.future_frames()));
+  }
   return std::unique_ptr<Predictor>(std::make_unique<BaselinePredictor>(
       BaselineKind::kRayTracing, projector, net.future_frames()));
 }

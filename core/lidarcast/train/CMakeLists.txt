@@ -1,6 +1,7 @@
 # lidarcast_train: windows of KITTI-layout sequences as tensors, the losses, the trainer, and
 # the comparison of a model's precisions on held-out windows.
 lidarcast_library(lidarcast_train ${CMAKE_CURRENT_SOURCE_DIR} lidarcast/train
+  fusion_training.cc
   losses.cc
   precision_comparison.cc
   trainer.cc

@@ -54,6 +54,11 @@ absl::StatusOr<WindowDataset> WindowDataset::Load(const std::filesystem::path& r
     return absl::InvalidArgumentError(
         absl::StrCat("no sequence has the ", past + future, " frames one window needs"));
   }
+  if (prior == PriorKind::kFusion) {
+    return absl::UnimplementedError(
+        "a network on a fusion prior is not trained by lidarcast-train; lidarcast-train-fusion "
+        "trains the selector");
+  }
   if (prior != PriorKind::kNone) {
     if (absl::Status s = data.ComputePriors(sensor, seqs, progress, prior_distances); !s.ok())
       return s;

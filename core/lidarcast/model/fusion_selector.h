@@ -1,0 +1,45 @@
+// The learned part of a fusion model (PriorKind::kFusion): a small per-pixel network that, for
+// every pixel of every predicted frame, chooses among the baselines' candidates (constant
+// velocity, ray tracing, the newest scan as it is) or leaves the pixel empty. Plain data: it
+// travels in the model file's metadata as JSON and is evaluated without LibTorch.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+
+namespace lidarcast {
+
+// What a pixel can take, in the order of the selector's outputs.
+enum FusionChoice { kChooseConstantVelocity = 0, kChooseRayTracing = 1, kChooseNewest = 2,
+                    kChooseNothing = 3 };
+inline constexpr int kFusionChoices = 4;
+// Per-pixel features (fusion_features.h lists them).
+inline constexpr int kFusionFeatures = 20;
+
+struct DenseLayer {
+  int inputs = 0;
+  int outputs = 0;
+  std::vector<float> weight;  // outputs x inputs, row-major
+  std::vector<float> bias;    // outputs
+};
+
+struct FusionSelector {
+  std::vector<float> mean;  // feature standardisation, kFusionFeatures each
+  std::vector<float> std;
+  std::vector<DenseLayer> layers;  // ReLU between layers; the last gives kFusionChoices logits
+  // The squared distance (m^2) training charged for an empty pixel: a pixel is filled only where
+  // the chosen candidate is expected to lie closer than this to the truth.
+  float empty_cost_m2 = 1.0f;
+
+  absl::Status Validate() const;
+  int64_t ParameterCount() const;
+};
+
+std::string FusionSelectorToJson(const FusionSelector& selector);
+absl::StatusOr<FusionSelector> FusionSelectorFromJson(absl::string_view json_text);
+
+}  // namespace lidarcast

@@ -1,0 +1,41 @@
+// The prior of a fusion model (PriorKind::kFusion) as a Predictor: every pixel of every predicted
+// frame takes what the learned selector (fusion_selector.h) chooses among the constant-velocity
+// point, the ray-tracing point and the newest scan's point, or stays empty.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "lidarcast/geometry/ego_motion.h"
+#include "lidarcast/geometry/range_projector.h"
+#include "lidarcast/model/fusion_selector.h"
+#include "lidarcast/predict/fusion_candidates.h"
+#include "lidarcast/predict/predictor.h"
+
+namespace lidarcast {
+
+// The selector's choice for each pixel (FusionChoice); candidates a pixel lacks are never chosen,
+// pixels without any stay kChooseNothing. features: (pixels x kFusionFeatures), as FusionFeatures.
+std::vector<uint8_t> SelectFusionChoices(const FusionSelector& selector,
+                                         const std::vector<float>& features);
+
+// The ranges the choices give for step `step`.
+std::vector<float> ApplyFusionChoices(const WindowCandidates& candidates, int step,
+                                      const std::vector<uint8_t>& choices);
+
+class FusedPredictor : public Predictor {
+ public:
+  // selector must be valid (FusionSelector::Validate).
+  FusedPredictor(FusionSelector selector, const RangeProjector& projector, int future_frames,
+                 IcpOptions icp = {});
+  std::string name() const override { return "fusion"; }
+  absl::StatusOr<PredictorOutput> Predict(const PredictorInput& input) const override;
+
+ private:
+  FusionSelector selector_;
+  RangeProjector projector_;
+  int future_;
+  IcpOptions icp_;
+};
+
+}  // namespace lidarcast

@@ -1,0 +1,171 @@
+#include "lidarcast/predict/fusion_candidates.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "lidarcast/model/fusion_selector.h"
+
+namespace lidarcast {
+namespace {
+
+Pose Power(const Pose& motion, int k) {
+  Pose out = Pose::Identity();
+  for (int i = 0; i < k; ++i) out = out * motion;
+  return out;
+}
+
+PointCloud Transformed(const PointCloud& cloud, const Pose& pose) {
+  PointCloud out;
+  out.points.reserve(cloud.size());
+  const Eigen::Isometry3f t = pose.cast<float>();
+  for (const Eigen::Vector3f& p : cloud.points) out.points.push_back(t * p);
+  return out;
+}
+
+float LogRange(float r) { return r > 0 ? std::log(std::max(r, 0.1f)) : 0.0f; }
+
+float Relative(float a, float b) {
+  if (a <= 0 || b <= 0) return 0.0f;
+  return std::clamp((a - b) / std::max(b, 0.1f), -2.0f, 2.0f);
+}
+
+// Share of the 3 x 3 neighbourhood (columns wrap around, rows do not) with a point.
+std::vector<float> NeighbourShare(const std::vector<float>& range, int h, int w) {
+  std::vector<float> out(range.size(), 0.0f);
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      int n = 0;
+      for (int dv = -1; dv <= 1; ++dv) {
+        const int vv = v + dv;
+        if (vv < 0 || vv >= h) continue;
+        for (int du = -1; du <= 1; ++du) {
+          const int uu = (u + du + w) % w;
+          n += range[static_cast<size_t>(vv) * w + uu] > 0;
+        }
+      }
+      out[static_cast<size_t>(v) * w + u] = n / 9.0f;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+absl::StatusOr<WindowCandidates> RenderFusionCandidates(const PredictorInput& in,
+                                                        const RangeProjector& projector,
+                                                        int future, const IcpOptions& icp) {
+  const size_t pixels = static_cast<size_t>(projector.height()) * projector.width();
+  const size_t p = in.past_ranges.size();
+  if (p < 2) return absl::InvalidArgumentError("fusion needs at least 2 past frames");
+  if (p > 100) return absl::InvalidArgumentError("fusion takes at most 100 past frames");
+  for (const auto& r : in.past_ranges) {
+    if (r.size() != pixels) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("past range images must hold ", pixels, " pixels"));
+    }
+  }
+  if (!in.past_poses.empty() && in.past_poses.size() != p) {
+    return absl::InvalidArgumentError("give one pose per past frame or none");
+  }
+  std::vector<PointCloud> clouds;
+  for (const auto& r : in.past_ranges) clouds.push_back(projector.Reproject(r));
+  WindowCandidates out;
+  out.past_frames = static_cast<int>(p);
+  out.newest = &in.past_ranges.back();
+  const bool posed = in.past_poses.size() == p;
+  if (posed) {
+    out.motion = RelativeMotion(in.past_poses[p - 2], in.past_poses[p - 1]);
+  } else {
+    absl::StatusOr<IcpResult> r =
+        EstimateMotionIcp(clouds[p - 1], clouds[p - 2], Pose::Identity(), icp);
+    out.motion = r.ok() ? r->motion : Pose::Identity();
+  }
+  std::vector<Pose> past_in_last(p, Pose::Identity());
+  for (size_t j = 0; j < p; ++j) {
+    past_in_last[j] = posed ? RelativeMotion(in.past_poses[p - 1], in.past_poses[j])
+                            : Power(out.motion.inverse(), static_cast<int>(p - 1 - j));
+  }
+  ProjectionOptions po;
+  po.with_attributes = false;
+  po.drop_outside_fov = true;
+  std::vector<std::vector<float>> renders(p);
+  for (int k = 1; k <= future; ++k) {
+    const Pose last_in_future = Power(out.motion, k).inverse();
+    for (size_t j = 0; j < p; ++j) {
+      renders[j] =
+          projector.Project(Transformed(clouds[j], last_in_future * past_in_last[j]), po).range;
+    }
+    StepCandidates s;
+    s.constant_velocity = renders[p - 1];
+    s.ray_tracing.assign(pixels, -1.0f);
+    s.ray_tracing_source.assign(pixels, -1);
+    s.agreeing.assign(pixels, 0);
+    s.covering.assign(pixels, 0);
+    for (size_t i = 0; i < pixels; ++i) {
+      float best = -1.0f;
+      int source = -1, covering = 0;
+      for (size_t j = 0; j < p; ++j) {
+        const float r = renders[j][i];
+        if (r <= 0) continue;
+        ++covering;
+        if (best < 0 || r < best) best = r, source = static_cast<int>(j);
+      }
+      if (source < 0) continue;
+      int agreeing = 0;
+      for (size_t j = 0; j < p; ++j) {
+        const float r = renders[j][i];
+        agreeing += r > 0 && std::abs(r - best) < 0.05f * best + 0.1f;
+      }
+      s.ray_tracing[i] = best;
+      s.ray_tracing_source[i] = static_cast<int8_t>(source);
+      s.agreeing[i] = static_cast<uint8_t>(agreeing);
+      s.covering[i] = static_cast<uint8_t>(covering);
+    }
+    out.steps.push_back(std::move(s));
+  }
+  return out;
+}
+
+void FusionFeatures(const WindowCandidates& c, int step, const RangeProjector& projector,
+                    std::vector<float>* features) {
+  const int h = projector.height(), w = projector.width();
+  const size_t pixels = static_cast<size_t>(h) * w;
+  const StepCandidates& s = c.steps[step];
+  const std::vector<float>& u = *c.newest;
+  const std::vector<Eigen::Vector3f>& dirs = projector.PixelDirections(PixelAnchor::kCenter);
+  const std::vector<float> cv_share = NeighbourShare(s.constant_velocity, h, w);
+  const std::vector<float> rt_share = NeighbourShare(s.ray_tracing, h, w);
+  const float inv_p = 1.0f / static_cast<float>(c.past_frames);
+  const float step_feature = static_cast<float>(step + 1) / static_cast<float>(c.steps.size());
+  const float speed = static_cast<float>(c.motion.translation().norm());
+  const Eigen::Matrix3d r = c.motion.rotation();
+  const float yaw = static_cast<float>(std::abs(std::atan2(r(1, 0), r(0, 0))) * 10.0);
+  features->resize(pixels * kFusionFeatures);
+  for (size_t i = 0; i < pixels; ++i) {
+    const float cv = s.constant_velocity[i], rt = s.ray_tracing[i], nu = u[i];
+    float* f = features->data() + i * kFusionFeatures;
+    f[0] = cv > 0;
+    f[1] = rt > 0;
+    f[2] = nu > 0;
+    f[3] = LogRange(cv);
+    f[4] = LogRange(rt);
+    f[5] = LogRange(nu);
+    f[6] = Relative(cv, rt);
+    f[7] = Relative(nu, rt);
+    f[8] = Relative(nu, cv);
+    f[9] = (s.ray_tracing_source[i] + 1) * inv_p;
+    f[10] = s.agreeing[i] * inv_p;
+    f[11] = s.covering[i] * inv_p;
+    f[12] = static_cast<float>(i / w) / static_cast<float>(h);
+    f[13] = dirs[i].z() * std::max(rt, 0.0f);
+    f[14] = dirs[i].z() * std::max(nu, 0.0f);
+    f[15] = cv_share[i];
+    f[16] = rt_share[i];
+    f[17] = step_feature;
+    f[18] = speed;
+    f[19] = yaw;
+  }
+}
+
+}  // namespace lidarcast

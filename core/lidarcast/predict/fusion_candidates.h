@@ -1,0 +1,50 @@
+// What a fusion model chooses from, per pixel of each predicted frame: the constant-velocity and
+// ray-tracing baselines' points (one motion estimate for both), the newest scan as it is, and what
+// the selector needs to know about them (fusion_selector.h): which past scan won the ray-tracing
+// pixel, how many past scans agree with it, the ego-motion.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "lidarcast/geometry/ego_motion.h"
+#include "lidarcast/geometry/pose.h"
+#include "lidarcast/geometry/range_projector.h"
+#include "lidarcast/predict/predictor.h"
+
+namespace lidarcast {
+
+struct StepCandidates {
+  std::vector<float> constant_velocity;  // H * W ranges, -1 where empty
+  std::vector<float> ray_tracing;
+  std::vector<int8_t> ray_tracing_source;  // the past frame (0 oldest) that won, -1 where empty
+  std::vector<uint8_t> agreeing;           // past frames within 5% (+10 cm) of ray tracing's range
+  std::vector<uint8_t> covering;           // past frames with a point in the pixel
+};
+
+struct WindowCandidates {
+  int past_frames = 0;
+  const std::vector<float>* newest = nullptr;  // the newest past range image, not moved
+  Pose motion = Pose::Identity();              // the last frame-to-frame motion
+  std::vector<StepCandidates> steps;           // one per predicted frame
+};
+
+// The motion comes from the poses when the window has one per frame, else from ICP between the
+// last two scans; where ICP fails the sensor is taken to stand still (as EnginePredictor's prior).
+absl::StatusOr<WindowCandidates> RenderFusionCandidates(const PredictorInput& input,
+                                                        const RangeProjector& projector,
+                                                        int future_frames,
+                                                        const IcpOptions& icp = {});
+
+// The kFusionFeatures features of every pixel of step `step` (0-based), row-major
+// (H * W rows of kFusionFeatures), in the order:
+//   has cv, has rt, has newest; log range of cv, rt, newest (0 where empty); relative range
+//   differences cv-rt, newest-rt, newest-cv (clamped to [-2, 2], 0 where one is empty); the
+//   winning past frame of rt (1..P)/P, agreeing/P, covering/P; row/H; the height of the rt and
+//   of the newest point above the sensor (m); the share of the 3 x 3 neighbourhood with a cv
+//   point, with an rt point; (step + 1)/F; speed (m per frame); |yaw rate| x 10 (rad per frame).
+void FusionFeatures(const WindowCandidates& candidates, int step, const RangeProjector& projector,
+                    std::vector<float>* features);
+
+}  // namespace lidarcast

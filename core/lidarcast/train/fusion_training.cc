@@ -1,0 +1,235 @@
+#include "lidarcast/train/fusion_training.h"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "absl/strings/str_cat.h"
+#include "lidarcast/base/parallel_for.h"
+#include "lidarcast/base/random.h"
+#include "lidarcast/base/status_macros.h"
+#include "lidarcast/geometry/chamfer.h"
+#include "lidarcast/geometry/point_kd_tree.h"
+#include "lidarcast/io/kitti_sequence.h"
+#include "lidarcast/predict/fused_predictor.h"
+#include "lidarcast/predict/fusion_candidates.h"
+
+namespace lidarcast {
+namespace {
+
+constexpr int kCandidates = 3;  // cv, rt, newest
+
+// First frames of the windows to use: all, or `max` spread evenly.
+std::vector<int> WindowStarts(int frames, int span, int max) {
+  std::vector<int> all;
+  for (int t = 0; t + span <= frames; ++t) all.push_back(t);
+  if (max <= 0 || static_cast<int>(all.size()) <= max) return all;
+  std::vector<int> out;
+  for (int i = 0; i < max; ++i) out.push_back(all[static_cast<size_t>(i) * all.size() / max]);
+  return out;
+}
+
+PredictorInput WindowInput(const FusionDrive& drive, int t, int past, bool with_poses) {
+  PredictorInput in;
+  in.past_ranges.assign(drive.ranges.begin() + t, drive.ranges.begin() + t + past);
+  if (with_poses && !drive.poses.empty()) {
+    in.past_poses.assign(drive.poses.begin() + t, drive.poses.begin() + t + past);
+  }
+  return in;
+}
+
+}  // namespace
+
+absl::StatusOr<FusionDrive> LoadFusionDrive(const std::string& name,
+                                            const std::filesystem::path& sequence_dir,
+                                            const RangeProjector& projector) {
+  LIDARCAST_ASSIGN_OR_RETURN(KittiSequence seq, KittiSequence::Open(sequence_dir));
+  FusionDrive drive;
+  drive.name = name;
+  drive.ranges.resize(seq.num_frames());
+  std::vector<absl::Status> errors(seq.num_frames());
+  internal::ParallelFor(seq.num_frames(), 0, 1, [&](int64_t begin, int64_t end, int) {
+    for (int64_t f = begin; f < end; ++f) {
+      absl::StatusOr<PointCloud> c = seq.Scan(static_cast<int>(f));
+      if (!c.ok()) {
+        errors[f] = c.status();
+        continue;
+      }
+      ProjectionOptions po;
+      po.with_attributes = false;
+      drive.ranges[f] = projector.Project(*c, po).range;
+    }
+  });
+  for (const absl::Status& s : errors) LIDARCAST_RETURN_IF_ERROR(s);
+  if (seq.has_poses()) drive.poses = seq.lidar_poses();
+  return drive;
+}
+
+absl::StatusOr<FusionExamples> CollectFusionExamples(const FusionDrive& drive,
+                                                     const RangeProjector& projector,
+                                                     const FusionExampleOptions& o) {
+  const int span = o.past_frames + o.future_frames;
+  const std::vector<int> starts =
+      WindowStarts(static_cast<int>(drive.ranges.size()), span, o.max_windows);
+  const std::vector<Eigen::Vector3f>& dirs = projector.PixelDirections(PixelAnchor::kCenter);
+  FusionExamples out;
+  std::vector<bool> modes;
+  if (o.with_poses && !drive.poses.empty()) modes.push_back(true);
+  if (o.with_icp) modes.push_back(false);
+  std::vector<float> features;
+  for (bool posed : modes) {
+    for (int t : starts) {
+      const PredictorInput in = WindowInput(drive, t, o.past_frames, posed);
+      LIDARCAST_ASSIGN_OR_RETURN(const WindowCandidates c,
+                                 RenderFusionCandidates(in, projector, o.future_frames));
+      for (int k = 0; k < o.future_frames; ++k) {
+        const PointCloud truth = projector.Reproject(drive.ranges[t + o.past_frames + k]);
+        if (truth.points.empty()) continue;
+        const PointKdTree tree(truth.points);
+        FusionFeatures(c, k, projector, &features);
+        std::vector<int64_t> candidates;
+        for (int64_t i = 0; i < static_cast<int64_t>(dirs.size()); ++i) {
+          const float* f = features.data() + i * kFusionFeatures;
+          if (f[0] > 0 || f[1] > 0 || f[2] > 0) candidates.push_back(i);
+        }
+        sim::Rng rng(sim::HashSeed(o.seed, static_cast<uint64_t>(t), static_cast<uint64_t>(k),
+                                   posed ? 1 : 2));
+        const int64_t take = std::min<int64_t>(o.pixels_per_step, candidates.size());
+        for (int64_t i = 0; i < take; ++i) {  // partial Fisher-Yates
+          const int64_t j = i + static_cast<int64_t>(rng.Next() % (candidates.size() - i));
+          std::swap(candidates[i], candidates[j]);
+        }
+        const StepCandidates& s = c.steps[k];
+        for (int64_t n = 0; n < take; ++n) {
+          const int64_t i = candidates[n];
+          out.features.insert(out.features.end(), features.begin() + i * kFusionFeatures,
+                              features.begin() + (i + 1) * kFusionFeatures);
+          for (float r : {s.constant_velocity[i], s.ray_tracing[i], (*c.newest)[i]}) {
+            if (r <= 0) {
+              out.costs.push_back(-1.0f);
+              continue;
+            }
+            const double d = std::min<double>(
+                o.max_distance_m, std::sqrt(tree.Nearest(dirs[i] * r).squared_distance));
+            out.costs.push_back(static_cast<float>(d * d));
+          }
+          ++out.rows;
+        }
+      }
+    }
+  }
+  return out;
+}
+
+absl::StatusOr<FusionSelector> TrainFusionSelector(const std::vector<const FusionExamples*>& data,
+                                                   const SelectorTrainingOptions& o) {
+  int64_t rows = 0;
+  for (const FusionExamples* d : data) rows += d->rows;
+  if (rows == 0) return absl::InvalidArgumentError("no training pixels");
+  FusionSelector selector;
+  selector.empty_cost_m2 = o.empty_cost_m2;
+  try {
+    torch::manual_seed(o.seed);
+    torch::Tensor x = torch::empty({rows, kFusionFeatures});
+    torch::Tensor cost = torch::empty({rows, kCandidates});
+    int64_t at = 0;
+    for (const FusionExamples* d : data) {
+      if (d->rows == 0) continue;
+      std::memcpy(x[at].data_ptr<float>(), d->features.data(), d->features.size() * sizeof(float));
+      std::memcpy(cost[at].data_ptr<float>(), d->costs.data(), d->costs.size() * sizeof(float));
+      at += d->rows;
+    }
+    const torch::Tensor mean = x.mean(0);
+    const torch::Tensor std = x.std(0) + 1e-3;
+    x = (x - mean) / std;
+    const torch::Tensor absent =
+        torch::cat({cost < 0, torch::zeros({rows, 1}, torch::kBool)}, 1);
+    const torch::Tensor costs =
+        torch::cat({cost.clamp_min(0), torch::full({rows, 1}, o.empty_cost_m2)}, 1);
+    torch::nn::Sequential net;
+    int inputs = kFusionFeatures;
+    std::vector<torch::nn::Linear> linears;
+    for (int h : o.hidden) {
+      linears.push_back(torch::nn::Linear(inputs, h));
+      net->push_back(linears.back());
+      net->push_back(torch::nn::ReLU());
+      inputs = h;
+    }
+    linears.push_back(torch::nn::Linear(inputs, kFusionChoices));
+    net->push_back(linears.back());
+    torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(o.learning_rate));
+    for (int it = 0; it < o.iterations; ++it) {
+      const torch::Tensor b = torch::randint(rows, {std::min<int64_t>(o.batch, rows)}, torch::kLong);
+      const torch::Tensor logits = net->forward(x.index_select(0, b))
+                                       .masked_fill(absent.index_select(0, b), -1e9);
+      const torch::Tensor loss =
+          (torch::softmax(logits, -1) * costs.index_select(0, b)).sum(-1).mean();
+      adam.zero_grad();
+      loss.backward();
+      adam.step();
+    }
+    selector.mean.assign(mean.data_ptr<float>(), mean.data_ptr<float>() + kFusionFeatures);
+    selector.std.assign(std.data_ptr<float>(), std.data_ptr<float>() + kFusionFeatures);
+    for (torch::nn::Linear& l : linears) {
+      DenseLayer d;
+      const torch::Tensor w = l->weight.detach().contiguous();
+      const torch::Tensor bias = l->bias.detach().contiguous();
+      d.outputs = static_cast<int>(w.size(0));
+      d.inputs = static_cast<int>(w.size(1));
+      d.weight.assign(w.data_ptr<float>(), w.data_ptr<float>() + w.numel());
+      d.bias.assign(bias.data_ptr<float>(), bias.data_ptr<float>() + bias.numel());
+      selector.layers.push_back(std::move(d));
+    }
+  } catch (const c10::Error& e) {
+    return absl::InternalError(absl::StrCat("training the selector: ", e.what_without_backtrace()));
+  }
+  LIDARCAST_RETURN_IF_ERROR(selector.Validate());
+  return selector;
+}
+
+const char* FusionMethodName(int method) {
+  switch (method) {
+    case 0:
+      return "fusion";
+    case 1:
+      return "constant_velocity";
+    default:
+      return "ray_tracing";
+  }
+}
+
+absl::StatusOr<std::vector<FusionWindowResult>> EvaluateFusion(
+    const FusionDrive& drive, const RangeProjector& projector, const FusionSelector& selector,
+    bool with_poses, int past, int future, const std::function<void()>& on_window) {
+  std::vector<FusionWindowResult> out;
+  std::vector<float> features;
+  for (int t : WindowStarts(static_cast<int>(drive.ranges.size()), past + future, 0)) {
+    const PredictorInput in = WindowInput(drive, t, past, with_poses);
+    LIDARCAST_ASSIGN_OR_RETURN(const WindowCandidates c,
+                               RenderFusionCandidates(in, projector, future));
+    FusionWindowResult r;
+    r.first_frame = t;
+    r.with_poses = !in.past_poses.empty();
+    for (int k = 0; k < future; ++k) {
+      const ChamferTarget truth(projector.Reproject(drive.ranges[t + past + k]).points);
+      FusionFeatures(c, k, projector, &features);
+      const std::vector<float> fused =
+          ApplyFusionChoices(c, k, SelectFusionChoices(selector, features));
+      const std::vector<float>* images[kFusionMethods] = {&fused, &c.steps[k].constant_velocity,
+                                                          &c.steps[k].ray_tracing};
+      for (int m = 0; m < kFusionMethods; ++m) {
+        const PointCloud pred = projector.Reproject(*images[m]);
+        absl::StatusOr<ChamferResult> d = ChamferDistance(pred.points, truth);
+        if (!d.ok()) return d.status();
+        r.chamfer[m].push_back(d->distance);
+      }
+    }
+    out.push_back(std::move(r));
+    if (on_window) on_window();
+  }
+  return out;
+}
+
+}  // namespace lidarcast

@@ -1,0 +1,81 @@
+// Training and measuring a fusion model's selector (fusion_selector.h) on real drives: for sampled
+// pixels of every window, the features and what each choice costs (the squared distance of the
+// candidate's point to the nearest true point of that future scan, or a fixed cost for leaving
+// the pixel empty); a small per-pixel network trained to minimise the expected cost; and the
+// Chamfer distance of its predictions against both baselines, window by window.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "lidarcast/geometry/pose.h"
+#include "lidarcast/geometry/range_projector.h"
+#include "lidarcast/model/fusion_selector.h"
+
+namespace lidarcast {
+
+// One drive: every frame of a KITTI-layout sequence at the sensor's full size.
+struct FusionDrive {
+  std::string name;
+  std::vector<std::vector<float>> ranges;
+  std::vector<Pose> poses;  // LiDAR poses, or empty
+};
+
+absl::StatusOr<FusionDrive> LoadFusionDrive(const std::string& name,
+                                            const std::filesystem::path& sequence_dir,
+                                            const RangeProjector& projector);
+
+struct FusionExampleOptions {
+  int past_frames = 5;
+  int future_frames = 5;
+  int max_windows = 8;          // per drive and motion source, spread evenly over the drive
+  int pixels_per_step = 8192;   // sampled among the pixels with a candidate
+  float max_distance_m = 4.0f;  // a candidate's distance is capped here before squaring
+  bool with_poses = true;       // windows with the drive's poses (where it has them)
+  bool with_icp = true;         // the same windows with the motion by ICP
+  uint64_t seed = 1;
+};
+
+struct FusionExamples {
+  int64_t rows = 0;
+  std::vector<float> features;  // rows x kFusionFeatures
+  std::vector<float> costs;     // rows x 3 (cv, rt, newest): squared distance, -1 where absent
+};
+
+absl::StatusOr<FusionExamples> CollectFusionExamples(const FusionDrive& drive,
+                                                     const RangeProjector& projector,
+                                                     const FusionExampleOptions& options);
+
+struct SelectorTrainingOptions {
+  std::vector<int> hidden = {32, 32};
+  int iterations = 600;
+  int batch = 8192;
+  double learning_rate = 3e-3;
+  float empty_cost_m2 = 1.0f;
+  uint64_t seed = 1;
+};
+
+absl::StatusOr<FusionSelector> TrainFusionSelector(const std::vector<const FusionExamples*>& data,
+                                                   const SelectorTrainingOptions& options);
+
+inline constexpr int kFusionMethods = 3;  // fusion, constant velocity, ray tracing
+const char* FusionMethodName(int method);
+
+struct FusionWindowResult {
+  int first_frame = 0;
+  bool with_poses = false;
+  std::array<std::vector<double>, kFusionMethods> chamfer;  // [method][step], m^2
+};
+
+// Every window of the drive, with its poses (with_poses, where it has them) or by ICP.
+absl::StatusOr<std::vector<FusionWindowResult>> EvaluateFusion(
+    const FusionDrive& drive, const RangeProjector& projector, const FusionSelector& selector,
+    bool with_poses, int past_frames, int future_frames,
+    const std::function<void()>& on_window = {});
+
+}  // namespace lidarcast

@@ -1,0 +1,342 @@
+// lidarcast-train-fusion: trains a fusion model (PriorKind::kFusion) on real drives: a small
+// per-pixel network that chooses, for every pixel of every predicted frame, among the constant-
+// velocity point, the ray-tracing point and the newest scan's point, or leaves it empty. It
+// measures the choice leave-one-drive-out against both baselines (with the drives' poses and
+// with ICP), then trains on every drive and writes the model file.
+#include <torch/torch.h>
+
+#include <chrono>
+#include <cstdio>
+#include <map>
+#include <nlohmann/json.hpp>
+
+#include "absl/flags/flag.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
+#include "lidarcast/base/file_util.h"
+#include "lidarcast/base/status_macros.h"
+#include "lidarcast/cli/json_output.h"
+#include "lidarcast/cli/progress_bar.h"
+#include "lidarcast/cli/sensor_flags.h"
+#include "lidarcast/cli/tool_main.h"
+#include "lidarcast/network/model_file.h"
+#include "lidarcast/train/fusion_training.h"
+
+ABSL_FLAG(std::string, drives, "",
+          "Drives, comma-separated NAME=SEQUENCE_DIR (the folder holding velodyne/; poses.txt and "
+          "calib.txt are used where present). Required.");
+ABSL_FLAG(std::string, out, "fusion.lcm", "Model file written after training on every drive");
+ABSL_FLAG(std::string, out_dir, "fusion-out", "Leave-one-drive-out table (Markdown) and JSON");
+ABSL_FLAG(bool, lodo, true, "Measure leave-one-drive-out first (one selector per held-out drive)");
+ABSL_FLAG(std::string, hidden, "32,32", "Hidden layer widths of the selector");
+ABSL_FLAG(int, iterations, 600, "Adam steps");
+ABSL_FLAG(int, batch, 8192, "Pixels per step");
+ABSL_FLAG(double, lr, 3e-3, "Adam's learning rate");
+ABSL_FLAG(double, empty_cost, 1.0,
+          "Squared distance (m^2) charged for an empty pixel: a pixel is filled where the chosen "
+          "point is expected closer than its square root to the truth");
+ABSL_FLAG(double, max_distance, 4.0, "A candidate's distance to the truth is capped here (m)");
+ABSL_FLAG(int, max_windows, 8, "Training windows per drive and motion source, spread evenly");
+ABSL_FLAG(int, pixels_per_step, 8192, "Training pixels sampled per window and predicted frame");
+ABSL_FLAG(int, seed, 1, "Seed of the pixel sampling and of the network's initialisation");
+ABSL_FLAG(std::string, data_note, "", "What the drives are (the model's provenance)");
+
+namespace lidarcast {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr int kPast = 5, kFuture = 5;
+
+struct DriveSpec {
+  std::string name;
+  fs::path dir;
+};
+
+absl::StatusOr<std::vector<DriveSpec>> ParseDrives(const std::string& spec) {
+  std::vector<DriveSpec> out;
+  for (absl::string_view item : absl::StrSplit(spec, ',', absl::SkipEmpty())) {
+    std::pair<std::string, std::string> kv = absl::StrSplit(item, absl::MaxSplits('=', 1));
+    if (kv.first.empty() || kv.second.empty()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--drives: '", item, "' is not NAME=SEQUENCE_DIR"));
+    }
+    for (const DriveSpec& d : out) {
+      if (d.name == kv.first)
+        return absl::InvalidArgumentError(absl::StrCat("--drives: '", d.name, "' twice"));
+    }
+    out.push_back({kv.first, kv.second});
+  }
+  if (out.size() < 2) return absl::InvalidArgumentError("--drives needs at least two drives");
+  return out;
+}
+
+absl::StatusOr<std::vector<int>> ParseHidden(const std::string& spec) {
+  std::vector<int> out;
+  for (absl::string_view s : absl::StrSplit(spec, ',', absl::SkipEmpty())) {
+    int v = 0;
+    if (!absl::SimpleAtoi(s, &v) || v < 1 || v > 1024)
+      return absl::InvalidArgumentError("--hidden: widths in [1, 1024], comma-separated");
+    out.push_back(v);
+  }
+  if (out.size() > 6) return absl::InvalidArgumentError("--hidden: at most 6 layers");
+  return out;
+}
+
+double Mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? 0 : s / static_cast<double>(v.size());
+}
+
+// The refinement stage of the model file: a small TCNet whose output layer is zero, so that the
+// model's answer is exactly the selector's choice (fused_predictor.h).
+NetworkConfig RefinerConfig(const SensorConfig& sensor) {
+  NetworkConfig c;
+  c.past_frames = kPast;
+  c.height = sensor.height;
+  c.width = sensor.width;
+  c.channels = {4, 8};
+  c.skip_channels = {};
+  c.temporal_kernels = {1};
+  c.column_fold = sensor.width % 32 == 0 ? 8 : 1;
+  c.min_range_m = 0.5f;
+  c.max_range_m = static_cast<float>(std::max(200.0, sensor.max_range_m));
+  c.prior = PriorKind::kFusion;
+  return c;
+}
+
+// Per drive and motion source: mean Chamfer distance per method and step over its windows.
+struct DriveSummary {
+  std::string drive;
+  bool with_poses = false;
+  int windows = 0;
+  std::array<std::array<double, kFuture>, kFusionMethods> step_mean{};
+  std::array<double, kFusionMethods> mean{};
+};
+
+DriveSummary Summarize(const std::string& drive, bool posed,
+                       const std::vector<FusionWindowResult>& windows) {
+  DriveSummary s;
+  s.drive = drive;
+  s.with_poses = posed;
+  s.windows = static_cast<int>(windows.size());
+  for (int m = 0; m < kFusionMethods; ++m) {
+    std::vector<double> all;
+    for (int k = 0; k < kFuture; ++k) {
+      std::vector<double> v;
+      for (const FusionWindowResult& w : windows) v.push_back(w.chamfer[m][k]);
+      s.step_mean[m][k] = Mean(v);
+      all.insert(all.end(), v.begin(), v.end());
+    }
+    s.mean[m] = Mean(all);
+  }
+  return s;
+}
+
+std::string Table(const std::vector<DriveSummary>& rows, bool posed,
+                  const std::vector<FusionWindowResult>& pooled, nlohmann::json* json) {
+  std::string md = absl::StrFormat(
+      "\n### %s\n\n| drive | windows | fusion | constant velocity | ray tracing | fusion vs better "
+      "|\n|---|---|---|---|---|---|\n",
+      posed ? "With the drives' poses" : "Without poses (ICP)");
+  std::array<double, kFusionMethods> drive_mean{};
+  int drives = 0;
+  for (const DriveSummary& r : rows) {
+    if (r.with_poses != posed) continue;
+    const double better = std::min(r.mean[1], r.mean[2]);
+    absl::StrAppendFormat(&md, "| %s | %d | %.3f | %.3f | %.3f | %+.1f%% |\n", r.drive, r.windows,
+                          r.mean[0], r.mean[1], r.mean[2], 100.0 * (r.mean[0] / better - 1));
+    for (int m = 0; m < kFusionMethods; ++m) drive_mean[m] += r.mean[m];
+    ++drives;
+  }
+  for (double& v : drive_mean) v /= std::max(1, drives);
+  const double better_drives = std::min(drive_mean[1], drive_mean[2]);
+  absl::StrAppendFormat(&md, "| **mean over drives** | %d drives | %.3f | %.3f | %.3f | %+.1f%% |\n",
+                        drives, drive_mean[0], drive_mean[1], drive_mean[2],
+                        100.0 * (drive_mean[0] / better_drives - 1));
+  const DriveSummary all = Summarize("all", posed, pooled);
+  const double better_all = std::min(all.mean[1], all.mean[2]);
+  absl::StrAppendFormat(&md, "| **all windows** | %d | %.3f | %.3f | %.3f | %+.1f%% |\n",
+                        all.windows, all.mean[0], all.mean[1], all.mean[2],
+                        100.0 * (all.mean[0] / better_all - 1));
+  md += "\nAll windows, per step:\n\n| method | step 1 | step 2 | step 3 | step 4 | step 5 | mean |\n"
+        "|---|---|---|---|---|---|---|\n";
+  nlohmann::json methods = nlohmann::json::array();
+  for (int m = 0; m < kFusionMethods; ++m) {
+    absl::StrAppend(&md, "| ", FusionMethodName(m), " |");
+    for (int k = 0; k < kFuture; ++k) absl::StrAppendFormat(&md, " %.3f |", all.step_mean[m][k]);
+    absl::StrAppendFormat(&md, " %.3f |\n", all.mean[m]);
+    methods.push_back({{"method", FusionMethodName(m)},
+                       {"steps", all.step_mean[m]},
+                       {"mean_over_windows", all.mean[m]},
+                       {"mean_over_drives", drive_mean[m]}});
+  }
+  (*json)[posed ? "with_poses" : "icp"] = {{"drives", drives}, {"windows", all.windows},
+                                           {"methods", methods}};
+  return md;
+}
+
+absl::Status Run() {
+  LIDARCAST_ASSIGN_OR_RETURN(const std::vector<DriveSpec> specs,
+                             ParseDrives(absl::GetFlag(FLAGS_drives)));
+  LIDARCAST_ASSIGN_OR_RETURN(const SensorConfig sensor, tools::SensorFromFlags());
+  LIDARCAST_ASSIGN_OR_RETURN(const RangeProjector projector, RangeProjector::Create(sensor));
+  FusionExampleOptions eo;
+  eo.past_frames = kPast;
+  eo.future_frames = kFuture;
+  eo.max_windows = absl::GetFlag(FLAGS_max_windows);
+  eo.pixels_per_step = absl::GetFlag(FLAGS_pixels_per_step);
+  eo.max_distance_m = static_cast<float>(absl::GetFlag(FLAGS_max_distance));
+  eo.seed = static_cast<uint64_t>(absl::GetFlag(FLAGS_seed));
+  if (eo.pixels_per_step < 1 || eo.max_windows < 1 || !(eo.max_distance_m > 0)) {
+    return absl::InvalidArgumentError(
+        "--pixels_per_step, --max_windows and --max_distance must be positive");
+  }
+  SelectorTrainingOptions so;
+  LIDARCAST_ASSIGN_OR_RETURN(so.hidden, ParseHidden(absl::GetFlag(FLAGS_hidden)));
+  so.iterations = absl::GetFlag(FLAGS_iterations);
+  so.batch = absl::GetFlag(FLAGS_batch);
+  so.learning_rate = absl::GetFlag(FLAGS_lr);
+  so.empty_cost_m2 = static_cast<float>(absl::GetFlag(FLAGS_empty_cost));
+  so.seed = eo.seed;
+  if (so.iterations < 1 || so.batch < 1 || !(so.learning_rate > 0) || !(so.empty_cost_m2 > 0)) {
+    return absl::InvalidArgumentError(
+        "--iterations, --batch, --lr and --empty_cost must be positive");
+  }
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<FusionDrive> drives;
+  std::vector<FusionExamples> examples;
+  {
+    tools::ProgressBar bar("drives", static_cast<int64_t>(specs.size()));
+    for (const DriveSpec& s : specs) {
+      LIDARCAST_ASSIGN_OR_RETURN(FusionDrive d, LoadFusionDrive(s.name, s.dir, projector));
+      if (static_cast<int>(d.ranges.size()) < kPast + kFuture) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("drive ", s.name, " has fewer than ", kPast + kFuture, " frames"));
+      }
+      LIDARCAST_ASSIGN_OR_RETURN(FusionExamples e, CollectFusionExamples(d, projector, eo));
+      drives.push_back(std::move(d));
+      examples.push_back(std::move(e));
+      bar.Update(static_cast<int64_t>(drives.size()), s.name);
+    }
+    bar.Finish();
+  }
+  const fs::path out_dir = absl::GetFlag(FLAGS_out_dir);
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  nlohmann::json report = {{"drives", nlohmann::json::array()}};
+  std::string md;
+  if (absl::GetFlag(FLAGS_lodo)) {
+    std::vector<DriveSummary> rows;
+    std::vector<FusionWindowResult> pooled[2];
+    nlohmann::json windows = nlohmann::json::array();
+    int total = 0;
+    for (const FusionDrive& d : drives) {
+      total += static_cast<int>(d.ranges.size()) - kPast - kFuture + 1;
+      if (!d.poses.empty()) total += static_cast<int>(d.ranges.size()) - kPast - kFuture + 1;
+    }
+    tools::ProgressBar bar("leave-one-drive-out", total);
+    int done = 0;
+    for (size_t held = 0; held < drives.size(); ++held) {
+      std::vector<const FusionExamples*> train;
+      for (size_t i = 0; i < drives.size(); ++i) {
+        if (i != held) train.push_back(&examples[i]);
+      }
+      LIDARCAST_ASSIGN_OR_RETURN(const FusionSelector selector, TrainFusionSelector(train, so));
+      for (bool posed : {true, false}) {
+        if (posed && drives[held].poses.empty()) continue;
+        LIDARCAST_ASSIGN_OR_RETURN(
+            std::vector<FusionWindowResult> r,
+            EvaluateFusion(drives[held], projector, selector, posed, kPast, kFuture,
+                           [&] { bar.Update(++done, drives[held].name); }));
+        for (const FusionWindowResult& w : r) {
+          nlohmann::json row = {{"drive", drives[held].name},
+                                {"first_frame", w.first_frame},
+                                {"with_poses", posed}};
+          for (int m = 0; m < kFusionMethods; ++m) row[FusionMethodName(m)] = w.chamfer[m];
+          windows.push_back(row);
+        }
+        rows.push_back(Summarize(drives[held].name, posed, r));
+        pooled[posed ? 1 : 0].insert(pooled[posed ? 1 : 0].end(), r.begin(), r.end());
+      }
+    }
+    bar.Finish();
+    md = absl::StrFormat(
+        "## Leave-one-drive-out, mean Chamfer distance [m^2] over steps 1-%d at %d x %d\n\nEach "
+        "drive measured with the selector trained on all the others.\n",
+        kFuture, sensor.height, sensor.width);
+    md += Table(rows, true, pooled[1], &report);
+    md += Table(rows, false, pooled[0], &report);
+    for (const DriveSummary& r : rows) {
+      nlohmann::json j = {{"drive", r.drive}, {"with_poses", r.with_poses}, {"windows", r.windows}};
+      for (int m = 0; m < kFusionMethods; ++m) {
+        j[FusionMethodName(m)] = {{"mean", r.mean[m]}, {"steps", r.step_mean[m]}};
+      }
+      report["drives"].push_back(j);
+    }
+    report["windows"] = windows;
+    std::printf("%s", md.c_str());
+  }
+  std::vector<const FusionExamples*> all;
+  int64_t rows = 0;
+  for (const FusionExamples& e : examples) all.push_back(&e), rows += e.rows;
+  LIDARCAST_ASSIGN_OR_RETURN(FusionSelector selector, TrainFusionSelector(all, so));
+  ModelMetadata m;
+  m.network = RefinerConfig(sensor);
+  m.sensor = sensor;
+  m.fusion = selector;
+  std::string names;
+  for (const DriveSpec& s : specs) absl::StrAppend(&names, names.empty() ? "" : ", ", s.name);
+  m.provenance.data = absl::StrCat(absl::GetFlag(FLAGS_data_note).empty()
+                                       ? std::string("real drives")
+                                       : absl::GetFlag(FLAGS_data_note),
+                                   ": ", names, " (", rows, " sampled pixels)");
+  m.provenance.losses = absl::StrFormat("expected squared distance, empty pixel %.2f m^2",
+                                        so.empty_cost_m2);
+  m.provenance.code_version = "lidarcast-train-fusion";
+  m.provenance.notes = absl::StrFormat(
+      "selector %s, %d Adam steps of %d pixels, lr %g, seed %d; the TCNet stage's output layer is "
+      "zero (the answer is the selector's choice)",
+      absl::GetFlag(FLAGS_hidden), so.iterations, so.batch, so.learning_rate,
+      absl::GetFlag(FLAGS_seed));
+  try {
+    torch::manual_seed(static_cast<uint64_t>(absl::GetFlag(FLAGS_seed)));
+    TCNet net(m.network);
+    torch::NoGradGuard no_grad;
+    net->output_layer->conv->weight.zero_();
+    if (net->output_layer->conv->bias.defined()) net->output_layer->conv->bias.zero_();
+    LIDARCAST_RETURN_IF_ERROR(SaveModel(absl::GetFlag(FLAGS_out), m, net));
+  } catch (const c10::Error& e) {
+    return absl::InternalError(absl::StrCat("writing the model: ", e.what_without_backtrace()));
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf("\nwrote %s (selector: %lld parameters, %lld training pixels), %.0f s\n",
+              absl::GetFlag(FLAGS_out).c_str(), static_cast<long long>(selector.ParameterCount()),
+              static_cast<long long>(rows), seconds);
+  report["model"] = absl::GetFlag(FLAGS_out);
+  report["training_pixels"] = rows;
+  report["seconds"] = seconds;
+  if (!md.empty()) {
+    std::FILE* f = std::fopen((out_dir / "lodo.md").c_str(), "w");
+    if (f != nullptr) std::fputs(md.c_str(), f), std::fclose(f);
+  }
+  return tools::WriteJsonFile(out_dir / "lodo.json", report);
+}
+
+}  // namespace
+}  // namespace lidarcast
+
+int main(int argc, char** argv) {
+  lidarcast::tools::InitTool(
+      argc, argv,
+      "Trains a fusion model on real drives: per pixel of every predicted frame, a small network\n"
+      "chooses the constant-velocity point, the ray-tracing point or the newest scan's point, or\n"
+      "leaves the pixel empty. Measures it leave-one-drive-out against both baselines (poses and\n"
+      "ICP), then trains on every drive.\n"
+      "  lidarcast-train-fusion --drives NAME=SEQ_DIR,NAME=SEQ_DIR,... [--out M] [--out_dir D]\n"
+      "Writes the model, D/lodo.md (per-drive tables) and D/lodo.json (per window and step).");
+  return lidarcast::tools::ExitWith(lidarcast::Run());
+}
