@@ -28,7 +28,7 @@
 ABSL_FLAG(std::string, address, "0.0.0.0:50051", "gRPC listen address");
 ABSL_FLAG(int, metrics_port, 9464, "Port of the Prometheus /metrics endpoint (0: off)");
 ABSL_FLAG(std::string, metrics_address, "0.0.0.0", "Address of the /metrics endpoint");
-ABSL_FLAG(std::string, model, "models/tcnet-town-64x512.lcm", "Model file to serve");
+ABSL_FLAG(std::string, model, "models/fusion-hdl64e-64x2048.lcm", "Model file to serve");
 ABSL_FLAG(bool, baselines_only, false,
           "Serve only the baselines (no network; --model still "
           "gives the sensor geometry and P, F)");
@@ -330,7 +330,7 @@ int Run() {
 int main(int argc, char** argv) {
   absl::SetProgramUsageMessage(
       "lidarcast-server: streams predicted LiDAR scans over gRPC.\n"
-      "  lidarcast-server [--model models/tcnet-town-64x512.lcm] [--address 0.0.0.0:50051]\n"
+      "  lidarcast-server [--model models/fusion-hdl64e-64x2048.lcm] [--address 0.0.0.0:50051]\n"
       "                   [--metrics_port 9464] [--flagfile server.flags]\n"
       "Flags can come from a file with --flagfile (one --name=value per line). SIGTERM drains.");
   absl::ParseCommandLine(argc, argv);

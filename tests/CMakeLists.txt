@@ -26,7 +26,8 @@ target_compile_definitions(lidarcast_core_tests PRIVATE LIDARCAST_SOURCE_DIR="${
 target_precompile_headers(lidarcast_core_tests PRIVATE <torch/torch.h>)
 gtest_discover_tests(lidarcast_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
-add_executable(lidarcast_sim_tests sim/baselines_test.cc sim/precision_test.cc sim/simulator_test.cc
+add_executable(lidarcast_sim_tests sim/baselines_test.cc sim/fusion_test.cc sim/precision_test.cc
+                                   sim/simulator_test.cc
                                    sim/trainer_test.cc)
 target_link_libraries(lidarcast_sim_tests PRIVATE lidarcast_sim lidarcast_train lidarcast_test_support
                       nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main lidarcast_warnings)

@@ -17,6 +17,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
 #include "lidarcast/base/status_macros.h"
 #include "lidarcast/cli/json_output.h"
 #include "lidarcast/cli/progress_bar.h"
@@ -31,8 +32,10 @@
 #include "lidarcast/viz/render.h"
 
 ABSL_FLAG(std::string, model, "", "Model file (without one: the baselines only, with --sensor)");
-ABSL_FLAG(std::string, dataset, "", "Dataset root holding sequences/ (required)");
-ABSL_FLAG(std::string, sequences, "08-10", "Test sequences");
+ABSL_FLAG(std::string, dataset, "",
+          "Dataset roots holding sequences/, comma-separated, each ROOT or ROOT:SEQUENCES "
+          "(required); a root without its own sequences takes --sequences");
+ABSL_FLAG(std::string, sequences, "08-10", "Test sequences of each root without its own");
 ABSL_FLAG(int, samples, 200, "Windows at most, spread evenly over the split");
 ABSL_FLAG(int, future, 5, "Prediction steps for the baselines when there is no model");
 ABSL_FLAG(bool, sampled, false,
@@ -51,6 +54,8 @@ namespace {
 namespace fs = std::filesystem;
 
 struct Frames {
+  std::string drive;  // "sequence", or "root/sequence" when several roots are measured
+  std::string root;
   KittiSequence seq;
   std::vector<std::vector<float>> ranges;        // at the model's size: its input
   std::vector<std::vector<float>> truth_ranges;  // at the evaluation's size: truth, baselines
@@ -160,9 +165,41 @@ RgbImage BoxPlot(const std::vector<std::string>& methods, const std::map<std::st
   return img;
 }
 
+// The last component of a root ("a/b/" -> "b").
+std::string RootName(const fs::path& root) {
+  fs::path p = root.lexically_normal();
+  if (p.filename().empty()) p = p.parent_path();
+  return p.filename().string();
+}
+
+struct DatasetSpec {
+  fs::path root;
+  std::vector<std::string> sequences;
+};
+
+// "ROOT[:SEQUENCES],ROOT[:SEQUENCES],..." (a colon followed by a sequence list ends a root).
+absl::StatusOr<std::vector<DatasetSpec>> ParseDatasets(const std::string& spec,
+                                                       const std::string& default_sequences) {
+  std::vector<DatasetSpec> out;
+  for (absl::string_view item : absl::StrSplit(spec, ',', absl::SkipEmpty())) {
+    std::string root(item), sequences = default_sequences;
+    const size_t colon = root.rfind(':');
+    if (colon != std::string::npos && colon + 1 < root.size()) {
+      sequences = root.substr(colon + 1);
+      root = root.substr(0, colon);
+    }
+    if (root.empty()) return absl::InvalidArgumentError(absl::StrCat("--dataset: '", item, "'"));
+    LIDARCAST_ASSIGN_OR_RETURN(std::vector<std::string> ids, ParseSequenceList(sequences));
+    out.push_back({root, std::move(ids)});
+  }
+  if (out.empty()) return absl::InvalidArgumentError("--dataset is required (see --help)");
+  return out;
+}
+
 absl::Status Run() {
-  const fs::path dataset = absl::GetFlag(FLAGS_dataset);
-  if (dataset.empty()) return absl::InvalidArgumentError("--dataset is required (see --help)");
+  LIDARCAST_ASSIGN_OR_RETURN(
+      const std::vector<DatasetSpec> datasets,
+      ParseDatasets(absl::GetFlag(FLAGS_dataset), absl::GetFlag(FLAGS_sequences)));
   std::unique_ptr<Engine> engine;
   SensorConfig sensor;
   int past = 5, future = absl::GetFlag(FLAGS_future);
@@ -178,24 +215,36 @@ absl::Status Run() {
   const bool same_size = truth_sensor == sensor;
   LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(sensor));
   LIDARCAST_ASSIGN_OR_RETURN(RangeProjector truth_projector, RangeProjector::Create(truth_sensor));
-  LIDARCAST_ASSIGN_OR_RETURN(std::vector<std::string> ids,
-                             ParseSequenceList(absl::GetFlag(FLAGS_sequences)));
   std::vector<Frames> data;
   std::vector<std::pair<size_t, int>> windows;
-  for (const std::string& id : ids) {
-    LIDARCAST_ASSIGN_OR_RETURN(KittiSequence seq, KittiSequence::Open(dataset, id));
-    Frames fr{std::move(seq), {}, {}, {}};
-    for (int f = 0; f < fr.seq.num_frames(); ++f) {
-      LIDARCAST_ASSIGN_OR_RETURN(PointCloud c, fr.seq.Scan(f));
-      if (engine) fr.ranges.push_back(projector.Project(c, {false}).range);
-      fr.truth_ranges.push_back(truth_projector.Project(c, {false}).range);
+  std::string split_name;
+  for (const DatasetSpec& ds : datasets) {
+    for (const std::string& id : ds.sequences) {
+      LIDARCAST_ASSIGN_OR_RETURN(KittiSequence seq, KittiSequence::Open(ds.root, id));
+      const std::string drive =
+          datasets.size() == 1 ? id : absl::StrCat(RootName(ds.root), "/", id);
+      Frames fr{drive, ds.root.string(), std::move(seq), {}, {}, {}};
+      fr.truth_ranges.resize(fr.seq.num_frames());
+      if (engine) fr.ranges.resize(fr.seq.num_frames());
+      std::vector<absl::Status> read(fr.seq.num_frames());
+      RunSideBySide(fr.seq.num_frames(), [&](size_t f) {
+        absl::StatusOr<PointCloud> c = fr.seq.Scan(static_cast<int>(f));
+        if (!c.ok()) {
+          read[f] = c.status();
+          return;
+        }
+        if (engine) fr.ranges[f] = projector.Project(*c, {false}).range;
+        fr.truth_ranges[f] = truth_projector.Project(*c, {false}).range;
+      });
+      for (const absl::Status& st : read) LIDARCAST_RETURN_IF_ERROR(st);
+      if (fr.seq.has_poses() && !absl::GetFlag(FLAGS_icp)) {
+        fr.poses = fr.seq.lidar_poses();
+      }
+      for (int t = 0; t + past + future <= fr.seq.num_frames(); ++t)
+        windows.emplace_back(data.size(), t);
+      absl::StrAppend(&split_name, split_name.empty() ? "" : ", ", drive);
+      data.push_back(std::move(fr));
     }
-    if (fr.seq.has_poses() && !absl::GetFlag(FLAGS_icp)) {
-      fr.poses = fr.seq.lidar_poses();
-    }
-    for (int t = 0; t + past + future <= fr.seq.num_frames(); ++t)
-      windows.emplace_back(data.size(), t);
-    data.push_back(std::move(fr));
   }
   if (windows.empty()) return absl::InvalidArgumentError("the split has no complete window");
   const int64_t n = std::min<int64_t>(windows.size(), std::max(1, absl::GetFlag(FLAGS_samples)));
@@ -205,9 +254,14 @@ absl::Status Run() {
        {BaselineKind::kIdentity, BaselineKind::kConstantVelocity, BaselineKind::kRayTracing}) {
     baselines.push_back(std::make_unique<BaselinePredictor>(k, truth_projector, future));
   }
-  // A model with a prior refines the ray-tracing baseline at its own size.
-  const bool has_prior = engine && engine->metadata().network.prior == PriorKind::kRayTracing;
-  const BaselinePredictor model_prior(BaselineKind::kRayTracing, projector, future);
+  // A model with a prior refines it at its own size: the ray-tracing baseline, or a fusion
+  // model's choice among the baselines' points.
+  std::unique_ptr<Predictor> model_prior;
+  if (engine) {
+    LIDARCAST_ASSIGN_OR_RETURN(model_prior, MakePriorPredictor(engine->metadata()));
+  }
+  const bool reuse_ray_tracing =
+      same_size && engine && engine->metadata().network.prior == PriorKind::kRayTracing;
   std::vector<std::string> methods;
   if (engine) methods.push_back("tcnet");
   for (const auto& b : baselines) methods.push_back(b->name());
@@ -217,11 +271,21 @@ absl::Status Run() {
   std::error_code ec;
   fs::create_directories(out, ec);
   const int64_t pixels = static_cast<int64_t>(sensor.height) * sensor.width;
+  struct WindowRecord {
+    size_t drive = 0;
+    int first_frame = 0;
+    std::map<std::string, std::vector<double>> chamfer;  // [method][step], NaN where none
+  };
+  std::vector<WindowRecord> records;
   tools::ProgressBar bar("eval", n);
   const auto start = std::chrono::steady_clock::now();
   for (int64_t k = 0; k < n; ++k) {
     const auto [q, t] = windows[k * windows.size() / n];
     const Frames& fr = data[q];
+    WindowRecord& record = records.emplace_back();
+    record.drive = q;
+    record.first_frame = t;
+    for (const auto& m : methods) record.chamfer[m].assign(future, std::nan(""));
     PredictorInput in;
     in.past_ranges.assign(fr.truth_ranges.begin() + t, fr.truth_ranges.begin() + t + past);
     if (!fr.poses.empty()) in.past_poses.assign(fr.poses.begin() + t, fr.poses.begin() + t + past);
@@ -241,13 +305,14 @@ absl::Status Run() {
       const torch::Tensor x =
           StackRangeImages({&model_in.past_ranges}, sensor.height, sensor.width);
       torch::Tensor prior;
-      if (has_prior) {
+      if (model_prior) {
         PredictorOutput computed;
-        if (!same_size) {
-          LIDARCAST_ASSIGN_OR_RETURN(computed, model_prior.Predict(model_in));
+        if (!reuse_ray_tracing) {
+          LIDARCAST_ASSIGN_OR_RETURN(computed, PredictPrior(*model_prior, model_in));
         }
-        prior = StackRangeImages({same_size ? &outputs["ray_tracing"].ranges : &computed.ranges},
-                                 sensor.height, sensor.width);
+        prior = StackRangeImages(
+            {reuse_ray_tracing ? &outputs["ray_tracing"].ranges : &computed.ranges},
+            sensor.height, sensor.width);
       }
       LIDARCAST_ASSIGN_OR_RETURN(EnginePrediction y, engine->Predict(x, {}, prior));
       PredictorOutput o;
@@ -322,6 +387,7 @@ absl::Status Run() {
         absl::StatusOr<ChamferResult> c = ChamferDistance(*trees[mi], truth);
         if (!c.ok()) continue;
         stats[m].full[f].push_back(c->distance);
+        record.chamfer[m][f] = c->distance;
         if (absl::GetFlag(FLAGS_sampled)) {
           // Clouds no larger than the sample are taken whole: the full result is the answer.
           auto sampled = [&](int64_t n) {
@@ -345,7 +411,7 @@ absl::Status Run() {
   std::string md = absl::StrFormat(
       "Chamfer distance [m^2], %lld windows of %s, full-scale clouds, truth and "
       "baselines at %d x %d%s\n\n| method |",
-      static_cast<long long>(n), absl::GetFlag(FLAGS_sequences), truth_sensor.height,
+      static_cast<long long>(n), split_name, truth_sensor.height,
       truth_sensor.width,
       engine ? absl::StrFormat(", the model at %d x %d", sensor.height, sensor.width)
              : std::string());
@@ -382,6 +448,56 @@ absl::Status Run() {
     if (m == "tcnet") row["range_loss"] = Mean(s.range_loss), row["mask_loss"] = Mean(s.mask_loss);
     rows.push_back(row);
   }
+  // Per drive: the mean over its windows and steps.
+  absl::StrAppend(&md, "\nPer drive, mean over steps 1-", future, ":\n\n| drive | windows |");
+  for (const auto& m : methods) absl::StrAppend(&md, " ", m, " |");
+  md += "\n|---|---|";
+  for (size_t i = 0; i < methods.size(); ++i) md += "---|";
+  md += "\n";
+  nlohmann::json drives = nlohmann::json::array();
+  for (size_t q = 0; q < data.size(); ++q) {
+    int count = 0;
+    std::map<std::string, std::vector<double>> values;
+    for (const WindowRecord& r : records) {
+      if (r.drive != q) continue;
+      ++count;
+      for (const auto& [m, steps] : r.chamfer) {
+        for (double v : steps) {
+          if (std::isfinite(v)) values[m].push_back(v);
+        }
+      }
+    }
+    if (count == 0) continue;
+    absl::StrAppendFormat(&md, "| %s | %d |", data[q].drive, count);
+    nlohmann::json means = nlohmann::json::object();
+    for (const auto& m : methods) {
+      absl::StrAppendFormat(&md, " %.3f |", Mean(values[m]));
+      means[m] = Mean(values[m]);
+    }
+    md += "\n";
+    drives.push_back({{"drive", data[q].drive},
+                      {"dataset", data[q].root},
+                      {"sequence", data[q].seq.id()},
+                      {"windows", count},
+                      {"with_poses", !data[q].poses.empty()},
+                      {"mean", means}});
+  }
+  nlohmann::json per_window = nlohmann::json::array();
+  for (const WindowRecord& r : records) {
+    nlohmann::json chamfer = nlohmann::json::object();
+    for (const auto& [m, steps] : r.chamfer) {
+      nlohmann::json v = nlohmann::json::array();
+      for (double x : steps) v.push_back(std::isfinite(x) ? nlohmann::json(x) : nlohmann::json());
+      chamfer[m] = v;
+    }
+    per_window.push_back({{"drive", data[r.drive].drive},
+                          {"dataset", data[r.drive].root},
+                          {"sequence", data[r.drive].seq.id()},
+                          {"first_frame", r.first_frame},
+                          {"with_poses", !data[r.drive].poses.empty()},
+                          {"chamfer", chamfer}});
+  }
+  LIDARCAST_RETURN_IF_ERROR(tools::WriteJsonFile(out / "windows.json", per_window));
   if (engine)
     absl::StrAppendFormat(&md, "\nTCNet: L_R %.4f, L_mask %.4f\n", Mean(stats["tcnet"].range_loss),
                           Mean(stats["tcnet"].mask_loss));
@@ -390,7 +506,8 @@ absl::Status Run() {
   std::FILE* f = std::fopen((out / "table.md").c_str(), "w");
   if (f != nullptr) std::fputs(md.c_str(), f), std::fclose(f);
   return tools::WriteJsonFile(out / "eval.json", {{"model", absl::GetFlag(FLAGS_model)},
-                                                  {"sequences", absl::GetFlag(FLAGS_sequences)},
+                                                  {"sequences", split_name},
+                                                  {"drives", drives},
                                                   {"windows", n},
                                                   {"truth_height", truth_sensor.height},
                                                   {"truth_width", truth_sensor.width},
@@ -406,7 +523,9 @@ int main(int argc, char** argv) {
       argc, argv,
       "The paper's evaluation on a test split: TCNet and the identity, constant-velocity and\n"
       "ray-tracing baselines, Chamfer distance per step (full-scale and sampled), L_R, L_mask.\n"
-      "  lidarcast-eval --model M --dataset D [--sequences 08-10] [--samples 200] [--out_dir DIR]\n"
-      "Writes table.md (Table 1 layout), eval.json, boxplot_chamfer.png, bev_*.png, strip_*.png.");
+      "  lidarcast-eval --model M --dataset D[:SEQS][,D2[:SEQS]...] [--sequences 08-10]\n"
+      "                 [--samples 200] [--out_dir DIR]\n"
+      "Writes table.md (Table 1 layout and a per-drive table), eval.json, windows.json (each\n"
+      "window's Chamfer distance per method and step), boxplot_chamfer.png, bev_*.png, strip_*.png.");
   return lidarcast::tools::ExitWith(lidarcast::Run());
 }

@@ -37,6 +37,11 @@ ABSL_FLAG(double, lr, 3e-3, "Adam's learning rate");
 ABSL_FLAG(double, empty_cost, 1.0,
           "Squared distance (m^2) charged for an empty pixel: a pixel is filled where the chosen "
           "point is expected closer than its square root to the truth");
+ABSL_FLAG(double, empty_cost_relative, 0.0,
+          "Added to --empty_cost: this times the mean squared distance of the best candidate over "
+          "the window's sampled pixels of that predicted frame");
+ABSL_FLAG(int, lodo_windows, 0,
+          "Leave-one-drive-out: measure at most this many windows per drive (0: all)");
 ABSL_FLAG(double, max_distance, 4.0, "A candidate's distance to the truth is capped here (m)");
 ABSL_FLAG(int, max_windows, 8, "Training windows per drive and motion source, spread evenly");
 ABSL_FLAG(int, pixels_per_step, 8192, "Training pixels sampled per window and predicted frame");
@@ -190,9 +195,14 @@ absl::Status Run() {
   eo.pixels_per_step = absl::GetFlag(FLAGS_pixels_per_step);
   eo.max_distance_m = static_cast<float>(absl::GetFlag(FLAGS_max_distance));
   eo.seed = static_cast<uint64_t>(absl::GetFlag(FLAGS_seed));
-  if (eo.pixels_per_step < 1 || eo.max_windows < 1 || !(eo.max_distance_m > 0)) {
+  eo.empty_cost_m2 = static_cast<float>(absl::GetFlag(FLAGS_empty_cost));
+  eo.empty_cost_relative = static_cast<float>(absl::GetFlag(FLAGS_empty_cost_relative));
+  const int lodo_windows = absl::GetFlag(FLAGS_lodo_windows);
+  if (eo.pixels_per_step < 1 || eo.max_windows < 1 || !(eo.max_distance_m > 0) ||
+      eo.empty_cost_relative < 0 || lodo_windows < 0) {
     return absl::InvalidArgumentError(
-        "--pixels_per_step, --max_windows and --max_distance must be positive");
+        "--pixels_per_step, --max_windows and --max_distance must be positive, "
+        "--empty_cost_relative and --lodo_windows not negative");
   }
   SelectorTrainingOptions so;
   LIDARCAST_ASSIGN_OR_RETURN(so.hidden, ParseHidden(absl::GetFlag(FLAGS_hidden)));
@@ -234,8 +244,9 @@ absl::Status Run() {
     nlohmann::json windows = nlohmann::json::array();
     int total = 0;
     for (const FusionDrive& d : drives) {
-      total += static_cast<int>(d.ranges.size()) - kPast - kFuture + 1;
-      if (!d.poses.empty()) total += static_cast<int>(d.ranges.size()) - kPast - kFuture + 1;
+      int n = static_cast<int>(d.ranges.size()) - kPast - kFuture + 1;
+      if (lodo_windows > 0) n = std::min(n, lodo_windows);
+      total += d.poses.empty() ? n : 2 * n;
     }
     tools::ProgressBar bar("leave-one-drive-out", total);
     int done = 0;
@@ -249,7 +260,7 @@ absl::Status Run() {
         if (posed && drives[held].poses.empty()) continue;
         LIDARCAST_ASSIGN_OR_RETURN(
             std::vector<FusionWindowResult> r,
-            EvaluateFusion(drives[held], projector, selector, posed, kPast, kFuture,
+            EvaluateFusion(drives[held], projector, selector, posed, kPast, kFuture, lodo_windows,
                            [&] { bar.Update(++done, drives[held].name); }));
         for (const FusionWindowResult& w : r) {
           nlohmann::json row = {{"drive", drives[held].name},
@@ -293,8 +304,9 @@ absl::Status Run() {
                                        ? std::string("real drives")
                                        : absl::GetFlag(FLAGS_data_note),
                                    ": ", names, " (", rows, " sampled pixels)");
-  m.provenance.losses = absl::StrFormat("expected squared distance, empty pixel %.2f m^2",
-                                        so.empty_cost_m2);
+  m.provenance.losses =
+      absl::StrFormat("expected squared distance, empty pixel %.2f m^2 + %.2f x the frame's mean",
+                      eo.empty_cost_m2, eo.empty_cost_relative);
   m.provenance.code_version = "lidarcast-train-fusion";
   m.provenance.notes = absl::StrFormat(
       "selector %s, %d Adam steps of %d pixels, lr %g, seed %d; the TCNet stage's output layer is "

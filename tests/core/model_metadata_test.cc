@@ -47,5 +47,73 @@ TEST(ModelMetadata, AProvenanceOfTheWrongShapeIsAnErrorNotAnException) {
   EXPECT_EQ(ModelMetadataFromJson("{", "m").status().code(), absl::StatusCode::kDataLoss);
 }
 
+
+FusionSelector OneLayerSelector() {
+  FusionSelector s;
+  s.mean.assign(kFusionFeatures, 0.0f);
+  s.std.assign(kFusionFeatures, 1.0f);
+  DenseLayer l;
+  l.inputs = kFusionFeatures;
+  l.outputs = kFusionChoices;
+  l.weight.assign(static_cast<size_t>(l.inputs) * l.outputs, 0.25f);
+  l.bias = {-1.0f, 2.0f, 0.5f, 0.0f};
+  s.layers.push_back(l);
+  return s;
+}
+
+TEST(ModelMetadata, AFusionSelectorTravelsInTheMetadata) {
+  ModelMetadata m = Metadata();
+  m.network.prior = PriorKind::kFusion;
+  m.fusion = OneLayerSelector();
+  m.fusion->empty_cost_m2 = 0.7f;
+  absl::StatusOr<ModelMetadata> back = ModelMetadataFromJson(ModelMetadataToJson(m), "m");
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_TRUE(back->fusion.has_value());
+  EXPECT_EQ(back->network.prior, PriorKind::kFusion);
+  EXPECT_EQ(back->fusion->layers[0].bias, m.fusion->layers[0].bias);
+  EXPECT_EQ(back->fusion->layers[0].weight, m.fusion->layers[0].weight);
+  EXPECT_FLOAT_EQ(back->fusion->empty_cost_m2, 0.7f);
+  EXPECT_EQ(back->fusion->ParameterCount(), kFusionFeatures * kFusionChoices + kFusionChoices);
+  EXPECT_TRUE(CheckConsistent(*back).ok());
+}
+
+TEST(ModelMetadata, AFusionPriorNeedsItsSelectorAndOnlyItHasOne) {
+  ModelMetadata m = Metadata();
+  m.network.prior = PriorKind::kFusion;
+  EXPECT_EQ(CheckConsistent(m).code(), absl::StatusCode::kInvalidArgument);
+  m.network.prior = PriorKind::kRayTracing;
+  m.fusion = OneLayerSelector();
+  EXPECT_EQ(CheckConsistent(m).code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(ModelMetadata, MalformedSelectorsAreRefusedWithTheReason) {
+  const nlohmann::json good = nlohmann::json::parse(FusionSelectorToJson(OneLayerSelector()));
+  ASSERT_TRUE(FusionSelectorFromJson(good.dump()).ok());
+  std::vector<nlohmann::json> bad(8, good);
+  bad[0]["features"] = 19;
+  bad[1]["mean"] = {1, 2};
+  bad[2]["std"][3] = 0;
+  bad[3]["layers"][0]["inputs"] = 7;
+  bad[4]["layers"][0]["outputs"] = 3;
+  bad[5]["layers"][0]["bias"] = "x";
+  bad[6]["layers"] = nlohmann::json::array();
+  bad[7]["layers"][0]["weight"][0] = nullptr;
+  for (size_t i = 0; i < bad.size(); ++i) {
+    absl::StatusOr<FusionSelector> s = FusionSelectorFromJson(bad[i].dump());
+    EXPECT_EQ(s.status().code(), absl::StatusCode::kInvalidArgument) << i;
+    EXPECT_NE(s.status().message().find("fusion selector"), std::string::npos) << i;
+  }
+  EXPECT_FALSE(FusionSelectorFromJson("[1, 2]").ok());
+  EXPECT_FALSE(FusionSelectorFromJson("{").ok());
+  // Inside model metadata the error names the file.
+  ModelMetadata m = Metadata();
+  m.network.prior = PriorKind::kFusion;
+  nlohmann::json j = nlohmann::json::parse(ModelMetadataToJson(m));
+  j["fusion"] = bad[3];
+  absl::StatusOr<ModelMetadata> back = ModelMetadataFromJson(j.dump(), "f.lcm");
+  EXPECT_EQ(back.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(back.status().message().find("f.lcm: "), std::string::npos);
+}
+
 }  // namespace
 }  // namespace lidarcast

@@ -19,8 +19,6 @@
 namespace lidarcast {
 namespace {
 
-constexpr int kCandidates = 3;  // cv, rt, newest
-
 // First frames of the windows to use: all, or `max` spread evenly.
 std::vector<int> WindowStarts(int frames, int span, int max) {
   std::vector<int> all;
@@ -102,10 +100,13 @@ absl::StatusOr<FusionExamples> CollectFusionExamples(const FusionDrive& drive,
           std::swap(candidates[i], candidates[j]);
         }
         const StepCandidates& s = c.steps[k];
+        const int64_t first_row = out.rows;
+        double best_sum = 0;
         for (int64_t n = 0; n < take; ++n) {
           const int64_t i = candidates[n];
           out.features.insert(out.features.end(), features.begin() + i * kFusionFeatures,
                               features.begin() + (i + 1) * kFusionFeatures);
+          double best = o.max_distance_m * o.max_distance_m;
           for (float r : {s.constant_velocity[i], s.ray_tracing[i], (*c.newest)[i]}) {
             if (r <= 0) {
               out.costs.push_back(-1.0f);
@@ -114,8 +115,16 @@ absl::StatusOr<FusionExamples> CollectFusionExamples(const FusionDrive& drive,
             const double d = std::min<double>(
                 o.max_distance_m, std::sqrt(tree.Nearest(dirs[i] * r).squared_distance));
             out.costs.push_back(static_cast<float>(d * d));
+            best = std::min(best, d * d);
           }
+          out.costs.push_back(0.0f);  // the empty pixel's, below
+          best_sum += best;
           ++out.rows;
+        }
+        const float empty = static_cast<float>(
+            o.empty_cost_m2 + o.empty_cost_relative * best_sum / std::max<int64_t>(1, take));
+        for (int64_t row = first_row; row < out.rows; ++row) {
+          out.costs[row * kFusionChoices + kChooseNothing] = empty;
         }
       }
     }
@@ -133,7 +142,7 @@ absl::StatusOr<FusionSelector> TrainFusionSelector(const std::vector<const Fusio
   try {
     torch::manual_seed(o.seed);
     torch::Tensor x = torch::empty({rows, kFusionFeatures});
-    torch::Tensor cost = torch::empty({rows, kCandidates});
+    torch::Tensor cost = torch::empty({rows, kFusionChoices});
     int64_t at = 0;
     for (const FusionExamples* d : data) {
       if (d->rows == 0) continue;
@@ -144,10 +153,8 @@ absl::StatusOr<FusionSelector> TrainFusionSelector(const std::vector<const Fusio
     const torch::Tensor mean = x.mean(0);
     const torch::Tensor std = x.std(0) + 1e-3;
     x = (x - mean) / std;
-    const torch::Tensor absent =
-        torch::cat({cost < 0, torch::zeros({rows, 1}, torch::kBool)}, 1);
-    const torch::Tensor costs =
-        torch::cat({cost.clamp_min(0), torch::full({rows, 1}, o.empty_cost_m2)}, 1);
+    const torch::Tensor absent = cost < 0;
+    const torch::Tensor costs = cost.clamp_min(0);
     torch::nn::Sequential net;
     int inputs = kFusionFeatures;
     std::vector<torch::nn::Linear> linears;
@@ -202,10 +209,11 @@ const char* FusionMethodName(int method) {
 
 absl::StatusOr<std::vector<FusionWindowResult>> EvaluateFusion(
     const FusionDrive& drive, const RangeProjector& projector, const FusionSelector& selector,
-    bool with_poses, int past, int future, const std::function<void()>& on_window) {
+    bool with_poses, int past, int future, int max_windows,
+    const std::function<void()>& on_window) {
   std::vector<FusionWindowResult> out;
   std::vector<float> features;
-  for (int t : WindowStarts(static_cast<int>(drive.ranges.size()), past + future, 0)) {
+  for (int t : WindowStarts(static_cast<int>(drive.ranges.size()), past + future, max_windows)) {
     const PredictorInput in = WindowInput(drive, t, past, with_poses);
     LIDARCAST_ASSIGN_OR_RETURN(const WindowCandidates c,
                                RenderFusionCandidates(in, projector, future));

@@ -36,6 +36,11 @@ struct FusionExampleOptions {
   int max_windows = 8;          // per drive and motion source, spread evenly over the drive
   int pixels_per_step = 8192;   // sampled among the pixels with a candidate
   float max_distance_m = 4.0f;  // a candidate's distance is capped here before squaring
+  // What leaving a pixel empty costs: empty_cost_m2 plus empty_cost_relative times the mean cost
+  // of the best candidate over the window's sampled pixels of that frame (errors grow with the
+  // step, and so does what one more point must beat to lower the Chamfer distance).
+  float empty_cost_m2 = 1.0f;
+  float empty_cost_relative = 0.0f;
   bool with_poses = true;       // windows with the drive's poses (where it has them)
   bool with_icp = true;         // the same windows with the motion by ICP
   uint64_t seed = 1;
@@ -44,7 +49,8 @@ struct FusionExampleOptions {
 struct FusionExamples {
   int64_t rows = 0;
   std::vector<float> features;  // rows x kFusionFeatures
-  std::vector<float> costs;     // rows x 3 (cv, rt, newest): squared distance, -1 where absent
+  // rows x 4: cv, rt, newest (squared distance, -1 where absent) and the empty pixel's cost
+  std::vector<float> costs;
 };
 
 absl::StatusOr<FusionExamples> CollectFusionExamples(const FusionDrive& drive,
@@ -56,7 +62,7 @@ struct SelectorTrainingOptions {
   int iterations = 600;
   int batch = 8192;
   double learning_rate = 3e-3;
-  float empty_cost_m2 = 1.0f;
+  float empty_cost_m2 = 1.0f;  // recorded in the selector (FusionSelector::empty_cost_m2)
   uint64_t seed = 1;
 };
 
@@ -72,10 +78,11 @@ struct FusionWindowResult {
   std::array<std::vector<double>, kFusionMethods> chamfer;  // [method][step], m^2
 };
 
-// Every window of the drive, with its poses (with_poses, where it has them) or by ICP.
+// The drive's windows (all, or max_windows spread evenly), with its poses (with_poses, where it
+// has them) or by ICP.
 absl::StatusOr<std::vector<FusionWindowResult>> EvaluateFusion(
     const FusionDrive& drive, const RangeProjector& projector, const FusionSelector& selector,
-    bool with_poses, int past_frames, int future_frames,
+    bool with_poses, int past_frames, int future_frames, int max_windows = 0,
     const std::function<void()>& on_window = {});
 
 }  // namespace lidarcast

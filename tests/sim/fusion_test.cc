@@ -1,0 +1,209 @@
+#include <gtest/gtest.h>
+
+#include "lidarcast/geometry/chamfer.h"
+#include "lidarcast/io/kitti_sequence.h"
+#include "lidarcast/network/model_file.h"
+#include "lidarcast/predict/baselines.h"
+#include "lidarcast/predict/engine.h"
+#include "lidarcast/predict/engine_predictor.h"
+#include "lidarcast/predict/fused_predictor.h"
+#include "lidarcast/predict/fusion_candidates.h"
+#include "lidarcast/sim/sequence_simulation.h"
+#include "lidarcast/train/fusion_training.h"
+#include "test_paths.h"
+
+namespace lidarcast {
+namespace {
+
+// A simulated town drive with traffic at 16 x 256, P + F = 10 frames and two more, so that there
+// are three windows.
+class FusionTest : public testing::TempDirTest {
+ protected:
+  void SetUp() override {
+    TempDirTest::SetUp();
+    sim::SimulationConfig c;
+    c.town = *sim::TownPreset("town");
+    c.sensor = *SensorPreset("hdl64e");
+    c.sensor.width = 512;
+    c.lidar = sim::DefaultLidarModel(c.sensor);
+    c.frames = 12;
+    c.seed = 5;
+    c.warmup_s = 4.0;
+    ASSERT_TRUE(sim::SimulateSequence(c, dir() / "sequences" / "00").ok());
+    sensor_ = c.sensor;
+    projector_ = std::make_unique<RangeProjector>(*RangeProjector::Create(sensor_));
+    absl::StatusOr<FusionDrive> d = LoadFusionDrive("sim", dir() / "sequences" / "00", *projector_);
+    ASSERT_TRUE(d.ok()) << d.status();
+    drive_ = *std::move(d);
+    ASSERT_EQ(drive_.ranges.size(), 12u);
+    ASSERT_EQ(drive_.poses.size(), 12u);
+  }
+  PredictorInput Window(bool with_poses, int t = 0) const {
+    PredictorInput in;
+    in.past_ranges.assign(drive_.ranges.begin() + t, drive_.ranges.begin() + t + 5);
+    if (with_poses) in.past_poses.assign(drive_.poses.begin() + t, drive_.poses.begin() + t + 5);
+    return in;
+  }
+  // Chooses ray tracing where it has a point, else nothing.
+  static FusionSelector RayTracingSelector() {
+    FusionSelector s;
+    s.mean.assign(kFusionFeatures, 0.0f);
+    s.std.assign(kFusionFeatures, 1.0f);
+    DenseLayer l;
+    l.inputs = kFusionFeatures;
+    l.outputs = kFusionChoices;
+    l.weight.assign(static_cast<size_t>(l.inputs) * l.outputs, 0.0f);
+    l.bias = {-5.0f, 10.0f, -5.0f, 0.0f};
+    s.layers.push_back(l);
+    return s;
+  }
+  SensorConfig sensor_;
+  std::unique_ptr<RangeProjector> projector_;
+  FusionDrive drive_;
+};
+
+TEST_F(FusionTest, CandidatesAreTheBaselinesPredictions) {
+  for (bool poses : {true, false}) {
+    const PredictorInput in = Window(poses);
+    absl::StatusOr<WindowCandidates> c = RenderFusionCandidates(in, *projector_, 5);
+    ASSERT_TRUE(c.ok()) << c.status();
+    const PredictorOutput cv =
+        *BaselinePredictor(BaselineKind::kConstantVelocity, *projector_, 5).Predict(in);
+    const PredictorOutput rt =
+        *BaselinePredictor(BaselineKind::kRayTracing, *projector_, 5).Predict(in);
+    ASSERT_EQ(c->steps.size(), 5u);
+    for (int k = 0; k < 5; ++k) {
+      EXPECT_EQ(c->steps[k].constant_velocity, cv.ranges[k]) << "poses " << poses << " step " << k;
+      EXPECT_EQ(c->steps[k].ray_tracing, rt.ranges[k]) << "poses " << poses << " step " << k;
+      for (size_t i = 0; i < rt.ranges[k].size(); ++i) {
+        const bool has = rt.ranges[k][i] > 0;
+        ASSERT_EQ(c->steps[k].ray_tracing_source[i] >= 0, has);
+        ASSERT_EQ(c->steps[k].covering[i] > 0, has);
+        ASSERT_LE(c->steps[k].agreeing[i], c->steps[k].covering[i]);
+        if (has) {
+          ASSERT_GE(c->steps[k].agreeing[i], 1);
+        }
+        // The newest frame won where its point is the ray-tracing point.
+        if (has && c->steps[k].ray_tracing_source[i] == 4) {
+          ASSERT_EQ(cv.ranges[k][i], rt.ranges[k][i]);
+        }
+      }
+    }
+  }
+}
+
+TEST_F(FusionTest, BadWindowsAreRefused) {
+  PredictorInput in = Window(true);
+  in.past_ranges[2].pop_back();
+  EXPECT_EQ(RenderFusionCandidates(in, *projector_, 5).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  in = Window(true);
+  in.past_poses.pop_back();
+  EXPECT_EQ(RenderFusionCandidates(in, *projector_, 5).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  in.past_ranges.resize(1);
+  in.past_poses.clear();
+  EXPECT_EQ(RenderFusionCandidates(in, *projector_, 5).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST_F(FusionTest, ASelectorChoosesOnlyWhatAPixelHas) {
+  const PredictorInput in = Window(true);
+  const WindowCandidates c = *RenderFusionCandidates(in, *projector_, 5);
+  std::vector<float> features;
+  FusionFeatures(c, 2, *projector_, &features);
+  ASSERT_EQ(features.size(), drive_.ranges[0].size() * kFusionFeatures);
+  // Prefers the newest scan, then constant velocity, then ray tracing.
+  FusionSelector s = RayTracingSelector();
+  s.layers[0].bias = {5.0f, 1.0f, 10.0f, -20.0f};
+  const std::vector<uint8_t> choices = SelectFusionChoices(s, features);
+  const std::vector<float> out = ApplyFusionChoices(c, 2, choices);
+  const StepCandidates& step = c.steps[2];
+  for (size_t i = 0; i < choices.size(); ++i) {
+    const float want = (*c.newest)[i] > 0            ? (*c.newest)[i]
+                       : step.constant_velocity[i] > 0 ? step.constant_velocity[i]
+                                                       : step.ray_tracing[i];
+    ASSERT_EQ(out[i], want) << i;
+  }
+}
+
+TEST_F(FusionTest, AFusionModelServedByTheEngineIsItsSelectorsChoice) {
+  ModelMetadata m;
+  m.sensor = sensor_;
+  m.network.past_frames = 5;
+  m.network.height = sensor_.height;
+  m.network.width = sensor_.width;
+  m.network.channels = {4, 8};
+  m.network.skip_channels = {};
+  m.network.temporal_kernels = {1};
+  m.network.column_fold = 8;
+  m.network.max_range_m = 200;
+  m.network.prior = PriorKind::kFusion;
+  m.fusion = RayTracingSelector();
+  TCNet net(m.network);
+  {
+    torch::NoGradGuard no_grad;
+    net->output_layer->conv->weight.zero_();
+    net->output_layer->conv->bias.zero_();
+  }
+  const auto path = dir() / "fusion.lcm";
+  ASSERT_TRUE(SaveModel(path, m, net).ok());
+  absl::StatusOr<std::unique_ptr<Engine>> engine = Engine::Load(path);
+  ASSERT_TRUE(engine.ok()) << engine.status();
+  const EnginePredictor served(engine->get());
+  for (bool poses : {true, false}) {
+    const PredictorInput in = Window(poses, 1);
+    absl::StatusOr<PredictorOutput> got = served.Predict(in);
+    ASSERT_TRUE(got.ok()) << got.status();
+    const PredictorOutput rt =
+        *BaselinePredictor(BaselineKind::kRayTracing, *projector_, 5).Predict(in);
+    for (int k = 0; k < 5; ++k) {
+      for (size_t i = 0; i < rt.ranges[k].size(); ++i) {
+        const bool kept = got->mask_prob[k][i] >= m.network.mask_threshold;
+        ASSERT_EQ(kept, rt.ranges[k][i] > 0) << k << " " << i;
+        if (kept) {
+          ASSERT_NEAR(got->ranges[k][i], rt.ranges[k][i], 1e-4f * rt.ranges[k][i]);
+        }
+      }
+    }
+  }
+}
+
+TEST_F(FusionTest, TrainingLowersTheCostOfTheChoiceOnItsOwnWindows) {
+  FusionExampleOptions eo;
+  eo.pixels_per_step = 3000;
+  absl::StatusOr<FusionExamples> e = CollectFusionExamples(drive_, *projector_, eo);
+  ASSERT_TRUE(e.ok()) << e.status();
+  // 3 windows, with poses and by ICP, 5 steps.
+  EXPECT_EQ(e->rows, 3 * 2 * 5 * 3000);
+  ASSERT_EQ(e->costs.size(), static_cast<size_t>(e->rows) * kFusionChoices);
+  ASSERT_EQ(e->features.size(), static_cast<size_t>(e->rows) * kFusionFeatures);
+  SelectorTrainingOptions so;
+  so.iterations = 300;
+  so.batch = 4096;
+  absl::StatusOr<FusionSelector> s = TrainFusionSelector({&*e}, so);
+  ASSERT_TRUE(s.ok()) << s.status();
+  EXPECT_TRUE(s->Validate().ok());
+  // The selector's mean cost on the training pixels is below that of always taking ray tracing
+  // (or leaving the pixel empty where it has no point) and of always taking constant velocity.
+  std::vector<float> row(kFusionFeatures);
+  double chosen = 0, rt = 0, cv = 0;
+  const std::vector<uint8_t> choices = SelectFusionChoices(*s, e->features);
+  for (int64_t i = 0; i < e->rows; ++i) {
+    const float* c = e->costs.data() + i * kFusionChoices;
+    chosen += c[choices[i]] >= 0 ? c[choices[i]] : 1e9;
+    rt += c[kChooseRayTracing] >= 0 ? c[kChooseRayTracing] : c[kChooseNothing];
+    cv += c[kChooseConstantVelocity] >= 0 ? c[kChooseConstantVelocity] : c[kChooseNothing];
+  }
+  EXPECT_LT(chosen, 0.95 * std::min(rt, cv)) << chosen << " " << rt << " " << cv;
+  absl::StatusOr<std::vector<FusionWindowResult>> r =
+      EvaluateFusion(drive_, *projector_, *s, true, 5, 5);
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_EQ(r->size(), 3u);
+  for (const FusionWindowResult& w : *r) {
+    for (int m = 0; m < kFusionMethods; ++m) ASSERT_EQ(w.chamfer[m].size(), 5u);
+  }
+}
+
+}  // namespace
+}  // namespace lidarcast
