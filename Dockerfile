@@ -21,7 +21,7 @@
 #     -v $s/ca.crt:/run/secrets/ca.crt:ro -v $s/tokens:/run/secrets/tokens:ro lidarcast:0.1.0
 # Arguments after the image name replace the whole default command (the entrypoint is
 # lidarcast-server), so plaintext is an explicit choice: `docker run ... lidarcast:0.1.0
-# --model /opt/lidarcast/models/tcnet-town-64x512.lcm` serves without TLS or tokens.
+# --model /opt/lidarcast/models/fusion-hdl64e-64x2048.lcm` serves without TLS or tokens.
 # Ports: 50051 gRPC (lidarcast.v1, grpc.health.v1, reflection), 9464 Prometheus /metrics (plain
 # HTTP: publish it only to the monitoring network).
 # CUDA variant: --build-arg BASE_IMAGE=<a Debian 12 based image with a CUDA-enabled LibTorch>
@@ -58,7 +58,7 @@ FROM ${BASE_IMAGE} AS runtime
 COPY --from=build /out/bin/ /usr/local/bin/
 COPY --from=build /out/lib/ /usr/local/lib/lidarcast/
 COPY --from=build /out/lib-packages /usr/local/lib/lidarcast/PACKAGES
-COPY models/tcnet-town-64x512.lcm /opt/lidarcast/models/
+COPY models/fusion-hdl64e-64x2048.lcm /opt/lidarcast/models/
 RUN echo /usr/local/lib/lidarcast > /etc/ld.so.conf.d/lidarcast.conf && ldconfig \
  && groupadd --system --gid 10001 lidarcast \
  && useradd --system --uid 10001 --gid 10001 --no-create-home --home-dir /nonexistent \
@@ -76,7 +76,7 @@ HEALTHCHECK --interval=10s --timeout=5s --start-period=60s \
           --tls_key /run/secrets/server.key; \
       else exec lidarcast-client --target 127.0.0.1:50051 --health; fi
 ENTRYPOINT ["lidarcast-server"]
-CMD ["--model=/opt/lidarcast/models/tcnet-town-64x512.lcm", "--address=0.0.0.0:50051", \
+CMD ["--model=/opt/lidarcast/models/fusion-hdl64e-64x2048.lcm", "--address=0.0.0.0:50051", \
      "--metrics_port=9464", "--tls_cert=/run/secrets/server.crt", \
      "--tls_key=/run/secrets/server.key", "--tls_client_ca=/run/secrets/ca.crt", \
      "--auth_tokens=/run/secrets/tokens"]

@@ -23,7 +23,7 @@ x-server: &server
   image: lidarcast:0.1.0
   user: "10001:10001"
   command:
-    - --model=/opt/lidarcast/models/tcnet-town-64x512.lcm
+    - --model=/opt/lidarcast/models/fusion-hdl64e-64x2048.lcm
     - --address=0.0.0.0:50051
     - --metrics_port=9464
     - --threads=2

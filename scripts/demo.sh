@@ -17,7 +17,8 @@ OUT=${DEMO_OUT:-out/demo}
 FRAMES=${DEMO_FRAMES:-60}
 PORT=${DEMO_PORT:-50051}
 METRICS_PORT=$((PORT + 1))
-MODEL=models/tcnet-town-64x512.lcm
+MODEL=models/fusion-hdl64e-64x2048.lcm
+BIN_SIM=$BUILD/tools/lidarcast-sim
 rm -rf "$OUT" && mkdir -p "$OUT"
 
 server_pid=
@@ -28,10 +29,10 @@ echo "== The shipped model"
 "$BUILD/tools/lidarcast-model" info "$MODEL"
 echo
 
-echo "== A simulated drive: $FRAMES HDL-64E scans (512 columns, as the model was trained) through"
-echo "   a town the model never saw (seed 900)"
-"$BUILD/tools/lidarcast-sim" --out "$OUT/sim" --sequences 00 --frames "$FRAMES" --preset town \
-  --seed 900 --sensor_width 512 --agents | tail -3
+echo "== A simulated drive: $FRAMES HDL-64E scans at the sensor's full 64 x 2048 through a town"
+echo "   (seed 900; the model was trained on real KITTI drives, never on a simulated one)"
+"$BIN_SIM" --out "$OUT/sim" --sequences 00 --frames "$FRAMES" --preset town \
+  --seed 900 --agents | tail -3
 echo
 
 echo "== lidarcast-server on $MODEL (gRPC :$PORT, metrics :$METRICS_PORT/metrics)"
@@ -46,7 +47,7 @@ done
 "$BUILD/client/lidarcast-client" --target "127.0.0.1:$PORT" --health
 echo
 
-echo "== The drive streamed through the server at 10 Hz (TCNet): per-step Chamfer distance (m^2)"
+echo "== The drive streamed through the server at 10 Hz (the model): per-step Chamfer distance (m^2)"
 echo "   against the real future scans, and latencies"
 "$BUILD/client/lidarcast-client" --target "127.0.0.1:$PORT" --sequence "$OUT/sim/sequences/00" \
   --rate 10 --out "$OUT/predictions" --encoding range --bev_png "$OUT/bev_tcnet" \
@@ -57,7 +58,7 @@ echo "== The same drive, constant-velocity baseline (served by the same server)"
   --rate 10 --predictor constant_velocity --bev_png "$OUT/bev_cv" \
   --json_out "$OUT/client_cv.json" 2>/dev/null
 echo
-echo "== The same drive, ray-tracing baseline (the prediction the shipped model refines)"
+echo "== The same drive, ray-tracing baseline (one of the candidates the model chooses among)"
 "$BUILD/client/lidarcast-client" --target "127.0.0.1:$PORT" --sequence "$OUT/sim/sequences/00" \
   --rate 10 --predictor ray_tracing --bev_png "$OUT/bev_rt" \
   --json_out "$OUT/client_rt.json" 2>/dev/null

@@ -28,6 +28,8 @@
 #include "lidarcast/predict/baselines.h"
 #include "lidarcast/predict/engine.h"
 #include "lidarcast/predict/engine_predictor.h"
+#include "lidarcast/predict/fused_predictor.h"
+#include "lidarcast/predict/fusion_candidates.h"
 #include "lidarcast/train/losses.h"
 #include "lidarcast/viz/render.h"
 
@@ -249,11 +251,11 @@ absl::Status Run() {
   if (windows.empty()) return absl::InvalidArgumentError("the split has no complete window");
   const int64_t n = std::min<int64_t>(windows.size(), std::max(1, absl::GetFlag(FLAGS_samples)));
 
-  std::vector<std::unique_ptr<Predictor>> baselines;
-  for (BaselineKind k :
-       {BaselineKind::kIdentity, BaselineKind::kConstantVelocity, BaselineKind::kRayTracing}) {
-    baselines.push_back(std::make_unique<BaselinePredictor>(k, truth_projector, future));
-  }
+  // The constant-velocity and ray-tracing baselines come from one rendering of the moved past
+  // scans (RenderFusionCandidates: the same images as BaselinePredictor's, one ICP for both).
+  const std::vector<std::string> baselines = {BaselineName(BaselineKind::kIdentity),
+                                              BaselineName(BaselineKind::kConstantVelocity),
+                                              BaselineName(BaselineKind::kRayTracing)};
   // A model with a prior refines it at its own size: the ray-tracing baseline, or a fusion
   // model's choice among the baselines' points.
   std::unique_ptr<Predictor> model_prior;
@@ -262,9 +264,12 @@ absl::Status Run() {
   }
   const bool reuse_ray_tracing =
       same_size && engine && engine->metadata().network.prior == PriorKind::kRayTracing;
+  // A fusion model at the evaluation's size chooses among the very candidates rendered here.
+  const auto* reuse_fusion =
+      same_size ? dynamic_cast<const FusedPredictor*>(model_prior.get()) : nullptr;
   std::vector<std::string> methods;
   if (engine) methods.push_back("tcnet");
-  for (const auto& b : baselines) methods.push_back(b->name());
+  for (const auto& b : baselines) methods.push_back(b);
   std::map<std::string, Stats> stats;
   for (const auto& m : methods) stats[m].full.assign(future, {});
   const fs::path out = absl::GetFlag(FLAGS_out_dir);
@@ -277,6 +282,8 @@ absl::Status Run() {
     std::map<std::string, std::vector<double>> chamfer;  // [method][step], NaN where none
   };
   std::vector<WindowRecord> records;
+  // Consecutive windows share their future frames: each true frame's KD-tree is built once.
+  std::map<std::pair<size_t, int>, std::shared_ptr<const ChamferTarget>> truth_trees;
   tools::ProgressBar bar("eval", n);
   const auto start = std::chrono::steady_clock::now();
   for (int64_t k = 0; k < n; ++k) {
@@ -290,14 +297,28 @@ absl::Status Run() {
     in.past_ranges.assign(fr.truth_ranges.begin() + t, fr.truth_ranges.begin() + t + past);
     if (!fr.poses.empty()) in.past_poses.assign(fr.poses.begin() + t, fr.poses.begin() + t + past);
     std::map<std::string, PredictorOutput> outputs;
+    LIDARCAST_ASSIGN_OR_RETURN(const WindowCandidates candidates,
+                               RenderFusionCandidates(in, truth_projector, future));
     {
-      std::vector<absl::StatusOr<PredictorOutput>> predicted(baselines.size(),
-                                                             absl::UnknownError("not run"));
-      RunSideBySide(baselines.size(), [&](size_t i) { predicted[i] = baselines[i]->Predict(in); });
-      for (size_t i = 0; i < baselines.size(); ++i) {
-        if (!predicted[i].ok()) return predicted[i].status();
-        outputs[baselines[i]->name()] = *std::move(predicted[i]);
+      auto with_mask = [](std::vector<std::vector<float>> ranges) {
+        PredictorOutput o;
+        for (const auto& r : ranges) {
+          std::vector<float> m(r.size());
+          for (size_t i = 0; i < r.size(); ++i) m[i] = r[i] > 0 ? 1.0f : 0.0f;
+          o.mask_prob.push_back(std::move(m));
+        }
+        o.ranges = std::move(ranges);
+        return o;
+      };
+      std::vector<std::vector<float>> cv, rt;
+      for (const StepCandidates& s : candidates.steps) {
+        cv.push_back(s.constant_velocity);
+        rt.push_back(s.ray_tracing);
       }
+      outputs[baselines[0]] =
+          with_mask(std::vector<std::vector<float>>(future, in.past_ranges.back()));
+      outputs[baselines[1]] = with_mask(std::move(cv));
+      outputs[baselines[2]] = with_mask(std::move(rt));
     }
     if (engine) {
       PredictorInput model_in = in;
@@ -307,12 +328,14 @@ absl::Status Run() {
       torch::Tensor prior;
       if (model_prior) {
         PredictorOutput computed;
-        if (!reuse_ray_tracing) {
+        if (reuse_fusion != nullptr) {
+          computed = reuse_fusion->Choose(candidates);
+        } else if (!reuse_ray_tracing) {
           LIDARCAST_ASSIGN_OR_RETURN(computed, PredictPrior(*model_prior, model_in));
         }
         prior = StackRangeImages(
-            {reuse_ray_tracing ? &outputs["ray_tracing"].ranges : &computed.ranges},
-            sensor.height, sensor.width);
+            {reuse_ray_tracing ? &outputs["ray_tracing"].ranges : &computed.ranges}, sensor.height,
+            sensor.width);
       }
       LIDARCAST_ASSIGN_OR_RETURN(EnginePrediction y, engine->Predict(x, {}, prior));
       PredictorOutput o;
@@ -338,17 +361,26 @@ absl::Status Run() {
       // every method's prediction are built side by side (each build is single-threaded).
       const std::vector<float>& truth_range = fr.truth_ranges[t + past + f];
       std::vector<PointCloud> preds(methods.size());
-      std::vector<std::unique_ptr<ChamferTarget>> trees(methods.size() + 1);
+      std::vector<std::shared_ptr<const ChamferTarget>> trees(methods.size() + 1);
+      const std::pair<size_t, int> truth_key(q, t + past + f);
+      for (auto it = truth_trees.begin(); it != truth_trees.end();) {
+        it = it->first.first != q || it->first.second < t + past ? truth_trees.erase(it) : ++it;
+      }
+      if (auto it = truth_trees.find(truth_key); it != truth_trees.end()) trees.back() = it->second;
       RunSideBySide(methods.size() + 1, [&](size_t i) {
         if (i == methods.size()) {
-          trees[i] = std::make_unique<ChamferTarget>(truth_projector.Reproject(truth_range).points);
+          if (!trees[i]) {
+            trees[i] =
+                std::make_shared<ChamferTarget>(truth_projector.Reproject(truth_range).points);
+          }
           return;
         }
         const PredictorOutput& o = outputs[methods[i]];
         const RangeProjector& own = methods[i] == "tcnet" ? projector : truth_projector;
         preds[i] = own.Reproject(o.ranges[f], o.mask_prob[f], ro);
-        trees[i] = std::make_unique<ChamferTarget>(preds[i].points);
+        trees[i] = std::make_shared<ChamferTarget>(preds[i].points);
       });
+      truth_trees[truth_key] = trees.back();
       const ChamferTarget& truth = *trees.back();
       for (size_t mi = 0; mi < methods.size(); ++mi) {
         const std::string& m = methods[mi];
@@ -411,8 +443,7 @@ absl::Status Run() {
   std::string md = absl::StrFormat(
       "Chamfer distance [m^2], %lld windows of %s, full-scale clouds, truth and "
       "baselines at %d x %d%s\n\n| method |",
-      static_cast<long long>(n), split_name, truth_sensor.height,
-      truth_sensor.width,
+      static_cast<long long>(n), split_name, truth_sensor.height, truth_sensor.width,
       engine ? absl::StrFormat(", the model at %d x %d", sensor.height, sensor.width)
              : std::string());
   for (int f = 0; f < future; ++f) absl::StrAppendFormat(&md, " step %d |", f + 1);
@@ -526,6 +557,7 @@ int main(int argc, char** argv) {
       "  lidarcast-eval --model M --dataset D[:SEQS][,D2[:SEQS]...] [--sequences 08-10]\n"
       "                 [--samples 200] [--out_dir DIR]\n"
       "Writes table.md (Table 1 layout and a per-drive table), eval.json, windows.json (each\n"
-      "window's Chamfer distance per method and step), boxplot_chamfer.png, bev_*.png, strip_*.png.");
+      "window's Chamfer distance per method and step), boxplot_chamfer.png, bev_*.png, "
+      "strip_*.png.");
   return lidarcast::tools::ExitWith(lidarcast::Run());
 }

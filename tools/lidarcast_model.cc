@@ -63,9 +63,20 @@ absl::Status Info(const std::vector<std::string>& args) {
               d["network"]["channels"].dump().c_str(), d["network"]["skip_channels"].dump().c_str(),
               std::string(NormKindName(m.network.norm)).c_str(),
               m.network.circular_padding ? "yes" : "no");
-  std::printf("prior        %s\n", m.network.prior == PriorKind::kNone
-                                       ? "none (predicts from the past scans alone)"
-                                       : "ray_tracing (refines the ray-tracing baseline)");
+  const char* prior = "none (predicts from the past scans alone)";
+  if (m.network.prior == PriorKind::kRayTracing) {
+    prior = "ray_tracing (refines the ray-tracing baseline)";
+  } else if (m.network.prior == PriorKind::kFusion) {
+    prior = "fusion (a learned per-pixel choice among the baselines' points)";
+  }
+  std::printf("prior        %s\n", prior);
+  if (m.fusion) {
+    std::string widths;
+    for (const DenseLayer& l : m.fusion->layers) absl::StrAppend(&widths, l.inputs, "-");
+    absl::StrAppend(&widths, kFusionChoices);
+    std::printf("selector     %s, %lld parameters\n", widths.c_str(),
+                static_cast<long long>(m.fusion->ParameterCount()));
+  }
   std::printf("parameters   %lld\n", static_cast<long long>(m.network.ParameterCount()));
   std::printf("compute      %.2f GMAC per window\n", m.network.Macs() / 1e9);
   std::printf("range        %.1f-%.1f m, mask threshold %.2f\n", m.network.min_range_m,

@@ -6,6 +6,7 @@
 #include <torch/torch.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -16,6 +17,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "lidarcast/base/file_util.h"
+#include "lidarcast/base/parallel_for.h"
 #include "lidarcast/base/status_macros.h"
 #include "lidarcast/cli/json_output.h"
 #include "lidarcast/cli/progress_bar.h"
@@ -30,7 +32,7 @@ ABSL_FLAG(std::string, drives, "",
 ABSL_FLAG(std::string, out, "fusion.lcm", "Model file written after training on every drive");
 ABSL_FLAG(std::string, out_dir, "fusion-out", "Leave-one-drive-out table (Markdown) and JSON");
 ABSL_FLAG(bool, lodo, true, "Measure leave-one-drive-out first (one selector per held-out drive)");
-ABSL_FLAG(std::string, hidden, "32,32", "Hidden layer widths of the selector");
+ABSL_FLAG(std::string, hidden, "16,16", "Hidden layer widths of the selector");
 ABSL_FLAG(int, iterations, 600, "Adam steps");
 ABSL_FLAG(int, batch, 8192, "Pixels per step");
 ABSL_FLAG(double, lr, 3e-3, "Adam's learning rate");
@@ -158,16 +160,17 @@ std::string Table(const std::vector<DriveSummary>& rows, bool posed,
   }
   for (double& v : drive_mean) v /= std::max(1, drives);
   const double better_drives = std::min(drive_mean[1], drive_mean[2]);
-  absl::StrAppendFormat(&md, "| **mean over drives** | %d drives | %.3f | %.3f | %.3f | %+.1f%% |\n",
-                        drives, drive_mean[0], drive_mean[1], drive_mean[2],
-                        100.0 * (drive_mean[0] / better_drives - 1));
+  absl::StrAppendFormat(
+      &md, "| **mean over drives** | %d drives | %.3f | %.3f | %.3f | %+.1f%% |\n", drives,
+      drive_mean[0], drive_mean[1], drive_mean[2], 100.0 * (drive_mean[0] / better_drives - 1));
   const DriveSummary all = Summarize("all", posed, pooled);
   const double better_all = std::min(all.mean[1], all.mean[2]);
   absl::StrAppendFormat(&md, "| **all windows** | %d | %.3f | %.3f | %.3f | %+.1f%% |\n",
                         all.windows, all.mean[0], all.mean[1], all.mean[2],
                         100.0 * (all.mean[0] / better_all - 1));
-  md += "\nAll windows, per step:\n\n| method | step 1 | step 2 | step 3 | step 4 | step 5 | mean |\n"
-        "|---|---|---|---|---|---|---|\n";
+  md +=
+      "\nAll windows, per step:\n\n| method | step 1 | step 2 | step 3 | step 4 | step 5 | mean |\n"
+      "|---|---|---|---|---|---|---|\n";
   nlohmann::json methods = nlohmann::json::array();
   for (int m = 0; m < kFusionMethods; ++m) {
     absl::StrAppend(&md, "| ", FusionMethodName(m), " |");
@@ -178,12 +181,16 @@ std::string Table(const std::vector<DriveSummary>& rows, bool posed,
                        {"mean_over_windows", all.mean[m]},
                        {"mean_over_drives", drive_mean[m]}});
   }
-  (*json)[posed ? "with_poses" : "icp"] = {{"drives", drives}, {"windows", all.windows},
-                                           {"methods", methods}};
+  (*json)[posed ? "with_poses" : "icp"] = {
+      {"drives", drives}, {"windows", all.windows}, {"methods", methods}};
   return md;
 }
 
 absl::Status Run() {
+  // Debian's LibTorch counts one core on some CPUs: all of them, unless OMP_NUM_THREADS says.
+  if (std::getenv("OMP_NUM_THREADS") == nullptr) {
+    torch::set_num_threads(internal::ResolveThreads(0));
+  }
   LIDARCAST_ASSIGN_OR_RETURN(const std::vector<DriveSpec> specs,
                              ParseDrives(absl::GetFlag(FLAGS_drives)));
   LIDARCAST_ASSIGN_OR_RETURN(const SensorConfig sensor, tools::SensorFromFlags());
@@ -263,9 +270,8 @@ absl::Status Run() {
             EvaluateFusion(drives[held], projector, selector, posed, kPast, kFuture, lodo_windows,
                            [&] { bar.Update(++done, drives[held].name); }));
         for (const FusionWindowResult& w : r) {
-          nlohmann::json row = {{"drive", drives[held].name},
-                                {"first_frame", w.first_frame},
-                                {"with_poses", posed}};
+          nlohmann::json row = {
+              {"drive", drives[held].name}, {"first_frame", w.first_frame}, {"with_poses", posed}};
           for (int m = 0; m < kFusionMethods; ++m) row[FusionMethodName(m)] = w.chamfer[m];
           windows.push_back(row);
         }
@@ -300,10 +306,10 @@ absl::Status Run() {
   m.fusion = selector;
   std::string names;
   for (const DriveSpec& s : specs) absl::StrAppend(&names, names.empty() ? "" : ", ", s.name);
-  m.provenance.data = absl::StrCat(absl::GetFlag(FLAGS_data_note).empty()
-                                       ? std::string("real drives")
-                                       : absl::GetFlag(FLAGS_data_note),
-                                   ": ", names, " (", rows, " sampled pixels)");
+  m.provenance.data =
+      absl::StrCat(absl::GetFlag(FLAGS_data_note).empty() ? std::string("real drives")
+                                                          : absl::GetFlag(FLAGS_data_note),
+                   ": ", names, " (", rows, " sampled pixels)");
   m.provenance.losses =
       absl::StrFormat("expected squared distance, empty pixel %.2f m^2 + %.2f x the frame's mean",
                       eo.empty_cost_m2, eo.empty_cost_relative);

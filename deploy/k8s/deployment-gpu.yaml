@@ -33,7 +33,7 @@ spec:
           image: lidarcast:0.1.0-cuda
           imagePullPolicy: IfNotPresent
           args:
-            - --model=/opt/lidarcast/models/tcnet-town-64x512.lcm
+            - --model=/opt/lidarcast/models/fusion-hdl64e-64x2048.lcm
             # CUDA defaults: 2 engines (streams), batches up to 32, 1 ms batching delay.
             - --device=cuda:0
             - --address=0.0.0.0:50051

@@ -46,7 +46,7 @@ spec:
           image: lidarcast:0.1.0
           imagePullPolicy: IfNotPresent
           args:
-            - --model=/opt/lidarcast/models/tcnet-town-64x512.lcm
+            - --model=/opt/lidarcast/models/fusion-hdl64e-64x2048.lcm
             - --address=0.0.0.0:50051
             - --metrics_port=9464
             # 0 would mean every core of the node, far more than the CPU limit.

@@ -47,7 +47,6 @@ TEST(ModelMetadata, AProvenanceOfTheWrongShapeIsAnErrorNotAnException) {
   EXPECT_EQ(ModelMetadataFromJson("{", "m").status().code(), absl::StatusCode::kDataLoss);
 }
 
-
 FusionSelector OneLayerSelector() {
   FusionSelector s;
   s.mean.assign(kFusionFeatures, 0.0f);

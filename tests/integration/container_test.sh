@@ -74,7 +74,7 @@ size_bytes=$(du -sb "$mnt" | cut -f1)
 "${bah[@]}" umount "$ctr" > /dev/null
 t0=$(date +%s.%N)
 "${bah[@]}" run --isolation chroot --network host "$ctr" -- lidarcast-server \
-  --model=/opt/lidarcast/models/tcnet-town-64x512.lcm --address="127.0.0.1:$port" \
+  --model=/opt/lidarcast/models/fusion-hdl64e-64x2048.lcm --address="127.0.0.1:$port" \
   --metrics_address=127.0.0.1 --metrics_port="$metrics" > "$work/server.log" 2>&1 &
 run_pid=$!
 serving=""
@@ -88,7 +88,7 @@ for _ in $(seq 1 600); do
 done
 [ -n "$serving" ] || fail "no SERVING within 60 s"
 cold_start_s=$(/usr/bin/python3 -c "print(round($serving - $t0, 2))")
-server_pid=$(pgrep -f -n "lidarcast-server --model=/opt/lidarcast/models/tcnet-town-64x512.lcm --address=127.0.0.1:$port")
+server_pid=$(pgrep -f -n "lidarcast-server --model=/opt/lidarcast/models/fusion-hdl64e-64x2048.lcm --address=127.0.0.1:$port")
 [ -n "$server_pid" ] || fail "cannot find the container's server process"
 [ "$(stat -c %u "/proc/$server_pid")" = 10001 ] || fail "the server does not run as uid 10001"
 

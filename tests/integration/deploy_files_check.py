@@ -695,7 +695,7 @@ def check_dockerfile(c, root):
         c.check(dockerignore_excludes(ignore, path), ".dockerignore",
                 f"keeps {path} out of the build context")
     for path in ("CMakeLists.txt", "core/lidarcast/geometry/chamfer.cc", "server/CMakeLists.txt",
-                 "scripts/setup.sh", "models/tcnet-town-64x512.lcm"):
+                 "scripts/setup.sh", "models/fusion-hdl64e-64x2048.lcm"):
         c.check(not dockerignore_excludes(ignore, path), ".dockerignore",
                 f"sends {path}, which the image's build needs")
     if shutil.which("git") and os.path.isdir(os.path.join(root, ".git")):
@@ -896,7 +896,7 @@ def check_real_binaries(c, root, build, secrets, tmp):
     try:
         log = open(os.path.join(tmp, "server.log"), "w")
         procs.append(subprocess.Popen(
-            [server_bin, "--model", os.path.join(root, "models", "tcnet-town-64x512.lcm"),
+            [server_bin, "--model", os.path.join(root, "models", "fusion-hdl64e-64x2048.lcm"),
              "--baselines_only", "--address", f"127.0.0.1:{port}", "--metrics_address",
              "127.0.0.1", "--metrics_port", str(metrics), "--threads", "1",
              "--tls_cert", p("server.crt"), "--tls_key", p("server.key"),

@@ -72,6 +72,24 @@ test $rc -eq 1 && grep -q "another image height" "$T/err"
   --sensor hdl64e --sensor_height 16 --sensor_width 128 --epochs 1 --max_batches 1 \
   --max_val_batches 1 --mirror --out "$T/train" >/dev/null 2>&1
 test -s "$T/train/best.lcm" && test -s "$T/train/log.csv"
+# lidarcast-train-fusion: a fusion model from two small drives, measured leave-one-drive-out,
+# then served through lidarcast-eval over two dataset roots at once (per-drive table, windows.json).
+"$BIN/lidarcast-sim" --out "$T/sim2" --sequences 00 --frames 11 --seed 4 --sensor hdl64e \
+  --sensor_height 16 --sensor_width 128 >/dev/null 2>&1
+"$BIN/lidarcast-train-fusion" --drives "a=$T/sim/sequences/01,b=$T/sim2/sequences/00" \
+  --sensor hdl64e --sensor_height 16 --sensor_width 128 --iterations 20 --pixels_per_step 200 \
+  --out "$T/fusion.lcm" --out_dir "$T/fusion" >/dev/null 2>&1
+test -s "$T/fusion.lcm" && grep -q "| **mean over drives** |" "$T/fusion/lodo.md"
+grep -Eq '"first_frame": ?0' "$T/fusion/lodo.json"
+"$BIN/lidarcast-model" info "$T/fusion.lcm" | grep -q "fusion"
+"$BIN/lidarcast-eval" --model "$T/fusion.lcm" --dataset "$T/sim:01,$T/sim2:00" --samples 3 \
+  --out_dir "$T/evalfusion" >/dev/null 2>&1
+grep -q "| sim/01 |" "$T/evalfusion/table.md" && grep -q "| sim2/00 |" "$T/evalfusion/table.md"
+grep -Eq '"drive": ?"sim2/00"' "$T/evalfusion/windows.json"
+set +e
+"$BIN/lidarcast-train-fusion" --drives "a=$T/sim/sequences/01" 2>"$T/err"; rc=$?
+set -e
+test $rc -eq 1 && grep -q "at least two drives" "$T/err"
 # lidarcast-preprocess: the reference's processed layout, one .npy per frame and kind.
 "$BIN/lidarcast-preprocess" --dataset "$T/sim" --sensor hdl64e --sensor_height 16 \
   --sensor_width 128 >/dev/null 2>&1

@@ -120,7 +120,7 @@ TEST_F(FusionTest, ASelectorChoosesOnlyWhatAPixelHas) {
   const std::vector<float> out = ApplyFusionChoices(c, 2, choices);
   const StepCandidates& step = c.steps[2];
   for (size_t i = 0; i < choices.size(); ++i) {
-    const float want = (*c.newest)[i] > 0            ? (*c.newest)[i]
+    const float want = (*c.newest)[i] > 0              ? (*c.newest)[i]
                        : step.constant_velocity[i] > 0 ? step.constant_velocity[i]
                                                        : step.ray_tracing[i];
     ASSERT_EQ(out[i], want) << i;

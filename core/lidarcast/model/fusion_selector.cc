@@ -34,10 +34,11 @@ absl::Status FusionSelector::Validate() const {
   for (size_t i = 0; i < layers.size(); ++i) {
     const DenseLayer& l = layers[i];
     if (l.inputs != inputs) {
-      return Bad(absl::StrCat("layer ", i, " takes ", l.inputs, " inputs, the previous gives ",
-                              inputs));
+      return Bad(
+          absl::StrCat("layer ", i, " takes ", l.inputs, " inputs, the previous gives ", inputs));
     }
-    if (l.outputs < 1 || l.outputs > 1024) return Bad(absl::StrCat("layer ", i, ": 1-1024 outputs"));
+    if (l.outputs < 1 || l.outputs > 1024)
+      return Bad(absl::StrCat("layer ", i, ": 1-1024 outputs"));
     if (l.weight.size() != static_cast<size_t>(l.inputs) * l.outputs ||
         l.bias.size() != static_cast<size_t>(l.outputs)) {
       return Bad(absl::StrCat("layer ", i, ": weight or bias of the wrong size"));
@@ -47,8 +48,10 @@ absl::Status FusionSelector::Validate() const {
     }
     inputs = l.outputs;
   }
-  if (inputs != kFusionChoices) return Bad(absl::StrCat("the last layer must give ", kFusionChoices));
-  if (!(empty_cost_m2 > 0) || !std::isfinite(empty_cost_m2)) return Bad("empty_cost_m2 must be > 0");
+  if (inputs != kFusionChoices)
+    return Bad(absl::StrCat("the last layer must give ", kFusionChoices));
+  if (!(empty_cost_m2 > 0) || !std::isfinite(empty_cost_m2))
+    return Bad("empty_cost_m2 must be > 0");
   return absl::OkStatus();
 }
 

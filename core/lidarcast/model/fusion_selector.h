@@ -14,8 +14,12 @@
 namespace lidarcast {
 
 // What a pixel can take, in the order of the selector's outputs.
-enum FusionChoice { kChooseConstantVelocity = 0, kChooseRayTracing = 1, kChooseNewest = 2,
-                    kChooseNothing = 3 };
+enum FusionChoice {
+  kChooseConstantVelocity = 0,
+  kChooseRayTracing = 1,
+  kChooseNewest = 2,
+  kChooseNothing = 3
+};
 inline constexpr int kFusionChoices = 4;
 // Per-pixel features (fusion_features.h lists them).
 inline constexpr int kFusionFeatures = 20;

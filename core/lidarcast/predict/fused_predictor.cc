@@ -1,6 +1,5 @@
 #include "lidarcast/predict/fused_predictor.h"
 
-#include <Eigen/Core>
 #include <algorithm>
 #include <limits>
 
@@ -10,12 +9,86 @@
 namespace lidarcast {
 namespace {
 
-using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+// A dense layer with its weight stored inputs x outputs, so that the innermost loop runs over
+// contiguous outputs (vectorised).
+struct TransposedLayer {
+  int inputs = 0;
+  int outputs = 0;
+  std::vector<float> weight;
+  std::vector<float> bias;
+};
 
-constexpr int64_t kRowsPerBlock = 4096;
+// As in range_projector.cc: the ifunc resolver of target_clones cannot run under ThreadSanitizer.
+#if defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+#define LIDARCAST_SELECTOR_CLONES
+#endif
+#endif
+#ifndef LIDARCAST_SELECTOR_CLONES
+#define LIDARCAST_SELECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#endif
 
-// Whether candidate `choice` exists for a pixel, from its features (has cv, has rt, has newest).
-bool Available(const float* f, int choice) { return choice == kChooseNothing || f[choice] > 0; }
+// y = W^T a + bias for one row, W stored inputs x outputs. With the output count known at
+// compile time (the shipped selector's 32 and 4) y stays in vector registers.
+template <int kOut>
+inline void DenseFixed(const TransposedLayer& layer, const float* a, float* y) {
+  float acc[kOut];
+  for (int o = 0; o < kOut; ++o) acc[o] = layer.bias[o];
+  const float* w = layer.weight.data();
+  for (int i = 0; i < layer.inputs; ++i, w += kOut) {
+    const float xi = a[i];
+    for (int o = 0; o < kOut; ++o) acc[o] += xi * w[o];
+  }
+  for (int o = 0; o < kOut; ++o) y[o] = acc[o];
+}
+
+inline void Dense(const TransposedLayer& layer, const float* a, float* y) {
+  switch (layer.outputs) {
+    case 32:
+      return DenseFixed<32>(layer, a, y);
+    case 16:
+      return DenseFixed<16>(layer, a, y);
+    case 4:
+      return DenseFixed<4>(layer, a, y);
+    default:
+      break;
+  }
+  const int out = layer.outputs;
+  for (int o = 0; o < out; ++o) y[o] = layer.bias[o];
+  for (int i = 0; i < layer.inputs; ++i) {
+    const float xi = a[i];
+    const float* w = layer.weight.data() + static_cast<size_t>(i) * out;
+    for (int o = 0; o < out; ++o) y[o] += xi * w[o];
+  }
+}
+
+// The selector's choice for each row (pixel) with at least one candidate: the highest logit
+// among the candidates it has and "nothing". Cloned for AVX2, chosen at run time; no FMA, so
+// both clones give the same logits.
+LIDARCAST_SELECTOR_CLONES
+void ChooseRows(const std::vector<TransposedLayer>& layers, const float* mean,
+                const float* inv_std, int widest, const float* features, int64_t rows,
+                uint8_t* choices) {
+  std::vector<float> a(widest), b(widest);
+  for (int64_t r = 0; r < rows; ++r) {
+    const float* f = features + r * kFusionFeatures;
+    if (!(f[0] > 0 || f[1] > 0 || f[2] > 0)) continue;
+    for (int i = 0; i < kFusionFeatures; ++i) a[i] = (f[i] - mean[i]) * inv_std[i];
+    for (size_t l = 0; l < layers.size(); ++l) {
+      Dense(layers[l], a.data(), b.data());
+      if (l + 1 < layers.size()) {
+        for (int o = 0; o < layers[l].outputs; ++o) b[o] = std::max(b[o], 0.0f);
+      }
+      std::swap(a, b);
+    }
+    int best = kChooseNothing;
+    float best_logit = a[kChooseNothing];
+    for (int c = 0; c < kChooseNothing; ++c) {
+      if (f[c] > 0 && a[c] > best_logit) best_logit = a[c], best = c;
+    }
+    choices[r] = static_cast<uint8_t>(best);
+  }
+}
 
 }  // namespace
 
@@ -23,44 +96,23 @@ std::vector<uint8_t> SelectFusionChoices(const FusionSelector& selector,
                                          const std::vector<float>& features) {
   const int64_t pixels = static_cast<int64_t>(features.size()) / kFusionFeatures;
   std::vector<uint8_t> choices(pixels, kChooseNothing);
-  std::vector<int64_t> rows;  // pixels with at least one candidate
-  rows.reserve(pixels);
-  for (int64_t i = 0; i < pixels; ++i) {
-    const float* f = features.data() + i * kFusionFeatures;
-    if (f[0] > 0 || f[1] > 0 || f[2] > 0) rows.push_back(i);
-  }
-  const Eigen::Map<const Eigen::RowVectorXf> mean(selector.mean.data(), kFusionFeatures);
-  const Eigen::RowVectorXf inv_std =
-      Eigen::Map<const Eigen::RowVectorXf>(selector.std.data(), kFusionFeatures).cwiseInverse();
-  const int64_t n = static_cast<int64_t>(rows.size());
-  for (int64_t begin = 0; begin < n; begin += kRowsPerBlock) {
-    const int64_t count = std::min(kRowsPerBlock, n - begin);
-    RowMatrix x(count, kFusionFeatures);
-    for (int64_t r = 0; r < count; ++r) {
-      x.row(r) = Eigen::Map<const Eigen::RowVectorXf>(
-          features.data() + rows[begin + r] * kFusionFeatures, kFusionFeatures);
-    }
-    x = ((x.rowwise() - mean).array().rowwise() * inv_std.array()).matrix();
-    for (size_t l = 0; l < selector.layers.size(); ++l) {
-      const DenseLayer& layer = selector.layers[l];
-      const Eigen::Map<const RowMatrix> weight(layer.weight.data(), layer.outputs, layer.inputs);
-      const Eigen::Map<const Eigen::RowVectorXf> bias(layer.bias.data(), layer.outputs);
-      RowMatrix y = x * weight.transpose();
-      y.rowwise() += bias;
-      if (l + 1 < selector.layers.size()) y = y.cwiseMax(0.0f);
-      x = std::move(y);
-    }
-    for (int64_t r = 0; r < count; ++r) {
-      const int64_t i = rows[begin + r];
-      const float* f = features.data() + i * kFusionFeatures;
-      int best = kChooseNothing;
-      float best_logit = -std::numeric_limits<float>::infinity();
-      for (int c = 0; c < kFusionChoices; ++c) {
-        if (Available(f, c) && x(r, c) > best_logit) best_logit = x(r, c), best = c;
+  std::vector<TransposedLayer> layers;
+  int widest = kFusionFeatures;
+  for (const DenseLayer& l : selector.layers) {
+    TransposedLayer t{l.inputs, l.outputs, std::vector<float>(l.weight.size()), l.bias};
+    for (int o = 0; o < l.outputs; ++o) {
+      for (int i = 0; i < l.inputs; ++i) {
+        t.weight[static_cast<size_t>(i) * l.outputs + o] =
+            l.weight[static_cast<size_t>(o) * l.inputs + i];
       }
-      choices[i] = static_cast<uint8_t>(best);
     }
+    widest = std::max(widest, l.outputs);
+    layers.push_back(std::move(t));
   }
+  std::vector<float> inv_std(kFusionFeatures);
+  for (int i = 0; i < kFusionFeatures; ++i) inv_std[i] = 1.0f / selector.std[i];
+  ChooseRows(layers, selector.mean.data(), inv_std.data(), widest, features.data(), pixels,
+             choices.data());
   return choices;
 }
 
@@ -93,6 +145,10 @@ FusedPredictor::FusedPredictor(FusionSelector selector, const RangeProjector& pr
 absl::StatusOr<PredictorOutput> FusedPredictor::Predict(const PredictorInput& input) const {
   LIDARCAST_ASSIGN_OR_RETURN(const WindowCandidates candidates,
                              RenderFusionCandidates(input, projector_, future_, icp_));
+  return Choose(candidates);
+}
+
+PredictorOutput FusedPredictor::Choose(const WindowCandidates& candidates) const {
   PredictorOutput out;
   out.ranges.resize(future_);
   out.mask_prob.resize(future_);
@@ -100,8 +156,8 @@ absl::StatusOr<PredictorOutput> FusedPredictor::Predict(const PredictorInput& in
     std::vector<float> features;
     for (int64_t k = begin; k < end; ++k) {
       FusionFeatures(candidates, static_cast<int>(k), projector_, &features);
-      out.ranges[k] =
-          ApplyFusionChoices(candidates, static_cast<int>(k), SelectFusionChoices(selector_, features));
+      out.ranges[k] = ApplyFusionChoices(candidates, static_cast<int>(k),
+                                         SelectFusionChoices(selector_, features));
       out.mask_prob[k].resize(out.ranges[k].size());
       for (size_t i = 0; i < out.ranges[k].size(); ++i) {
         out.mask_prob[k][i] = out.ranges[k][i] > 0 ? 1.0f : 0.0f;

@@ -30,6 +30,8 @@ class FusedPredictor : public Predictor {
                  IcpOptions icp = {});
   std::string name() const override { return "fusion"; }
   absl::StatusOr<PredictorOutput> Predict(const PredictorInput& input) const override;
+  // The same for candidates already rendered (at this predictor's sensor and horizon).
+  PredictorOutput Choose(const WindowCandidates& candidates) const;
 
  private:
   FusionSelector selector_;

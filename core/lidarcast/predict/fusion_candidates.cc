@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
+#include "lidarcast/base/parallel_for.h"
 #include "lidarcast/model/fusion_selector.h"
 
 namespace lidarcast {
@@ -39,10 +40,8 @@ std::vector<float> NeighbourShare(const std::vector<float>& range, int h, int w)
       for (int dv = -1; dv <= 1; ++dv) {
         const int vv = v + dv;
         if (vv < 0 || vv >= h) continue;
-        for (int du = -1; du <= 1; ++du) {
-          const int uu = (u + du + w) % w;
-          n += range[static_cast<size_t>(vv) * w + uu] > 0;
-        }
+        const float* row = range.data() + static_cast<size_t>(vv) * w;
+        n += (row[u == 0 ? w - 1 : u - 1] > 0) + (row[u] > 0) + (row[u == w - 1 ? 0 : u + 1] > 0);
       }
       out[static_cast<size_t>(v) * w + u] = n / 9.0f;
     }
@@ -53,8 +52,8 @@ std::vector<float> NeighbourShare(const std::vector<float>& range, int h, int w)
 }  // namespace
 
 absl::StatusOr<WindowCandidates> RenderFusionCandidates(const PredictorInput& in,
-                                                        const RangeProjector& projector,
-                                                        int future, const IcpOptions& icp) {
+                                                        const RangeProjector& projector, int future,
+                                                        const IcpOptions& icp) {
   const size_t pixels = static_cast<size_t>(projector.height()) * projector.width();
   const size_t p = in.past_ranges.size();
   if (p < 2) return absl::InvalidArgumentError("fusion needs at least 2 past frames");
@@ -89,41 +88,44 @@ absl::StatusOr<WindowCandidates> RenderFusionCandidates(const PredictorInput& in
   ProjectionOptions po;
   po.with_attributes = false;
   po.drop_outside_fov = true;
-  std::vector<std::vector<float>> renders(p);
-  for (int k = 1; k <= future; ++k) {
-    const Pose last_in_future = Power(out.motion, k).inverse();
-    for (size_t j = 0; j < p; ++j) {
-      renders[j] =
-          projector.Project(Transformed(clouds[j], last_in_future * past_in_last[j]), po).range;
-    }
-    StepCandidates s;
-    s.constant_velocity = renders[p - 1];
-    s.ray_tracing.assign(pixels, -1.0f);
-    s.ray_tracing_source.assign(pixels, -1);
-    s.agreeing.assign(pixels, 0);
-    s.covering.assign(pixels, 0);
-    for (size_t i = 0; i < pixels; ++i) {
-      float best = -1.0f;
-      int source = -1, covering = 0;
+  // The steps side by side: each moves and projects every past scan once.
+  out.steps.resize(future);
+  internal::ParallelFor(future, 0, 1, [&](int64_t begin, int64_t end, int) {
+    std::vector<std::vector<float>> renders(p);
+    for (int64_t step = begin; step < end; ++step) {
+      const Pose last_in_future = Power(out.motion, static_cast<int>(step) + 1).inverse();
       for (size_t j = 0; j < p; ++j) {
-        const float r = renders[j][i];
-        if (r <= 0) continue;
-        ++covering;
-        if (best < 0 || r < best) best = r, source = static_cast<int>(j);
+        renders[j] =
+            projector.Project(Transformed(clouds[j], last_in_future * past_in_last[j]), po).range;
       }
-      if (source < 0) continue;
-      int agreeing = 0;
-      for (size_t j = 0; j < p; ++j) {
-        const float r = renders[j][i];
-        agreeing += r > 0 && std::abs(r - best) < 0.05f * best + 0.1f;
+      StepCandidates& s = out.steps[step];
+      s.constant_velocity = renders[p - 1];
+      s.ray_tracing.assign(pixels, -1.0f);
+      s.ray_tracing_source.assign(pixels, -1);
+      s.agreeing.assign(pixels, 0);
+      s.covering.assign(pixels, 0);
+      for (size_t i = 0; i < pixels; ++i) {
+        float best = -1.0f;
+        int source = -1, covering = 0;
+        for (size_t j = 0; j < p; ++j) {
+          const float r = renders[j][i];
+          if (r <= 0) continue;
+          ++covering;
+          if (best < 0 || r < best) best = r, source = static_cast<int>(j);
+        }
+        if (source < 0) continue;
+        int agreeing = 0;
+        for (size_t j = 0; j < p; ++j) {
+          const float r = renders[j][i];
+          agreeing += r > 0 && std::abs(r - best) < 0.05f * best + 0.1f;
+        }
+        s.ray_tracing[i] = best;
+        s.ray_tracing_source[i] = static_cast<int8_t>(source);
+        s.agreeing[i] = static_cast<uint8_t>(agreeing);
+        s.covering[i] = static_cast<uint8_t>(covering);
       }
-      s.ray_tracing[i] = best;
-      s.ray_tracing_source[i] = static_cast<int8_t>(source);
-      s.agreeing[i] = static_cast<uint8_t>(agreeing);
-      s.covering[i] = static_cast<uint8_t>(covering);
     }
-    out.steps.push_back(std::move(s));
-  }
+  });
   return out;
 }
 

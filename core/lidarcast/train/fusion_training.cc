@@ -121,8 +121,8 @@ absl::StatusOr<FusionExamples> CollectFusionExamples(const FusionDrive& drive,
           best_sum += best;
           ++out.rows;
         }
-        const float empty = static_cast<float>(
-            o.empty_cost_m2 + o.empty_cost_relative * best_sum / std::max<int64_t>(1, take));
+        const float empty = static_cast<float>(o.empty_cost_m2 + o.empty_cost_relative * best_sum /
+                                                                     std::max<int64_t>(1, take));
         for (int64_t row = first_row; row < out.rows; ++row) {
           out.costs[row * kFusionChoices + kChooseNothing] = empty;
         }
@@ -168,9 +168,10 @@ absl::StatusOr<FusionSelector> TrainFusionSelector(const std::vector<const Fusio
     net->push_back(linears.back());
     torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(o.learning_rate));
     for (int it = 0; it < o.iterations; ++it) {
-      const torch::Tensor b = torch::randint(rows, {std::min<int64_t>(o.batch, rows)}, torch::kLong);
-      const torch::Tensor logits = net->forward(x.index_select(0, b))
-                                       .masked_fill(absent.index_select(0, b), -1e9);
+      const torch::Tensor b =
+          torch::randint(rows, {std::min<int64_t>(o.batch, rows)}, torch::kLong);
+      const torch::Tensor logits =
+          net->forward(x.index_select(0, b)).masked_fill(absent.index_select(0, b), -1e9);
       const torch::Tensor loss =
           (torch::softmax(logits, -1) * costs.index_select(0, b)).sum(-1).mean();
       adam.zero_grad();

@@ -41,8 +41,8 @@ struct FusionExampleOptions {
   // step, and so does what one more point must beat to lower the Chamfer distance).
   float empty_cost_m2 = 1.0f;
   float empty_cost_relative = 0.0f;
-  bool with_poses = true;       // windows with the drive's poses (where it has them)
-  bool with_icp = true;         // the same windows with the motion by ICP
+  bool with_poses = true;  // windows with the drive's poses (where it has them)
+  bool with_icp = true;    // the same windows with the motion by ICP
   uint64_t seed = 1;
 };
 
@@ -58,7 +58,7 @@ absl::StatusOr<FusionExamples> CollectFusionExamples(const FusionDrive& drive,
                                                      const FusionExampleOptions& options);
 
 struct SelectorTrainingOptions {
-  std::vector<int> hidden = {32, 32};
+  std::vector<int> hidden = {16, 16};
   int iterations = 600;
   int batch = 8192;
   double learning_rate = 3e-3;

@@ -1,0 +1,127 @@
+// A fusion model's prior per window at the HDL-64E's full 64 x 2048 (about 120,000 points per
+// scan) on a simulated town drive: rendering the candidates (every past scan moved and projected
+// per step: constant velocity and ray tracing at once), and the whole choice with a selector of
+// the shipped model's shape (20-16-16-4; its weights do not change the cost), with the motion from
+// poses and by ICP. The ray-tracing baseline alone at the same size for comparison.
+#include <benchmark/benchmark.h>
+
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <thread>
+
+#include "lidarcast/base/random.h"
+#include "lidarcast/io/kitti_sequence.h"
+#include "lidarcast/predict/baselines.h"
+#include "lidarcast/predict/fused_predictor.h"
+#include "lidarcast/predict/fusion_candidates.h"
+#include "lidarcast/sim/sequence_simulation.h"
+
+namespace lidarcast {
+namespace {
+
+struct Drive {
+  RangeProjector projector;
+  PredictorInput with_poses;
+  PredictorInput without_poses;
+};
+
+const Drive& TownDrive() {
+  static const Drive* drive = [] {
+    // As the engine does: Debian's LibTorch counts one core on this project's CPUs.
+    torch::set_num_threads(static_cast<int>(std::thread::hardware_concurrency()));
+    sim::SimulationConfig config;
+    config.town = *sim::TownPreset("town");
+    config.sensor = *SensorPreset("hdl64e");
+    config.lidar = sim::DefaultLidarModel(config.sensor);
+    config.frames = 5;
+    config.seed = 5;
+    const auto dir = std::filesystem::temp_directory_path() / "lidarcast_fusion_bench";
+    (void)sim::SimulateSequence(config, dir);
+    const KittiSequence seq = *KittiSequence::Open(dir);
+    auto* d = new Drive{*RangeProjector::Create(config.sensor), {}, {}};
+    const std::vector<Pose> poses = seq.lidar_poses();
+    for (int f = 0; f < 5; ++f) {
+      d->with_poses.past_ranges.push_back(d->projector.Project(*seq.Scan(f), {false}).range);
+      d->with_poses.past_poses.push_back(poses[f]);
+    }
+    d->without_poses.past_ranges = d->with_poses.past_ranges;
+    std::filesystem::remove_all(dir);
+    return d;
+  }();
+  return *drive;
+}
+
+FusionSelector RandomSelector() {
+  sim::Rng rng(7);
+  FusionSelector s;
+  s.mean.assign(kFusionFeatures, 0.0f);
+  s.std.assign(kFusionFeatures, 1.0f);
+  int inputs = kFusionFeatures;
+  for (int outputs : {16, 16, kFusionChoices}) {
+    DenseLayer l;
+    l.inputs = inputs;
+    l.outputs = outputs;
+    for (int i = 0; i < inputs * outputs; ++i) l.weight.push_back(rng.Uniform(-0.3, 0.3));
+    l.bias.assign(outputs, 0.0f);
+    s.layers.push_back(std::move(l));
+    inputs = outputs;
+  }
+  return s;
+}
+
+// state.range(0): 1 with poses, 0 by ICP.
+void BM_FusionCandidates(benchmark::State& state) {
+  const Drive& d = TownDrive();
+  const PredictorInput& in = state.range(0) ? d.with_poses : d.without_poses;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(RenderFusionCandidates(in, d.projector, 5)->steps.size());
+  }
+  state.SetLabel(state.range(0) ? "poses" : "ICP");
+}
+BENCHMARK(BM_FusionCandidates)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
+
+void BM_FusedPredictor(benchmark::State& state) {
+  const Drive& d = TownDrive();
+  const FusedPredictor predictor(RandomSelector(), d.projector, 5);
+  const PredictorInput& in = state.range(0) ? d.with_poses : d.without_poses;
+  for (auto _ : state) benchmark::DoNotOptimize(predictor.Predict(in)->ranges.size());
+  state.SetLabel(state.range(0) ? "poses" : "ICP");
+}
+BENCHMARK(BM_FusedPredictor)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
+
+// One predicted frame: the features of every pixel, then the selector on them.
+void BM_FusionFeatures(benchmark::State& state) {
+  const Drive& d = TownDrive();
+  const WindowCandidates c = *RenderFusionCandidates(d.with_poses, d.projector, 5);
+  std::vector<float> features;
+  for (auto _ : state) {
+    FusionFeatures(c, 2, d.projector, &features);
+    benchmark::DoNotOptimize(features.data());
+  }
+}
+BENCHMARK(BM_FusionFeatures)->Unit(benchmark::kMillisecond);
+
+void BM_SelectFusionChoices(benchmark::State& state) {
+  const Drive& d = TownDrive();
+  const WindowCandidates c = *RenderFusionCandidates(d.with_poses, d.projector, 5);
+  std::vector<float> features;
+  FusionFeatures(c, 2, d.projector, &features);
+  const FusionSelector selector = RandomSelector();
+  for (auto _ : state) benchmark::DoNotOptimize(SelectFusionChoices(selector, features).data());
+}
+BENCHMARK(BM_SelectFusionChoices)->Unit(benchmark::kMillisecond);
+
+void BM_RayTracing2048(benchmark::State& state) {
+  const Drive& d = TownDrive();
+  const BaselinePredictor predictor(BaselineKind::kRayTracing, d.projector, 5);
+  const PredictorInput& in = state.range(0) ? d.with_poses : d.without_poses;
+  for (auto _ : state) benchmark::DoNotOptimize(predictor.Predict(in)->ranges.size());
+  state.SetLabel(state.range(0) ? "poses" : "ICP");
+}
+BENCHMARK(BM_RayTracing2048)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace lidarcast
+
+BENCHMARK_MAIN();
