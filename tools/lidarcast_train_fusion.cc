@@ -32,7 +32,7 @@ ABSL_FLAG(std::string, drives, "",
 ABSL_FLAG(std::string, out, "fusion.lcm", "Model file written after training on every drive");
 ABSL_FLAG(std::string, out_dir, "fusion-out", "Leave-one-drive-out table (Markdown) and JSON");
 ABSL_FLAG(bool, lodo, true, "Measure leave-one-drive-out first (one selector per held-out drive)");
-ABSL_FLAG(std::string, hidden, "16,16", "Hidden layer widths of the selector");
+ABSL_FLAG(std::string, hidden, "32,32", "Hidden layer widths of the selector");
 ABSL_FLAG(int, iterations, 600, "Adam steps");
 ABSL_FLAG(int, batch, 8192, "Pixels per step");
 ABSL_FLAG(double, lr, 3e-3, "Adam's learning rate");

@@ -1,10 +1,9 @@
 // A fusion model's prior per window at the HDL-64E's full 64 x 2048 (about 120,000 points per
 // scan) on a simulated town drive: rendering the candidates (every past scan moved and projected
 // per step: constant velocity and ray tracing at once), and the whole choice with a selector of
-// the shipped model's shape (20-16-16-4; its weights do not change the cost), with the motion from
+// the shipped model's shape (20-32-32-4; its weights do not change the cost), with the motion from
 // poses and by ICP. The ray-tracing baseline alone at the same size for comparison.
 #include <benchmark/benchmark.h>
-
 #include <torch/torch.h>
 
 #include <filesystem>
@@ -58,7 +57,7 @@ FusionSelector RandomSelector() {
   s.mean.assign(kFusionFeatures, 0.0f);
   s.std.assign(kFusionFeatures, 1.0f);
   int inputs = kFusionFeatures;
-  for (int outputs : {16, 16, kFusionChoices}) {
+  for (int outputs : {32, 32, kFusionChoices}) {
     DenseLayer l;
     l.inputs = inputs;
     l.outputs = outputs;

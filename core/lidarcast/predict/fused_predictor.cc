@@ -28,65 +28,80 @@ struct TransposedLayer {
 #define LIDARCAST_SELECTOR_CLONES __attribute__((target_clones("avx2", "default")))
 #endif
 
-// y = W^T a + bias for one row, W stored inputs x outputs. With the output count known at
-// compile time (the shipped selector's 32 and 4) y stays in vector registers.
+// y = W^T a + bias for two rows at once (twice the independent sums in flight, each weight
+// loaded once for both), W stored inputs x outputs. With the output count known at compile
+// time (the shipped selector's 32, and the 4 logits; 16 compiled this way ran slower than the loop
+// below) the sums stay in vector registers.
 template <int kOut>
-inline void DenseFixed(const TransposedLayer& layer, const float* a, float* y) {
-  float acc[kOut];
-  for (int o = 0; o < kOut; ++o) acc[o] = layer.bias[o];
+__attribute__((always_inline)) inline void DenseFixed(const TransposedLayer& layer, const float* a0,
+                                                      const float* a1, float* y0, float* y1) {
+  float acc0[kOut], acc1[kOut];
+  for (int o = 0; o < kOut; ++o) acc0[o] = acc1[o] = layer.bias[o];
   const float* w = layer.weight.data();
   for (int i = 0; i < layer.inputs; ++i, w += kOut) {
-    const float xi = a[i];
-    for (int o = 0; o < kOut; ++o) acc[o] += xi * w[o];
+    const float x0 = a0[i], x1 = a1[i];
+    for (int o = 0; o < kOut; ++o) {
+      acc0[o] += x0 * w[o];
+      acc1[o] += x1 * w[o];
+    }
   }
-  for (int o = 0; o < kOut; ++o) y[o] = acc[o];
+  for (int o = 0; o < kOut; ++o) y0[o] = acc0[o], y1[o] = acc1[o];
 }
 
-inline void Dense(const TransposedLayer& layer, const float* a, float* y) {
+__attribute__((always_inline)) inline void Dense(const TransposedLayer& layer, const float* a0,
+                                                 const float* a1, float* y0, float* y1) {
   switch (layer.outputs) {
     case 32:
-      return DenseFixed<32>(layer, a, y);
-    case 16:
-      return DenseFixed<16>(layer, a, y);
+      return DenseFixed<32>(layer, a0, a1, y0, y1);
     case 4:
-      return DenseFixed<4>(layer, a, y);
+      return DenseFixed<4>(layer, a0, a1, y0, y1);
     default:
       break;
   }
   const int out = layer.outputs;
-  for (int o = 0; o < out; ++o) y[o] = layer.bias[o];
+  for (int o = 0; o < out; ++o) y0[o] = y1[o] = layer.bias[o];
   for (int i = 0; i < layer.inputs; ++i) {
-    const float xi = a[i];
+    const float x0 = a0[i], x1 = a1[i];
     const float* w = layer.weight.data() + static_cast<size_t>(i) * out;
-    for (int o = 0; o < out; ++o) y[o] += xi * w[o];
+    for (int o = 0; o < out; ++o) y0[o] += x0 * w[o], y1[o] += x1 * w[o];
   }
 }
 
-// The selector's choice for each row (pixel) with at least one candidate: the highest logit
-// among the candidates it has and "nothing". Cloned for AVX2, chosen at run time; no FMA, so
-// both clones give the same logits.
+// The selector's choice for each listed row (pixel): the highest logit among the candidates it
+// has and "nothing". Cloned for AVX2, chosen at run time; no FMA, so both clones give the same
+// logits.
 LIDARCAST_SELECTOR_CLONES
-void ChooseRows(const std::vector<TransposedLayer>& layers, const float* mean,
-                const float* inv_std, int widest, const float* features, int64_t rows,
+void ChooseRows(const std::vector<TransposedLayer>& layers, const float* mean, const float* inv_std,
+                int widest, const float* features, const int64_t* rows, int64_t count,
                 uint8_t* choices) {
-  std::vector<float> a(widest), b(widest);
-  for (int64_t r = 0; r < rows; ++r) {
-    const float* f = features + r * kFusionFeatures;
-    if (!(f[0] > 0 || f[1] > 0 || f[2] > 0)) continue;
-    for (int i = 0; i < kFusionFeatures; ++i) a[i] = (f[i] - mean[i]) * inv_std[i];
+  std::vector<float> a(2 * widest), b(2 * widest);
+  for (int64_t n = 0; n < count; n += 2) {
+    const int64_t r0 = rows[n], r1 = rows[std::min(n + 1, count - 1)];
+    const float* f[2] = {features + r0 * kFusionFeatures, features + r1 * kFusionFeatures};
+    for (int k = 0; k < 2; ++k) {
+      for (int i = 0; i < kFusionFeatures; ++i) {
+        a[k * widest + i] = (f[k][i] - mean[i]) * inv_std[i];
+      }
+    }
     for (size_t l = 0; l < layers.size(); ++l) {
-      Dense(layers[l], a.data(), b.data());
+      Dense(layers[l], a.data(), a.data() + widest, b.data(), b.data() + widest);
       if (l + 1 < layers.size()) {
-        for (int o = 0; o < layers[l].outputs; ++o) b[o] = std::max(b[o], 0.0f);
+        for (int o = 0; o < layers[l].outputs; ++o) {
+          b[o] = std::max(b[o], 0.0f);
+          b[widest + o] = std::max(b[widest + o], 0.0f);
+        }
       }
       std::swap(a, b);
     }
-    int best = kChooseNothing;
-    float best_logit = a[kChooseNothing];
-    for (int c = 0; c < kChooseNothing; ++c) {
-      if (f[c] > 0 && a[c] > best_logit) best_logit = a[c], best = c;
+    for (int k = 0; k < 2; ++k) {
+      const float* logit = a.data() + k * widest;
+      int best = kChooseNothing;
+      float best_logit = logit[kChooseNothing];
+      for (int c = 0; c < kChooseNothing; ++c) {
+        if (f[k][c] > 0 && logit[c] > best_logit) best_logit = logit[c], best = c;
+      }
+      choices[k == 0 ? r0 : r1] = static_cast<uint8_t>(best);
     }
-    choices[r] = static_cast<uint8_t>(best);
   }
 }
 
@@ -111,8 +126,19 @@ std::vector<uint8_t> SelectFusionChoices(const FusionSelector& selector,
   }
   std::vector<float> inv_std(kFusionFeatures);
   for (int i = 0; i < kFusionFeatures; ++i) inv_std[i] = 1.0f / selector.std[i];
-  ChooseRows(layers, selector.mean.data(), inv_std.data(), widest, features.data(), pixels,
-             choices.data());
+  std::vector<int64_t> rows;  // pixels with at least one candidate
+  rows.reserve(pixels);
+  for (int64_t i = 0; i < pixels; ++i) {
+    const float* f = features.data() + i * kFusionFeatures;
+    if (f[0] > 0 || f[1] > 0 || f[2] > 0) rows.push_back(i);
+  }
+  const int64_t count = static_cast<int64_t>(rows.size());
+  // Halves of the rows side by side (an even split keeps the pairs of ChooseRows apart).
+  internal::ParallelFor((count + 1) / 2, 0, 4096, [&](int64_t begin, int64_t end, int) {
+    const int64_t first = 2 * begin, last = std::min(count, 2 * end);
+    ChooseRows(layers, selector.mean.data(), inv_std.data(), widest, features.data(),
+               rows.data() + first, last - first, choices.data());
+  });
   return choices;
 }
 
@@ -152,18 +178,19 @@ PredictorOutput FusedPredictor::Choose(const WindowCandidates& candidates) const
   PredictorOutput out;
   out.ranges.resize(future_);
   out.mask_prob.resize(future_);
+  std::vector<std::vector<float>> features(future_);
   internal::ParallelFor(future_, 0, 1, [&](int64_t begin, int64_t end, int) {
-    std::vector<float> features;
     for (int64_t k = begin; k < end; ++k) {
-      FusionFeatures(candidates, static_cast<int>(k), projector_, &features);
-      out.ranges[k] = ApplyFusionChoices(candidates, static_cast<int>(k),
-                                         SelectFusionChoices(selector_, features));
-      out.mask_prob[k].resize(out.ranges[k].size());
-      for (size_t i = 0; i < out.ranges[k].size(); ++i) {
-        out.mask_prob[k][i] = out.ranges[k][i] > 0 ? 1.0f : 0.0f;
-      }
+      FusionFeatures(candidates, static_cast<int>(k), projector_, &features[k]);
     }
   });
+  for (int k = 0; k < future_; ++k) {
+    out.ranges[k] = ApplyFusionChoices(candidates, k, SelectFusionChoices(selector_, features[k]));
+    out.mask_prob[k].resize(out.ranges[k].size());
+    for (size_t i = 0; i < out.ranges[k].size(); ++i) {
+      out.mask_prob[k][i] = out.ranges[k][i] > 0 ? 1.0f : 0.0f;
+    }
+  }
   return out;
 }
 

@@ -58,7 +58,7 @@ absl::StatusOr<FusionExamples> CollectFusionExamples(const FusionDrive& drive,
                                                      const FusionExampleOptions& options);
 
 struct SelectorTrainingOptions {
-  std::vector<int> hidden = {16, 16};
+  std::vector<int> hidden = {32, 32};
   int iterations = 600;
   int batch = 8192;
   double learning_rate = 3e-3;
