@@ -6,7 +6,10 @@
 # The scans carry the drive's poses (as a vehicle's odometry would), so no method needs ICP.
 #   DEMO_FRAMES   scans in the drive (default 60: 6 s at 10 Hz)
 #   DEMO_PORT     gRPC port (default 50051; metrics on DEMO_PORT + 1)
-#   DEMO_SENSORS  sensors in the load test (default 1; a 2-core machine with AVX-512 BF16 holds 2)
+#   DEMO_SENSORS  sensors in the load test (default 1)
+#   DEMO_RATE     scans per second streamed to the model and in the load test (default 4: the
+#                 full-resolution default model takes about 190 ms a window on 2 cores, so this
+#                 machine cannot serve it at 10 Hz; docs/PERFORMANCE.md); the baselines get 10 Hz
 #   DEMO_FULL=1   also time one forward of the paper's full 64 x 2048 network (random weights)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -47,10 +50,11 @@ done
 "$BUILD/client/lidarcast-client" --target "127.0.0.1:$PORT" --health
 echo
 
-echo "== The drive streamed through the server at 10 Hz (the model): per-step Chamfer distance (m^2)"
-echo "   against the real future scans, and latencies"
+RATE=${DEMO_RATE:-4}
+echo "== The drive streamed through the server at $RATE Hz (the model): per-step Chamfer distance"
+echo "   (m^2) against the real future scans, and latencies"
 "$BUILD/client/lidarcast-client" --target "127.0.0.1:$PORT" --sequence "$OUT/sim/sequences/00" \
-  --rate 10 --out "$OUT/predictions" --encoding range --bev_png "$OUT/bev_tcnet" \
+  --rate "$RATE" --out "$OUT/predictions" --encoding range --bev_png "$OUT/bev_tcnet" \
   --json_out "$OUT/client_tcnet.json" 2>/dev/null
 echo
 echo "== The same drive, constant-velocity baseline (served by the same server)"
@@ -65,9 +69,9 @@ echo "== The same drive, ray-tracing baseline (one of the candidates the model c
 echo
 
 SENSORS=${DEMO_SENSORS:-1}
-echo "== A 5 s open-loop load test: $SENSORS sensors at 10 Hz"
+echo "== A 5 s open-loop load test: $SENSORS sensors at $RATE Hz"
 "$BUILD/client/lidarcast-loadtest" --target "127.0.0.1:$PORT" --dataset "$OUT/sim" \
-  --sensors "$SENSORS" --rate 10 --duration_s 5 --warmup_s 1 --frames_per_sensor 30 \
+  --sensors "$SENSORS" --rate "$RATE" --duration_s 5 --warmup_s 1 --frames_per_sensor 30 \
   --metrics_url "http://127.0.0.1:$METRICS_PORT/metrics" --json_out "$OUT/loadtest.json" \
   --report "$OUT/loadtest_report"
 echo
