@@ -6,6 +6,7 @@
 #include <torch/torch.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <cstdio>
 #include <map>
@@ -91,10 +92,14 @@ absl::StatusOr<std::vector<int>> ParseHidden(const std::string& spec) {
   return out;
 }
 
+// Over the finite values (a method that predicted nothing has no distance).
 double Mean(const std::vector<double>& v) {
   double s = 0;
-  for (double x : v) s += x;
-  return v.empty() ? 0 : s / static_cast<double>(v.size());
+  int n = 0;
+  for (double x : v) {
+    if (std::isfinite(x)) s += x, ++n;
+  }
+  return n == 0 ? 0 : s / n;
 }
 
 // The refinement stage of the model file: a small TCNet whose output layer is zero, so that the

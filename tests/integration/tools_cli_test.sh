@@ -79,10 +79,10 @@ test -s "$T/train/best.lcm" && test -s "$T/train/log.csv"
 "$BIN/lidarcast-train-fusion" --drives "a=$T/sim/sequences/01,b=$T/sim2/sequences/00" \
   --sensor hdl64e --sensor_height 16 --sensor_width 128 --iterations 20 --pixels_per_step 200 \
   --out "$T/fusion.lcm" --out_dir "$T/fusion" >/dev/null 2>&1
-test -s "$T/fusion.lcm" && grep -q "| **mean over drives** |" "$T/fusion/lodo.md"
+test -s "$T/fusion.lcm" && grep -qF "| **mean over drives** |" "$T/fusion/lodo.md"
 grep -Eq '"first_frame": ?0' "$T/fusion/lodo.json"
 "$BIN/lidarcast-model" info "$T/fusion.lcm" | grep -q "fusion"
-"$BIN/lidarcast-eval" --model "$T/fusion.lcm" --dataset "$T/sim:01,$T/sim2:00" --samples 3 \
+"$BIN/lidarcast-eval" --model "$T/fusion.lcm" --dataset "$T/sim:01,$T/sim2:00" --samples 20 \
   --out_dir "$T/evalfusion" >/dev/null 2>&1
 grep -q "| sim/01 |" "$T/evalfusion/table.md" && grep -q "| sim2/00 |" "$T/evalfusion/table.md"
 grep -Eq '"drive": ?"sim2/00"' "$T/evalfusion/windows.json"

@@ -230,6 +230,10 @@ absl::StatusOr<std::vector<FusionWindowResult>> EvaluateFusion(
                                                           &c.steps[k].ray_tracing};
       for (int m = 0; m < kFusionMethods; ++m) {
         const PointCloud pred = projector.Reproject(*images[m]);
+        if (pred.points.empty()) {  // nothing predicted: no distance (NaN), left out of means
+          r.chamfer[m].push_back(std::nan(""));
+          continue;
+        }
         absl::StatusOr<ChamferResult> d = ChamferDistance(pred.points, truth);
         if (!d.ok()) return d.status();
         r.chamfer[m].push_back(d->distance);

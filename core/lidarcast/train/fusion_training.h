@@ -75,7 +75,8 @@ const char* FusionMethodName(int method);
 struct FusionWindowResult {
   int first_frame = 0;
   bool with_poses = false;
-  std::array<std::vector<double>, kFusionMethods> chamfer;  // [method][step], m^2
+  // [method][step], m^2; NaN where a method predicted no point at all
+  std::array<std::vector<double>, kFusionMethods> chamfer;
 };
 
 // The drive's windows (all, or max_windows spread evenly), with its poses (with_poses, where it
