@@ -90,9 +90,9 @@ absl::Status CheckConsistent(const ModelMetadata& m) {
   }
   const bool fusion_prior = m.network.prior == PriorKind::kFusion;
   if (fusion_prior != m.fusion.has_value()) {
-    return absl::InvalidArgumentError(fusion_prior
-                                          ? "a fusion model needs its selector (\"fusion\")"
-                                          : "a selector (\"fusion\") belongs to fusion models only");
+    return absl::InvalidArgumentError(
+        fusion_prior ? "a fusion model needs its selector (\"fusion\")"
+                     : "a selector (\"fusion\") belongs to fusion models only");
   }
   if (m.fusion) LIDARCAST_RETURN_IF_ERROR(m.fusion->Validate());
   return absl::OkStatus();
