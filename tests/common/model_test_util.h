@@ -4,6 +4,9 @@
 
 #include <torch/torch.h>
 
+#include <array>
+
+#include "lidarcast/model/fusion_selector.h"
 #include "lidarcast/network/model_file.h"
 
 namespace lidarcast::testing {
@@ -64,6 +67,21 @@ inline torch::Tensor RandomWindow(int64_t batch, const NetworkConfig& c, uint64_
   torch::manual_seed(seed);
   torch::Tensor x = torch::rand({batch, 1, c.past_frames, c.height, c.width}) * 59 + 1;
   return torch::where(torch::rand_like(x) < 0.1, torch::full_like(x, -1.0), x);
+}
+
+// A one-layer fusion selector whose logits are `bias` plus `weight` times the sum of the
+// (unstandardised) features: with weight 0 it ranks the choices by bias alone.
+inline FusionSelector ConstantSelector(std::array<float, kFusionChoices> bias, float weight = 0) {
+  FusionSelector s;
+  s.mean.assign(kFusionFeatures, 0.0f);
+  s.std.assign(kFusionFeatures, 1.0f);
+  DenseLayer l;
+  l.inputs = kFusionFeatures;
+  l.outputs = kFusionChoices;
+  l.weight.assign(static_cast<size_t>(l.inputs) * l.outputs, weight);
+  l.bias.assign(bias.begin(), bias.end());
+  s.layers.push_back(l);
+  return s;
 }
 
 }  // namespace lidarcast::testing

@@ -5,6 +5,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "model_test_util.h"
+
 namespace lidarcast {
 namespace {
 
@@ -48,16 +50,7 @@ TEST(ModelMetadata, AProvenanceOfTheWrongShapeIsAnErrorNotAnException) {
 }
 
 FusionSelector OneLayerSelector() {
-  FusionSelector s;
-  s.mean.assign(kFusionFeatures, 0.0f);
-  s.std.assign(kFusionFeatures, 1.0f);
-  DenseLayer l;
-  l.inputs = kFusionFeatures;
-  l.outputs = kFusionChoices;
-  l.weight.assign(static_cast<size_t>(l.inputs) * l.outputs, 0.25f);
-  l.bias = {-1.0f, 2.0f, 0.5f, 0.0f};
-  s.layers.push_back(l);
-  return s;
+  return testing::ConstantSelector({-1.0f, 2.0f, 0.5f, 0.0f}, 0.25f);
 }
 
 TEST(ModelMetadata, AFusionSelectorTravelsInTheMetadata) {

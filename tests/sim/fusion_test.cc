@@ -10,6 +10,7 @@
 #include "lidarcast/predict/fusion_candidates.h"
 #include "lidarcast/sim/sequence_simulation.h"
 #include "lidarcast/train/fusion_training.h"
+#include "model_test_util.h"
 #include "test_paths.h"
 
 namespace lidarcast {
@@ -46,16 +47,7 @@ class FusionTest : public testing::TempDirTest {
   }
   // Chooses ray tracing where it has a point, else nothing.
   static FusionSelector RayTracingSelector() {
-    FusionSelector s;
-    s.mean.assign(kFusionFeatures, 0.0f);
-    s.std.assign(kFusionFeatures, 1.0f);
-    DenseLayer l;
-    l.inputs = kFusionFeatures;
-    l.outputs = kFusionChoices;
-    l.weight.assign(static_cast<size_t>(l.inputs) * l.outputs, 0.0f);
-    l.bias = {-5.0f, 10.0f, -5.0f, 0.0f};
-    s.layers.push_back(l);
-    return s;
+    return testing::ConstantSelector({-5.0f, 10.0f, -5.0f, 0.0f});
   }
   SensorConfig sensor_;
   std::unique_ptr<RangeProjector> projector_;
@@ -114,8 +106,7 @@ TEST_F(FusionTest, ASelectorChoosesOnlyWhatAPixelHas) {
   FusionFeatures(c, 2, *projector_, &features);
   ASSERT_EQ(features.size(), drive_.ranges[0].size() * kFusionFeatures);
   // Prefers the newest scan, then constant velocity, then ray tracing.
-  FusionSelector s = RayTracingSelector();
-  s.layers[0].bias = {5.0f, 1.0f, 10.0f, -20.0f};
+  const FusionSelector s = testing::ConstantSelector({5.0f, 1.0f, 10.0f, -20.0f});
   const std::vector<uint8_t> choices = SelectFusionChoices(s, features);
   const std::vector<float> out = ApplyFusionChoices(c, 2, choices);
   const StepCandidates& step = c.steps[2];

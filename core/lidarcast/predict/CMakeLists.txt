@@ -7,6 +7,7 @@ lidarcast_library(lidarcast_predict ${CMAKE_CURRENT_SOURCE_DIR} lidarcast/predic
   engine_predictor.cc
   fused_predictor.cc
   fusion_candidates.cc
+  window_motion.cc
 )
 target_precompile_headers(lidarcast_predict REUSE_FROM lidarcast_network)
 target_link_libraries(lidarcast_predict PUBLIC lidarcast_network lidarcast_geometry

@@ -25,8 +25,6 @@ class BaselinePredictor : public Predictor {
   absl::StatusOr<PredictorOutput> Predict(const PredictorInput& input) const override;
 
  private:
-  absl::StatusOr<Pose> LastMotion(const PredictorInput& input,
-                                  const std::vector<PointCloud>& clouds) const;
   BaselineKind kind_;
   RangeProjector projector_;
   int future_;

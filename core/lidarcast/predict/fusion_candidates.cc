@@ -3,26 +3,13 @@
 #include <algorithm>
 #include <cmath>
 
-#include "absl/strings/str_cat.h"
 #include "lidarcast/base/parallel_for.h"
+#include "lidarcast/base/status_macros.h"
 #include "lidarcast/model/fusion_selector.h"
+#include "lidarcast/predict/window_motion.h"
 
 namespace lidarcast {
 namespace {
-
-Pose Power(const Pose& motion, int k) {
-  Pose out = Pose::Identity();
-  for (int i = 0; i < k; ++i) out = out * motion;
-  return out;
-}
-
-PointCloud Transformed(const PointCloud& cloud, const Pose& pose) {
-  PointCloud out;
-  out.points.reserve(cloud.size());
-  const Eigen::Isometry3f t = pose.cast<float>();
-  for (const Eigen::Vector3f& p : cloud.points) out.points.push_back(t * p);
-  return out;
-}
 
 float LogRange(float r) { return r > 0 ? std::log(std::max(r, 0.1f)) : 0.0f; }
 
@@ -55,36 +42,16 @@ absl::StatusOr<WindowCandidates> RenderFusionCandidates(const PredictorInput& in
                                                         const RangeProjector& projector, int future,
                                                         const IcpOptions& icp) {
   const size_t pixels = static_cast<size_t>(projector.height()) * projector.width();
+  LIDARCAST_RETURN_IF_ERROR(CheckWindow(in, projector));
   const size_t p = in.past_ranges.size();
-  if (p < 2) return absl::InvalidArgumentError("fusion needs at least 2 past frames");
-  if (p > 100) return absl::InvalidArgumentError("fusion takes at most 100 past frames");
-  for (const auto& r : in.past_ranges) {
-    if (r.size() != pixels) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("past range images must hold ", pixels, " pixels"));
-    }
-  }
-  if (!in.past_poses.empty() && in.past_poses.size() != p) {
-    return absl::InvalidArgumentError("give one pose per past frame or none");
-  }
   std::vector<PointCloud> clouds;
   for (const auto& r : in.past_ranges) clouds.push_back(projector.Reproject(r));
   WindowCandidates out;
   out.past_frames = static_cast<int>(p);
   out.newest = &in.past_ranges.back();
-  const bool posed = in.past_poses.size() == p;
-  if (posed) {
-    out.motion = RelativeMotion(in.past_poses[p - 2], in.past_poses[p - 1]);
-  } else {
-    absl::StatusOr<IcpResult> r =
-        EstimateMotionIcp(clouds[p - 1], clouds[p - 2], Pose::Identity(), icp);
-    out.motion = r.ok() ? r->motion : Pose::Identity();
-  }
-  std::vector<Pose> past_in_last(p, Pose::Identity());
-  for (size_t j = 0; j < p; ++j) {
-    past_in_last[j] = posed ? RelativeMotion(in.past_poses[p - 1], in.past_poses[j])
-                            : Power(out.motion.inverse(), static_cast<int>(p - 1 - j));
-  }
+  absl::StatusOr<WindowMotion> estimated = EstimateWindowMotion(in, clouds, icp);
+  const WindowMotion motion = estimated.ok() ? *std::move(estimated) : StillWindow(p);
+  out.motion = motion.last_motion;
   ProjectionOptions po;
   po.with_attributes = false;
   po.drop_outside_fov = true;
@@ -93,10 +60,11 @@ absl::StatusOr<WindowCandidates> RenderFusionCandidates(const PredictorInput& in
   internal::ParallelFor(future, 0, 1, [&](int64_t begin, int64_t end, int) {
     std::vector<std::vector<float>> renders(p);
     for (int64_t step = begin; step < end; ++step) {
-      const Pose last_in_future = Power(out.motion, static_cast<int>(step) + 1).inverse();
+      const Pose last_in_future = motion.LastInFuture(static_cast<int>(step) + 1);
       for (size_t j = 0; j < p; ++j) {
         renders[j] =
-            projector.Project(Transformed(clouds[j], last_in_future * past_in_last[j]), po).range;
+            projector.Project(Transformed(clouds[j], last_in_future * motion.past_in_last[j]), po)
+                .range;
       }
       StepCandidates& s = out.steps[step];
       s.constant_velocity = renders[p - 1];

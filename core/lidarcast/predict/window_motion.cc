@@ -1,0 +1,68 @@
+#include "lidarcast/predict/window_motion.h"
+
+#include "absl/strings/str_cat.h"
+#include "lidarcast/base/status_macros.h"
+
+namespace lidarcast {
+
+absl::Status CheckWindow(const PredictorInput& in, const RangeProjector& projector) {
+  const size_t pixels = static_cast<size_t>(projector.height()) * projector.width();
+  if (in.past_ranges.size() < 2)
+    return absl::InvalidArgumentError("a window needs at least 2 past frames");
+  if (in.past_ranges.size() > 100)
+    return absl::InvalidArgumentError("a window holds at most 100 past frames");
+  for (const auto& r : in.past_ranges) {
+    if (r.size() != pixels)
+      return absl::InvalidArgumentError(
+          absl::StrCat("past range images must hold ", pixels, " pixels"));
+  }
+  if (!in.past_poses.empty() && in.past_poses.size() != in.past_ranges.size()) {
+    return absl::InvalidArgumentError("give one pose per past frame or none");
+  }
+  return absl::OkStatus();
+}
+
+Pose PosePower(const Pose& motion, int k) {
+  Pose out = Pose::Identity();
+  for (int i = 0; i < k; ++i) out = out * motion;
+  return out;
+}
+
+PointCloud Transformed(const PointCloud& cloud, const Pose& pose) {
+  PointCloud out;
+  out.points.reserve(cloud.size());
+  const Eigen::Isometry3f t = pose.cast<float>();
+  for (const Eigen::Vector3f& p : cloud.points) out.points.push_back(t * p);
+  return out;
+}
+
+Pose WindowMotion::LastInFuture(int k) const { return PosePower(last_motion, k).inverse(); }
+
+WindowMotion StillWindow(size_t past_frames) {
+  WindowMotion m;
+  m.past_in_last.assign(past_frames, Pose::Identity());
+  return m;
+}
+
+absl::StatusOr<WindowMotion> EstimateWindowMotion(const PredictorInput& in,
+                                                  const std::vector<PointCloud>& clouds,
+                                                  const IcpOptions& icp) {
+  const size_t p = clouds.size();
+  const bool posed = in.past_poses.size() == p;
+  WindowMotion m;
+  if (posed) {
+    m.last_motion = RelativeMotion(in.past_poses[p - 2], in.past_poses[p - 1]);
+  } else {
+    LIDARCAST_ASSIGN_OR_RETURN(
+        IcpResult r, EstimateMotionIcp(clouds[p - 1], clouds[p - 2], Pose::Identity(), icp));
+    m.last_motion = r.motion;
+  }
+  m.past_in_last.resize(p);
+  for (size_t j = 0; j < p; ++j) {
+    m.past_in_last[j] = posed ? RelativeMotion(in.past_poses[p - 1], in.past_poses[j])
+                              : PosePower(m.last_motion.inverse(), static_cast<int>(p - 1 - j));
+  }
+  return m;
+}
+
+}  // namespace lidarcast
