@@ -221,9 +221,8 @@ absl::Status Run() {
   so.iterations = absl::GetFlag(FLAGS_iterations);
   so.batch = absl::GetFlag(FLAGS_batch);
   so.learning_rate = absl::GetFlag(FLAGS_lr);
-  so.empty_cost_m2 = static_cast<float>(absl::GetFlag(FLAGS_empty_cost));
   so.seed = eo.seed;
-  if (so.iterations < 1 || so.batch < 1 || !(so.learning_rate > 0) || !(so.empty_cost_m2 > 0)) {
+  if (so.iterations < 1 || so.batch < 1 || !(so.learning_rate > 0) || !(eo.empty_cost_m2 > 0)) {
     return absl::InvalidArgumentError(
         "--iterations, --batch, --lr and --empty_cost must be positive");
   }
@@ -305,6 +304,7 @@ absl::Status Run() {
   int64_t rows = 0;
   for (const FusionExamples& e : examples) all.push_back(&e), rows += e.rows;
   LIDARCAST_ASSIGN_OR_RETURN(FusionSelector selector, TrainFusionSelector(all, so));
+  selector.empty_cost_m2 = eo.empty_cost_m2;
   ModelMetadata m;
   m.network = RefinerConfig(sensor);
   m.sensor = sensor;

@@ -138,7 +138,6 @@ absl::StatusOr<FusionSelector> TrainFusionSelector(const std::vector<const Fusio
   for (const FusionExamples* d : data) rows += d->rows;
   if (rows == 0) return absl::InvalidArgumentError("no training pixels");
   FusionSelector selector;
-  selector.empty_cost_m2 = o.empty_cost_m2;
   try {
     torch::manual_seed(o.seed);
     torch::Tensor x = torch::empty({rows, kFusionFeatures});

@@ -62,7 +62,6 @@ struct SelectorTrainingOptions {
   int iterations = 600;
   int batch = 8192;
   double learning_rate = 3e-3;
-  float empty_cost_m2 = 1.0f;  // recorded in the selector (FusionSelector::empty_cost_m2)
   uint64_t seed = 1;
 };
 
