@@ -141,11 +141,22 @@ TEST_F(FusionTest, AFusionModelServedByTheEngineIsItsSelectorsChoice) {
   ASSERT_TRUE(SaveModel(path, m, net).ok());
   absl::StatusOr<std::unique_ptr<Engine>> engine = Engine::Load(path);
   ASSERT_TRUE(engine.ok()) << engine.status();
+  EXPECT_TRUE((*engine)->network_skipped());  // its output layer is zero
+  EngineOptions run_network;
+  run_network.skip_constant_network = false;
+  absl::StatusOr<std::unique_ptr<Engine>> engine_run = Engine::Load(path, run_network);
+  ASSERT_TRUE(engine_run.ok()) << engine_run.status();
+  EXPECT_FALSE((*engine_run)->network_skipped());
   const EnginePredictor served(engine->get());
+  const EnginePredictor served_run(engine_run->get());
   for (bool poses : {true, false}) {
     const PredictorInput in = Window(poses, 1);
     absl::StatusOr<PredictorOutput> got = served.Predict(in);
     ASSERT_TRUE(got.ok()) << got.status();
+    absl::StatusOr<PredictorOutput> got_run = served_run.Predict(in);
+    ASSERT_TRUE(got_run.ok()) << got_run.status();
+    EXPECT_EQ(got->ranges, got_run->ranges);  // skipping the network changes nothing
+    EXPECT_EQ(got->mask_prob, got_run->mask_prob);
     const PredictorOutput rt =
         *BaselinePredictor(BaselineKind::kRayTracing, *projector_, 5).Predict(in);
     for (int k = 0; k < 5; ++k) {
@@ -158,8 +169,26 @@ TEST_F(FusionTest, AFusionModelServedByTheEngineIsItsSelectorsChoice) {
       }
     }
   }
+  // With a bias in the zero output layer, the logits are that bias: skipping still changes
+  // nothing, and the bias shows in the answer.
+  const PredictorInput in = Window(true, 1);
+  const absl::StatusOr<PredictorOutput> zero_bias = served_run.Predict(in);
+  {
+    torch::NoGradGuard no_grad;
+    net->output_layer->conv->bias.fill_(0.25);
+  }
+  ASSERT_TRUE(SaveModel(path, m, net).ok());
+  engine = Engine::Load(path);
+  engine_run = Engine::Load(path, run_network);
+  ASSERT_TRUE(engine.ok() && engine_run.ok());
+  const absl::StatusOr<PredictorOutput> skipped = EnginePredictor(engine->get()).Predict(in);
+  const absl::StatusOr<PredictorOutput> run = EnginePredictor(engine_run->get()).Predict(in);
+  ASSERT_TRUE(zero_bias.ok() && skipped.ok() && run.ok());
+  EXPECT_TRUE((*engine)->network_skipped());
+  EXPECT_EQ(skipped->ranges, run->ranges);
+  EXPECT_EQ(skipped->mask_prob, run->mask_prob);
+  EXPECT_NE(skipped->ranges, zero_bias->ranges);
 }
-
 TEST_F(FusionTest, TrainingLowersTheCostOfTheChoiceOnItsOwnWindows) {
   FusionExampleOptions eo;
   eo.pixels_per_step = 3000;

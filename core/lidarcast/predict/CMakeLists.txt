@@ -12,3 +12,11 @@ lidarcast_library(lidarcast_predict ${CMAKE_CURRENT_SOURCE_DIR} lidarcast/predic
 target_precompile_headers(lidarcast_predict REUSE_FROM lidarcast_network)
 target_link_libraries(lidarcast_predict PUBLIC lidarcast_network lidarcast_geometry
                       PRIVATE lidarcast_base lidarcast_warnings)
+# The fusion prior's per-pixel loops vectorise only without FP-trap semantics (as the
+# projection's); no FMA contraction, so that every CPU computes the same features and choices.
+set_source_files_properties(fusion_candidates.cc PROPERTIES
+                            COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off"
+                            SKIP_PRECOMPILE_HEADERS ON)
+set_source_files_properties(fused_predictor.cc PROPERTIES
+                            COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=fast"
+                            SKIP_PRECOMPILE_HEADERS ON)

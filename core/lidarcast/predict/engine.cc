@@ -85,6 +85,10 @@ struct Engine::Impl {
   std::unique_ptr<CudaForward> cuda;  // on a CUDA device
   DeviceDescription description;
 
+  // (1, C, F, H, W / fold): the logits of a network whose output layer is zero; undefined
+  // otherwise.
+  torch::Tensor constant_logits;
+
   torch::Tensor Logits(const torch::Tensor& standardized) const {
     if (graph) return graph->Logits(standardized);
     if (fast) return fast->Logits(standardized);
@@ -96,8 +100,31 @@ struct Engine::Impl {
 
   // One pass of the network: (B, C, P, H, W) -> F frames.
   TCNetOutput Forward(const torch::Tensor& past, const torch::Tensor& prior) const {
+    if (constant_logits.defined()) {
+      std::vector<int64_t> shape = constant_logits.sizes().vec();
+      shape[0] = past.size(0);
+      return MapOutputs(constant_logits.expand(shape), model.metadata.network, prior, past);
+    }
     return MapOutputs(Logits(model.net->Standardize(past, prior)), model.metadata.network, prior,
                       past);
+  }
+
+  // Where the output layer's weights are all zero, its output is its bias for any (finite)
+  // input: one forward of an empty window gives the logits of every window.
+  void FindConstantLogits() {
+    const torch::Tensor weight = model.net->output_layer->conv->weight;
+    if (!weight.eq(0).all().item<bool>()) return;
+    torch::NoGradGuard no_grad;
+    const NetworkConfig& c = model.metadata.network;
+    const auto options = torch::TensorOptions().device(device).dtype(torch::kFloat);
+    const torch::Tensor past = torch::zeros(
+        {1, static_cast<int64_t>(c.input_channels().size()), c.past_frames, c.height, c.width},
+        options);
+    const torch::Tensor prior =
+        c.prior == PriorKind::kNone
+            ? torch::Tensor()
+            : torch::zeros({1, c.future_frames(), c.height, c.width}, options);
+    constant_logits = Logits(model.net->Standardize(past, prior)).contiguous();
   }
 
   absl::Status StartCuda(const EngineOptions& options) {
@@ -180,6 +207,7 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::FromModel(LoadedModel model,
     LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector,
                                RangeProjector::Create(impl->model.metadata.sensor));
     impl->directions = PixelDirectionTensor(projector, PixelAnchor::kCenter).to(*device);
+    if (options.skip_constant_network) impl->FindConstantLogits();
     if (device->is_cuda()) {
       LIDARCAST_RETURN_IF_ERROR(impl->StartCuda(options));
     }
@@ -190,6 +218,7 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::FromModel(LoadedModel model,
 }
 
 const ModelMetadata& Engine::metadata() const { return impl_->model.metadata; }
+bool Engine::network_skipped() const { return impl_->constant_logits.defined(); }
 std::string Engine::device() const { return impl_->device.str(); }
 std::string Engine::precision() const { return impl_->precision; }
 std::string Engine::device_name() const { return impl_->description.name; }

@@ -33,6 +33,10 @@ struct EngineOptions {
   bool cudnn_benchmark = true;
   std::vector<int> warm_batch_sizes;
   int max_batch_size = 64;
+  // A network whose output layer is all zeros (a fusion model's, or a prior model's before
+  // training) gives its output bias whatever the input: its forward is skipped and the bias
+  // stands for the logits. Off runs the network anyway (tests compare the two).
+  bool skip_constant_network = true;
 };
 
 // Whether this CPU has AVX-512 BF16 (the avx512_bf16 flag of /proc/cpuinfo).
@@ -67,6 +71,8 @@ class Engine {
   ~Engine();
 
   const ModelMetadata& metadata() const;
+  // Whether the network's forward is skipped (EngineOptions::skip_constant_network).
+  bool network_skipped() const;
   std::string device() const;
   // The device's model name ("NVIDIA H100 80GB HBM3", or the CPU's) and memory in bytes.
   std::string device_name() const;

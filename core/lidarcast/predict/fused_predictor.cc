@@ -1,22 +1,15 @@
 #include "lidarcast/predict/fused_predictor.h"
 
 #include <algorithm>
+#include <cstdint>
 #include <limits>
+#include <optional>
 
 #include "lidarcast/base/parallel_for.h"
 #include "lidarcast/base/status_macros.h"
 
 namespace lidarcast {
 namespace {
-
-// A dense layer with its weight stored inputs x outputs, so that the innermost loop runs over
-// contiguous outputs (vectorised).
-struct TransposedLayer {
-  int inputs = 0;
-  int outputs = 0;
-  std::vector<float> weight;
-  std::vector<float> bias;
-};
 
 // As in range_projector.cc: the ifunc resolver of target_clones cannot run under ThreadSanitizer.
 #if defined(__has_feature)
@@ -25,85 +18,92 @@ struct TransposedLayer {
 #endif
 #endif
 #ifndef LIDARCAST_SELECTOR_CLONES
-#define LIDARCAST_SELECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#define LIDARCAST_SELECTOR_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
 #endif
 
-// y = W^T a + bias for two rows at once (twice the independent sums in flight, each weight
-// loaded once for both), W stored inputs x outputs. With the output count known at compile
-// time (the shipped selector's 32, and the 4 logits; 16 compiled this way ran slower than the loop
-// below) the sums stay in vector registers.
-template <int kOut>
-__attribute__((always_inline)) inline void DenseFixed(const TransposedLayer& layer, const float* a0,
-                                                      const float* a1, float* y0, float* y1) {
-  float acc0[kOut], acc1[kOut];
-  for (int o = 0; o < kOut; ++o) acc0[o] = acc1[o] = layer.bias[o];
-  const float* w = layer.weight.data();
-  for (int i = 0; i < layer.inputs; ++i, w += kOut) {
-    const float x0 = a0[i], x1 = a1[i];
-    for (int o = 0; o < kOut; ++o) {
-      acc0[o] += x0 * w[o];
-      acc1[o] += x1 * w[o];
-    }
-  }
-  for (int o = 0; o < kOut; ++o) y0[o] = acc0[o], y1[o] = acc1[o];
-}
+// The selector runs on blocks of kBlock pixels, one pixel per lane: a block's features are
+// stored feature-major (x[k] holds feature k of every pixel), so each weight is broadcast once
+// per block and the sums of kBlock pixels advance together.
+constexpr int kBlock = kFeatureBlock;
+typedef float Lanes __attribute__((vector_size(kBlock * sizeof(float))));
 
-__attribute__((always_inline)) inline void Dense(const TransposedLayer& layer, const float* a0,
-                                                 const float* a1, float* y0, float* y1) {
-  switch (layer.outputs) {
-    case 32:
-      return DenseFixed<32>(layer, a0, a1, y0, y1);
-    case 4:
-      return DenseFixed<4>(layer, a0, a1, y0, y1);
-    default:
-      break;
-  }
-  const int out = layer.outputs;
-  for (int o = 0; o < out; ++o) y0[o] = y1[o] = layer.bias[o];
+// Outputs [first, first + J) of a layer (weight row-major, outputs x inputs) for one block; the
+// J sums stay in registers. Summed in input order from the bias, as a scalar loop would.
+template <int J>
+__attribute__((always_inline)) inline void DenseOutputs(const DenseLayer& layer, int first,
+                                                        bool relu, const Lanes* x, Lanes* y) {
+  Lanes acc[J];
+  for (int j = 0; j < J; ++j) acc[j] = Lanes{} + layer.bias[first + j];
+  const float* w = layer.weight.data() + static_cast<size_t>(first) * layer.inputs;
   for (int i = 0; i < layer.inputs; ++i) {
-    const float x0 = a0[i], x1 = a1[i];
-    const float* w = layer.weight.data() + static_cast<size_t>(i) * out;
-    for (int o = 0; o < out; ++o) y0[o] += x0 * w[o], y1[o] += x1 * w[o];
+    const Lanes xi = x[i];
+    for (int j = 0; j < J; ++j) acc[j] += w[j * layer.inputs + i] * xi;
+  }
+  const Lanes zero{};
+  for (int j = 0; j < J; ++j) y[first + j] = relu ? (acc[j] > zero ? acc[j] : zero) : acc[j];
+}
+
+__attribute__((always_inline)) inline void DenseBlock(const DenseLayer& layer, bool relu,
+                                                      const Lanes* x, Lanes* y) {
+  int o = 0;
+  for (; o + 8 <= layer.outputs; o += 8) DenseOutputs<8>(layer, o, relu, x, y);
+  if (o + 4 <= layer.outputs) DenseOutputs<4>(layer, o, relu, x, y), o += 4;
+  if (o + 2 <= layer.outputs) DenseOutputs<2>(layer, o, relu, x, y), o += 2;
+  if (o < layer.outputs) DenseOutputs<1>(layer, o, relu, x, y);
+}
+
+// The choices of one block: x holds its kFusionFeatures raw features (feature-major), scratch
+// room for two of the widest layer's outputs. A candidate a pixel lacks is never chosen. Cloned
+// for AVX2 and chosen at run time; no FMA, so both clones give the same logits.
+LIDARCAST_SELECTOR_CLONES
+void ChooseBlock(const FusionSelector& selector, const Lanes* inv_std, Lanes* x, Lanes* scratch,
+                 int widest, uint8_t* choices) {
+  const Lanes present[3] = {x[0], x[1], x[2]};
+  Lanes* in = scratch;
+  for (int k = 0; k < kFusionFeatures; ++k) in[k] = (x[k] - selector.mean[k]) * inv_std[k];
+  Lanes* out = scratch + widest;
+  for (size_t l = 0; l < selector.layers.size(); ++l) {
+    DenseBlock(selector.layers[l], l + 1 < selector.layers.size(), in, out);
+    std::swap(in, out);
+  }
+  for (int p = 0; p < kBlock; ++p) {
+    int best = kChooseNothing;
+    float best_logit = in[kChooseNothing][p];
+    for (int c = 0; c < kChooseNothing; ++c) {
+      if (present[c][p] > 0 && in[c][p] > best_logit) best_logit = in[c][p], best = c;
+    }
+    choices[p] = static_cast<uint8_t>(best);
   }
 }
 
-// The selector's choice for each listed row (pixel): the highest logit among the candidates it
-// has and "nothing". Cloned for AVX2, chosen at run time; no FMA, so both clones give the same
-// logits.
-LIDARCAST_SELECTOR_CLONES
-void ChooseRows(const std::vector<TransposedLayer>& layers, const float* mean, const float* inv_std,
-                int widest, const float* features, const int64_t* rows, int64_t count,
-                uint8_t* choices) {
-  std::vector<float> a(2 * widest), b(2 * widest);
-  for (int64_t n = 0; n < count; n += 2) {
-    const int64_t r0 = rows[n], r1 = rows[std::min(n + 1, count - 1)];
-    const float* f[2] = {features + r0 * kFusionFeatures, features + r1 * kFusionFeatures};
-    for (int k = 0; k < 2; ++k) {
-      for (int i = 0; i < kFusionFeatures; ++i) {
-        a[k * widest + i] = (f[k][i] - mean[i]) * inv_std[i];
-      }
-    }
-    for (size_t l = 0; l < layers.size(); ++l) {
-      Dense(layers[l], a.data(), a.data() + widest, b.data(), b.data() + widest);
-      if (l + 1 < layers.size()) {
-        for (int o = 0; o < layers[l].outputs; ++o) {
-          b[o] = std::max(b[o], 0.0f);
-          b[widest + o] = std::max(b[widest + o], 0.0f);
-        }
-      }
-      std::swap(a, b);
-    }
-    for (int k = 0; k < 2; ++k) {
-      const float* logit = a.data() + k * widest;
-      int best = kChooseNothing;
-      float best_logit = logit[kChooseNothing];
-      for (int c = 0; c < kChooseNothing; ++c) {
-        if (f[k][c] > 0 && logit[c] > best_logit) best_logit = logit[c], best = c;
-      }
-      choices[k == 0 ? r0 : r1] = static_cast<uint8_t>(best);
-    }
+// The selector's weights and scratch room for one thread: a block's raw features go in
+// features() (feature-major), Choose() gives the block's choices.
+class BlockSelector {
+ public:
+  explicit BlockSelector(const FusionSelector& selector) : selector_(selector) {
+    for (const DenseLayer& l : selector.layers) widest_ = std::max(widest_, l.outputs);
+    // Room for two layers' outputs, aligned by hand (a std::vector<Lanes> would drop the
+    // vector type's alignment).
+    storage_.resize((2 * static_cast<size_t>(widest_) + 1) * kBlock);
+    const auto address = reinterpret_cast<uintptr_t>(storage_.data());
+    scratch_ =
+        reinterpret_cast<Lanes*>((address + sizeof(Lanes) - 1) / sizeof(Lanes) * sizeof(Lanes));
+    for (int k = 0; k < kFusionFeatures; ++k) inv_std_[k] = Lanes{} + 1.0f / selector.std[k];
   }
-}
+
+  float* features() { return reinterpret_cast<float*>(x_); }
+  void Choose(uint8_t* choices) {
+    ChooseBlock(selector_, inv_std_, x_, scratch_, widest_, choices);
+  }
+
+ private:
+  const FusionSelector& selector_;
+  int widest_ = kFusionFeatures;
+  Lanes inv_std_[kFusionFeatures];
+  Lanes x_[kFusionFeatures];
+  std::vector<float> storage_;
+  Lanes* scratch_ = nullptr;
+};
 
 }  // namespace
 
@@ -111,56 +111,50 @@ std::vector<uint8_t> SelectFusionChoices(const FusionSelector& selector,
                                          const std::vector<float>& features) {
   const int64_t pixels = static_cast<int64_t>(features.size()) / kFusionFeatures;
   std::vector<uint8_t> choices(pixels, kChooseNothing);
-  std::vector<TransposedLayer> layers;
-  int widest = kFusionFeatures;
-  for (const DenseLayer& l : selector.layers) {
-    TransposedLayer t{l.inputs, l.outputs, std::vector<float>(l.weight.size()), l.bias};
-    for (int o = 0; o < l.outputs; ++o) {
-      for (int i = 0; i < l.inputs; ++i) {
-        t.weight[static_cast<size_t>(i) * l.outputs + o] =
-            l.weight[static_cast<size_t>(o) * l.inputs + i];
+  internal::ParallelFor(pixels, 0, 16384, [&](int64_t begin, int64_t end, int) {
+    BlockSelector blocks(selector);
+    float* x = blocks.features();
+    int64_t pending[kBlock];
+    int filled = 0;
+    const auto run = [&] {
+      for (int l = filled; l < kBlock; ++l) {  // pad with the first pixel
+        for (int k = 0; k < kFusionFeatures; ++k) x[k * kBlock + l] = x[k * kBlock];
       }
+      uint8_t block_choices[kBlock];
+      blocks.Choose(block_choices);
+      for (int l = 0; l < filled; ++l) choices[pending[l]] = block_choices[l];
+      filled = 0;
+    };
+    for (int64_t i = begin; i < end; ++i) {  // pixels with a candidate, gathered in blocks
+      const float* f = features.data() + i * kFusionFeatures;
+      if (!(f[0] > 0 || f[1] > 0 || f[2] > 0)) continue;
+      for (int k = 0; k < kFusionFeatures; ++k) x[k * kBlock + filled] = f[k];
+      pending[filled] = i;
+      if (++filled == kBlock) run();
     }
-    widest = std::max(widest, l.outputs);
-    layers.push_back(std::move(t));
-  }
-  std::vector<float> inv_std(kFusionFeatures);
-  for (int i = 0; i < kFusionFeatures; ++i) inv_std[i] = 1.0f / selector.std[i];
-  std::vector<int64_t> rows;  // pixels with at least one candidate
-  rows.reserve(pixels);
-  for (int64_t i = 0; i < pixels; ++i) {
-    const float* f = features.data() + i * kFusionFeatures;
-    if (f[0] > 0 || f[1] > 0 || f[2] > 0) rows.push_back(i);
-  }
-  const int64_t count = static_cast<int64_t>(rows.size());
-  // Halves of the rows side by side (an even split keeps the pairs of ChooseRows apart).
-  internal::ParallelFor((count + 1) / 2, 0, 4096, [&](int64_t begin, int64_t end, int) {
-    const int64_t first = 2 * begin, last = std::min(count, 2 * end);
-    ChooseRows(layers, selector.mean.data(), inv_std.data(), widest, features.data(),
-               rows.data() + first, last - first, choices.data());
+    if (filled > 0) run();
   });
   return choices;
+}
+
+float ChosenRange(const WindowCandidates& c, const StepCandidates& s, size_t i, uint8_t choice) {
+  switch (choice) {
+    case kChooseConstantVelocity:
+      return s.constant_velocity[i];
+    case kChooseRayTracing:
+      return s.ray_tracing[i];
+    case kChooseNewest:
+      return (*c.newest)[i];
+    default:
+      return -1.0f;
+  }
 }
 
 std::vector<float> ApplyFusionChoices(const WindowCandidates& c, int step,
                                       const std::vector<uint8_t>& choices) {
   const StepCandidates& s = c.steps[step];
   std::vector<float> out(choices.size(), -1.0f);
-  for (size_t i = 0; i < choices.size(); ++i) {
-    switch (choices[i]) {
-      case kChooseConstantVelocity:
-        out[i] = s.constant_velocity[i];
-        break;
-      case kChooseRayTracing:
-        out[i] = s.ray_tracing[i];
-        break;
-      case kChooseNewest:
-        out[i] = (*c.newest)[i];
-        break;
-      default:
-        break;
-    }
-  }
+  for (size_t i = 0; i < choices.size(); ++i) out[i] = ChosenRange(c, s, i, choices[i]);
   return out;
 }
 
@@ -178,19 +172,39 @@ PredictorOutput FusedPredictor::Choose(const WindowCandidates& candidates) const
   PredictorOutput out;
   out.ranges.resize(future_);
   out.mask_prob.resize(future_);
-  std::vector<std::vector<float>> features(future_);
+  std::vector<std::optional<StepFeatures>> steps(future_);
   internal::ParallelFor(future_, 0, 1, [&](int64_t begin, int64_t end, int) {
     for (int64_t k = begin; k < end; ++k) {
-      FusionFeatures(candidates, static_cast<int>(k), projector_, &features[k]);
+      steps[k].emplace(candidates, static_cast<int>(k), projector_);
+      out.ranges[k].assign(steps[k]->pixels(), -1.0f);
+      out.mask_prob[k].assign(steps[k]->pixels(), 0.0f);
     }
   });
-  for (int k = 0; k < future_; ++k) {
-    out.ranges[k] = ApplyFusionChoices(candidates, k, SelectFusionChoices(selector_, features[k]));
-    out.mask_prob[k].resize(out.ranges[k].size());
-    for (size_t i = 0; i < out.ranges[k].size(); ++i) {
-      out.mask_prob[k][i] = out.ranges[k][i] > 0 ? 1.0f : 0.0f;
+  // Every step's pixels in chunks, the chunks of all steps shared out together.
+  const int64_t pixels = static_cast<int64_t>(projector_.height()) * projector_.width();
+  constexpr int64_t kChunk = 1024 * kBlock;
+  const int64_t chunks_per_step = (pixels + kChunk - 1) / kChunk;
+  internal::ParallelFor(future_ * chunks_per_step, 0, 1, [&](int64_t begin, int64_t end, int) {
+    BlockSelector selector(selector_);
+    uint8_t choices[kBlock];
+    for (int64_t chunk = begin; chunk < end; ++chunk) {
+      const int k = static_cast<int>(chunk / chunks_per_step);
+      const StepFeatures& features = *steps[k];
+      const StepCandidates& s = candidates.steps[k];
+      const int64_t chunk_first = (chunk % chunks_per_step) * kChunk;
+      for (int64_t first = chunk_first; first < std::min(pixels, chunk_first + kChunk);
+           first += kBlock) {
+        if (!features.AnyCandidate(first)) continue;
+        features.Block(first, selector.features());
+        selector.Choose(choices);
+        for (int64_t i = first; i < std::min(pixels, first + kBlock); ++i) {
+          const float r = ChosenRange(candidates, s, i, choices[i - first]);
+          out.ranges[k][i] = r;
+          out.mask_prob[k][i] = r > 0 ? 1.0f : 0.0f;
+        }
+      }
     }
-  }
+  });
   return out;
 }
 

@@ -37,13 +37,40 @@ absl::StatusOr<WindowCandidates> RenderFusionCandidates(const PredictorInput& in
                                                         int future_frames,
                                                         const IcpOptions& icp = {});
 
-// The kFusionFeatures features of every pixel of step `step` (0-based), row-major
-// (H * W rows of kFusionFeatures), in the order:
+// The features of one predicted frame (step, 0-based), pixel by pixel, in the order:
 //   has cv, has rt, has newest; log range of cv, rt, newest (0 where empty); relative range
 //   differences cv-rt, newest-rt, newest-cv (clamped to [-2, 2], 0 where one is empty); the
 //   winning past frame of rt (1..P)/P, agreeing/P, covering/P; row/H; the height of the rt and
 //   of the newest point above the sensor (m); the share of the 3 x 3 neighbourhood with a cv
 //   point, with an rt point; (step + 1)/F; speed (m per frame); |yaw rate| x 10 (rad per frame).
+// Pixels come in blocks of kFeatureBlock; the last block of an image may be partial.
+// Holds references to candidates and projector, which must outlive it.
+inline constexpr int kFeatureBlock = 8;
+
+class StepFeatures {
+ public:
+  StepFeatures(const WindowCandidates& candidates, int step, const RangeProjector& projector);
+
+  size_t pixels() const { return cv_share_.size(); }
+  // Whether pixel i has any candidate: a pixel without stays empty whatever the selector says.
+  bool HasCandidate(size_t i) const {
+    return step_.constant_velocity[i] > 0 || step_.ray_tracing[i] > 0 || newest_[i] > 0;
+  }
+  bool AnyCandidate(size_t first) const;  // in pixels [first, first + kFeatureBlock)
+  // The kFusionFeatures features of pixels [first, first + kFeatureBlock), feature k of pixel
+  // first + l at out[k * kFeatureBlock + l]; lanes past the image repeat its last pixel.
+  void Block(size_t first, float* out) const;
+
+ private:
+  const StepCandidates& step_;
+  const std::vector<float>& newest_;
+  const std::vector<Eigen::Vector3f>& directions_;
+  int height_, width_;
+  std::vector<float> cv_share_, rt_share_;
+  float inv_past_, step_feature_, speed_, yaw_;
+};
+
+// Every pixel's features (StepFeatures), row-major: H * W rows of kFusionFeatures.
 void FusionFeatures(const WindowCandidates& candidates, int step, const RangeProjector& projector,
                     std::vector<float>* features);
 
