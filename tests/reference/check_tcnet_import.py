@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
 """Import of models trained with the reference implementation, end to end: the test-only
 PyTorch TCNet (tcnet_reference.py) with random weights is saved as a state dict and as a
-Lightning checkpoint, converted by tools/convert_checkpoint.py, imported by lidarcast-model, and
-lidarcast's prediction must equal PyTorch's (relative 1e-5).
+checkpoint laid out as Lightning saves one (floats in the hyper-parameters, optimizer and scheduler
+state, callbacks, an AttributeDict), converted by tools/convert_checkpoint.py, imported by
+lidarcast-model, and lidarcast's prediction must equal PyTorch's (relative 1e-5). Checkpoints that
+would run code while unpickled are refused with the global named, and the code does not run.
 
 Exit 0: equal; 1: different; 77: PyTorch or NumPy missing (ctest counts it as skipped).
 """
@@ -66,17 +68,34 @@ def main():
         refused = res.returncode != 0 and "convert_checkpoint.py" in res.stderr
         failures += 0 if refused else 1
         print(f"unconverted OrderedDict refused with directions: {'ok' if refused else 'FAIL'}")
-        # A checkpoint whose unpickling would run code (os.system through __reduce__) is refused
-        # by convert_checkpoint.py (torch.load weights_only) and the code never runs.
-        marker = os.path.join(d, "code-ran")
-        evil = os.path.join(d, "evil.ckpt")
-        with open(evil, "wb") as f:
-            pickle.dump(RunsCode(f"touch {marker}"), f)
+        # The smallest checkpoint with a float (Debian 12's torch.load(weights_only=True) refused it).
+        small = os.path.join(d, "small.ckpt")
+        torch.save({"state_dict": {"model.w": torch.zeros(2)}, "hyper_parameters": {"lr": 0.001}}, small)
         res = subprocess.run([sys.executable, os.path.join(ROOT, "tools", "convert_checkpoint.py"),
-                              evil, os.path.join(d, "evil.plain")], capture_output=True, text=True)
-        safe = res.returncode != 0 and not os.path.exists(marker)
-        failures += 0 if safe else 1
-        print(f"checkpoint that runs code on load refused, code not run: {'ok' if safe else 'FAIL'}")
+                              small, os.path.join(d, "small.plain")], capture_output=True, text=True)
+        converted = res.returncode == 0 and list(torch.load(os.path.join(d, "small.plain"))) == ["w"]
+        failures += 0 if converted else 1
+        print(f"checkpoint with a float converts: {'ok' if converted else 'FAIL ' + res.stderr}")
+        # Checkpoints whose unpickling would run code (os.system through __reduce__), as a bare
+        # pickle and inside torch.save's zip beside real tensors: refused, the global named, the
+        # code never run.
+        for kind in ("pickle", "torch.save"):
+            marker = os.path.join(d, "code-ran")
+            evil = os.path.join(d, "evil.ckpt")
+            payload = RunsCode(f"touch {marker}")
+            if kind == "pickle":
+                with open(evil, "wb") as f:
+                    pickle.dump(payload, f)
+            else:
+                torch.save({"state_dict": {"model.w": torch.zeros(2)},
+                            "hyper_parameters": {"lr": 0.001, "cfg": payload}}, evil)
+            res = subprocess.run([sys.executable, os.path.join(ROOT, "tools", "convert_checkpoint.py"),
+                                  evil, os.path.join(d, "evil.plain")], capture_output=True, text=True)
+            named = f"{os.system.__module__}.system" in res.stderr
+            safe = res.returncode != 0 and named and not os.path.exists(marker)
+            failures += 0 if safe else 1
+            print(f"{kind} that runs code on load refused, global named, code not run: "
+                  f"{'ok' if safe else 'FAIL ' + res.stderr}")
     return 0 if failures == 0 else 1
 
 

@@ -5,11 +5,16 @@ with the reference and computes the same outputs.
 
   tcnet_reference.py OUT_DIR      writes, for a small configuration with random weights:
     state_dict.pt    torch.save(model.state_dict())               (an OrderedDict)
-    lightning.ckpt   {"state_dict": {"model." + name: tensor}, "epoch": 3, "hyper_parameters": {...}}
+    lightning.ckpt   a checkpoint laid out as PyTorch Lightning saves one: the state dict (an
+                     OrderedDict with the "model." prefix), epoch, global_step, loops, callbacks
+                     (ModelCheckpoint's scores as tensors), optimizer_states (Adam's, after a
+                     step), lr_schedulers (StepLR's), and hyper_parameters as an AttributeDict
+                     with nested floats and lists
     window.npy       (P, H, W) ranges with -1 at invalid pixels
     expected.npy     (2, F, H, W): predicted ranges and mask probabilities
     config.json      the configuration in lidarcast's NetworkConfig fields
 """
+import collections
 import json
 import os
 import sys
@@ -146,15 +151,61 @@ def main(out):
         rng, logits = model(window[None, None])
     expected = torch.stack([rng[0], torch.sigmoid(logits[0])])
     torch.save(model.state_dict(), os.path.join(out, "state_dict.pt"))
-    torch.save({"state_dict": {"model." + k: v for k, v in model.state_dict().items()},
-                "epoch": 3, "hyper_parameters": {"cfg": {"note": "test"}}},
-               os.path.join(out, "lightning.ckpt"))
+    torch.save(lightning_checkpoint(model), os.path.join(out, "lightning.ckpt"))
     np.save(os.path.join(out, "window.npy"), window.numpy().astype(np.float32))
     np.save(os.path.join(out, "expected.npy"), expected.numpy().astype(np.float32))
     with open(os.path.join(out, "config.json"), "w") as f:
         json.dump(CONFIG, f)
     n = sum(p.numel() for p in model.parameters())
     print(f"reference TCNet: {n} parameters, outputs {tuple(expected.shape)} in {out}")
+
+
+def lightning_checkpoint(model):
+    """What pytorch_lightning's Trainer.save_checkpoint writes (1.x layout), made without it."""
+    # Lightning's AttributeDict is a dict subclass; pickled from its own module, so the file names
+    # the global pytorch_lightning.utilities.parsing.AttributeDict as a real checkpoint does.
+    import types
+    module = types.ModuleType("pytorch_lightning.utilities.parsing")
+
+    class AttributeDict(dict):
+        pass
+
+    AttributeDict.__module__ = module.__name__
+    AttributeDict.__qualname__ = "AttributeDict"
+    module.AttributeDict = AttributeDict
+    for parent in ("pytorch_lightning", "pytorch_lightning.utilities"):
+        sys.modules.setdefault(parent, types.ModuleType(parent))
+    sys.modules[module.__name__] = module
+    params = [p for p in model.parameters()]
+    optimizer = torch.optim.Adam(params, lr=1e-3, weight_decay=1e-4)
+    scheduler = torch.optim.lr_scheduler.StepLR(optimizer, step_size=1, gamma=0.99)
+    for p in params:
+        p.grad = torch.zeros_like(p)
+    state = {k: v.clone() for k, v in model.state_dict().items()}
+    optimizer.step()  # Adam's moments exist; the weights are unchanged (zero gradients)
+    scheduler.step()
+    model.load_state_dict(state)
+    hyper = AttributeDict(cfg={"MODEL": {"N_PAST_STEPS": CONFIG["past_frames"], "LR": 1e-3,
+                                         "BETAS": [0.9, 0.999], "LOSS_WEIGHT_CHAMFER_DISTANCE": 0.0},
+                               "DATA": {"HEIGHT": CONFIG["height"], "WIDTH": CONFIG["width"],
+                                        "MAX_RANGE": 85.0, "MIN_RANGE": 1.0},
+                               "note": "test"})
+    return collections.OrderedDict([
+        ("epoch", 3),
+        ("global_step", 1200),
+        ("pytorch-lightning_version", "1.5.10"),
+        ("state_dict", collections.OrderedDict(("model." + k, v) for k, v in state.items())),
+        ("loops", {"fit_loop": {"state_dict": {}, "epoch_progress": {"total": {"ready": 4, "completed": 3}}}}),
+        ("callbacks", {"ModelCheckpoint{'monitor': 'val/loss', 'mode': 'min'}": {
+            "monitor": "val/loss", "best_model_score": torch.tensor(0.4321),
+            "best_model_path": "/tmp/checkpoints/epoch=3.ckpt", "current_score": torch.tensor(0.5),
+            "dirpath": "/tmp/checkpoints", "best_k_models": {"/tmp/checkpoints/epoch=3.ckpt": torch.tensor(0.4321)},
+            "kth_best_model_path": "", "kth_value": torch.tensor(float("inf")), "last_model_path": ""}}),
+        ("optimizer_states", [optimizer.state_dict()]),
+        ("lr_schedulers", [scheduler.state_dict()]),
+        ("hparams_name", "kwargs"),
+        ("hyper_parameters", hyper),
+    ])
 
 
 if __name__ == "__main__":
