@@ -38,7 +38,8 @@ ABSL_FLAG(std::string, device, "cpu", "cpu or cuda[:N]");
 ABSL_FLAG(std::string, cuda_graphs, "on",
           "CUDA: on, off or on,off (each batch size's pass captured once and replayed)");
 ABSL_FLAG(int, threads, 0, "CPU threads (0: all cores)");
-ABSL_FLAG(std::string, json_out, "engine_bench.json", "Where the JSON goes");
+ABSL_FLAG(std::string, json_out, "out/engine_bench.json",
+          "Where the JSON goes (its folder is made)");
 ABSL_FLAG(std::string, dataset, "", "precision: dataset root holding sequences/");
 ABSL_FLAG(std::string, sequences, "", "precision: sequences to evaluate on");
 ABSL_FLAG(int, samples, 50, "precision: windows to evaluate (evenly spread)");

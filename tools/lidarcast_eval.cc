@@ -356,6 +356,9 @@ absl::Status Run() {
     ro.mask_threshold = engine ? engine->metadata().network.mask_threshold : 0.5f;
     if (absl::GetFlag(FLAGS_mask_threshold) > 0)
       ro.mask_threshold = static_cast<float>(absl::GetFlag(FLAGS_mask_threshold));
+    // The identity's prediction is the newest scan at every step: one cloud and tree a window.
+    PointCloud identity_cloud;
+    std::shared_ptr<const ChamferTarget> identity_tree;
     for (int f = 0; f < future; ++f) {
       // One KD-tree of the truth per step, shared by every method; the trees of the truth and of
       // every method's prediction are built side by side (each build is single-threaded).
@@ -377,9 +380,20 @@ absl::Status Run() {
         }
         const PredictorOutput& o = outputs[methods[i]];
         const RangeProjector& own = methods[i] == "tcnet" ? projector : truth_projector;
+        if (methods[i] == baselines[0] && identity_tree) {
+          preds[i] = identity_cloud;
+          trees[i] = identity_tree;
+          return;
+        }
         preds[i] = own.Reproject(o.ranges[f], o.mask_prob[f], ro);
         trees[i] = std::make_shared<ChamferTarget>(preds[i].points);
       });
+      for (size_t i = 0; i < methods.size(); ++i) {
+        if (methods[i] == baselines[0] && !identity_tree) {
+          identity_cloud = preds[i];
+          identity_tree = trees[i];
+        }
+      }
       truth_trees[truth_key] = trees.back();
       const ChamferTarget& truth = *trees.back();
       for (size_t mi = 0; mi < methods.size(); ++mi) {

@@ -74,14 +74,13 @@ absl::Status WritePrediction(const fs::path& dir, uint64_t frame, int step,
 
 absl::Status Run() {
   LIDARCAST_ASSIGN_OR_RETURN(ClientOptions options, ClientOptionsFromFlags());
-  absl::StatusOr<std::unique_ptr<Client>> client = Client::Connect(options);
-  if (!client.ok()) return client.status();
+  LIDARCAST_ASSIGN_OR_RETURN(const std::unique_ptr<Client> client, Client::Connect(options));
   if (absl::GetFlag(FLAGS_health)) {
-    absl::Status h = (*client)->CheckHealth();
+    absl::Status h = client->CheckHealth();
     std::printf("%s: %s\n", options.target.c_str(), h.ok() ? "SERVING" : h.ToString().c_str());
     return h;
   }
-  LIDARCAST_ASSIGN_OR_RETURN(v1::ModelInfo info, (*client)->GetModelInfo());
+  LIDARCAST_ASSIGN_OR_RETURN(v1::ModelInfo info, client->GetModelInfo());
   if (absl::GetFlag(FLAGS_info) || absl::GetFlag(FLAGS_sequence).empty()) {
     std::printf("%s\n", info.DebugString().c_str());
     if (!absl::GetFlag(FLAGS_info)) return absl::InvalidArgumentError("no --sequence to stream");
@@ -90,8 +89,7 @@ absl::Status Run() {
   if (absl::GetFlag(FLAGS_format) != "bin" && absl::GetFlag(FLAGS_format) != "ply") {
     return absl::InvalidArgumentError("--format is bin or ply");
   }
-  absl::StatusOr<v1::SessionOptions> session = SessionOptionsFromFlags();
-  if (!session.ok()) return session.status();
+  LIDARCAST_ASSIGN_OR_RETURN(const v1::SessionOptions session, SessionOptionsFromFlags());
   LIDARCAST_ASSIGN_OR_RETURN(KittiSequence seq, KittiSequence::Open(absl::GetFlag(FLAGS_sequence)));
   const int frames = absl::GetFlag(FLAGS_frames) > 0
                          ? std::min(absl::GetFlag(FLAGS_frames), seq.num_frames())
@@ -117,7 +115,7 @@ absl::Status Run() {
   std::atomic<bool> write_failed{false};
   SensorStreamOptions so;
   so.sensor_id = absl::GetFlag(FLAGS_sensor_id);
-  so.session = *session;
+  so.session = session;
   so.replay_scans = info.past_frames() - 1;
   auto on_answer = [&](const StreamAnswer& a) {
     const int frame = static_cast<int>(a.sequence);
@@ -190,7 +188,7 @@ absl::Status Run() {
     if (evaluator.joinable()) evaluator.join();
   };
   absl::StatusOr<std::unique_ptr<SensorStream>> stream =
-      SensorStream::Open(client->get(), so, [&](const StreamAnswer& a) {
+      SensorStream::Open(client.get(), so, [&](const StreamAnswer& a) {
         ++received;
         {
           std::lock_guard<std::mutex> lock(queue_mutex);
@@ -208,9 +206,9 @@ absl::Status Run() {
     finish_evaluation();
     return dropper.status();
   }
-  const int64_t period_us = session->period_us() > 0 ? session->period_us()
-                            : info.period_us() > 0   ? info.period_us()
-                                                     : 100000;
+  const int64_t period_us = session.period_us() > 0 ? session.period_us()
+                            : info.period_us() > 0  ? info.period_us()
+                                                    : 100000;
   const double rate = absl::GetFlag(FLAGS_rate);
   tools::ProgressBar bar("stream", frames);
   const Clock::time_point start = Clock::now();
@@ -257,13 +255,13 @@ absl::Status Run() {
   nlohmann::json summary = {
       {"target", options.target},
       {"sequence", absl::GetFlag(FLAGS_sequence)},
-      {"predictor", session->predictor()},
+      {"predictor", session.predictor()},
       {"frames", frames},
       {"answered", answered.load()},
       {"predictions", online.predictions},
       {"warming_up", online.warming},
       {"dropped", online.dropped},
-      {"gap_policy", session->gap_policy() == v1::GAP_POLICY_FILL ? "fill" : "rewarm"},
+      {"gap_policy", session.gap_policy() == v1::GAP_POLICY_FILL ? "fill" : "rewarm"},
       {"predictions_filled_window", online.filled_predictions},
       {"rewarms_after_gap", online.rewarms},
       {"errors", online.errors},
@@ -297,7 +295,7 @@ absl::Status Run() {
     std::printf(
         "dropped %d scans (gap policy %s): %d predictions from filled windows, %d "
         "warm-ups after a gap\n",
-        online.dropped, session->gap_policy() == v1::GAP_POLICY_FILL ? "fill" : "rewarm",
+        online.dropped, session.gap_policy() == v1::GAP_POLICY_FILL ? "fill" : "rewarm",
         online.filled_predictions, online.rewarms);
   }
   std::string json_path = absl::GetFlag(FLAGS_json_out);

@@ -35,7 +35,8 @@ ABSL_FLAG(double, budget_ms, 100, "Latency budget (the 10 Hz period)");
 ABSL_FLAG(std::string, metrics_url, "", "Server /metrics URL to read before and after");
 ABSL_FLAG(bool, sweep, false, "Raise --sensors (1, 2, 4, ...) until p99 passes the budget");
 ABSL_FLAG(int, sweep_max, 64, "Largest sensor count the sweep tries");
-ABSL_FLAG(std::string, json_out, "loadtest.json", "Where the JSON report goes");
+ABSL_FLAG(std::string, json_out, "out/loadtest.json",
+          "Where the JSON report goes (its folder is made)");
 ABSL_FLAG(std::string, report, "",
           "Folder for a self-contained HTML report (index.html): latency over time per sensor, "
           "the latency histogram, achieved against offered, errors; for --sweep, p50/p99 against "

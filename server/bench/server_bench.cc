@@ -28,7 +28,8 @@ ABSL_FLAG(std::string, concurrency, "1,8", "Concurrent sensors for the throughpu
 ABSL_FLAG(int, max_batch_size, 8, "Server batch limit");
 ABSL_FLAG(int, max_queue_delay_us, 0, "Server batching delay");
 ABSL_FLAG(std::string, encoding, "points", "Prediction encoding: points or range");
-ABSL_FLAG(std::string, json_out, "server_bench.json", "Where the JSON goes");
+ABSL_FLAG(std::string, json_out, "out/server_bench.json",
+          "Where the JSON goes (its folder is made)");
 ABSL_FLAG(bool, poses, false,
           "Attach (identity) poses to the scans, as odometry would: a model's prior then needs "
           "no ICP");
@@ -41,13 +42,13 @@ using SteadyClock = std::chrono::steady_clock;
 
 absl::StatusOr<std::unique_ptr<Engine>> LoadEngine() {
   if (!absl::GetFlag(FLAGS_model).empty()) return Engine::Load(absl::GetFlag(FLAGS_model));
-  absl::StatusOr<NetworkConfig> net = tools::NetworkByName(absl::GetFlag(FLAGS_network));
-  if (!net.ok()) return net.status();
+  LIDARCAST_ASSIGN_OR_RETURN(const NetworkConfig net,
+                             tools::NetworkByName(absl::GetFlag(FLAGS_network)));
   LoadedModel m;
-  m.metadata.network = *net;
-  m.metadata.sensor = tools::SensorForNetwork(*SensorPreset("hdl64e"), *net);
+  m.metadata.network = net;
+  m.metadata.sensor = tools::SensorForNetwork(*SensorPreset("hdl64e"), net);
   m.metadata.provenance.data = "random weights (benchmark)";
-  m.net = TCNet(*net);
+  m.net = TCNet(net);
   m.net->eval();
   return Engine::FromModel(std::move(m));
 }
@@ -100,9 +101,8 @@ double Median(std::vector<double> v) {
 }
 
 absl::Status Main() {
-  absl::StatusOr<std::unique_ptr<Engine>> engine = LoadEngine();
-  if (!engine.ok()) return engine.status();
-  const ModelMetadata& m = (*engine)->metadata();
+  LIDARCAST_ASSIGN_OR_RETURN(const std::unique_ptr<Engine> engine, LoadEngine());
+  const ModelMetadata& m = engine->metadata();
   ServiceOptions options;
   options.stream_scan_timeout_ms = 0;
   options.batcher.max_batch_size = absl::GetFlag(FLAGS_max_batch_size);
@@ -110,7 +110,7 @@ absl::Status Main() {
   ServerMetrics metrics(
       {"bench", m.sensor.name, "cpu", "fp32", m.network.past_frames, m.network.future_frames()});
   LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<ServiceState> state,
-                             ServiceState::Create(options, engine->get(), m, &metrics));
+                             ServiceState::Create(options, engine.get(), m, &metrics));
   PredictionService service(state.get());
   grpc::ServerBuilder builder;
   int port = 0;

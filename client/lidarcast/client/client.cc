@@ -184,8 +184,8 @@ absl::StatusOr<std::vector<PointCloud>> PredictionClouds(const v1::Prediction& p
       clouds.emplace_back();  // a step with no predicted point
       continue;
     }
-    if (!cloud.ok()) return cloud.status();
-    clouds.push_back(std::move(*cloud));
+    LIDARCAST_ASSIGN_OR_RETURN(PointCloud decoded, std::move(cloud));
+    clouds.push_back(std::move(decoded));
   }
   return clouds;
 }

@@ -45,9 +45,8 @@ absl::StatusOr<ClientOptions> ClientOptionsFromFlags() {
     o.tls = true;
   }
   if (const std::string path = absl::GetFlag(FLAGS_auth_token_file); !path.empty()) {
-    absl::StatusOr<std::string> token = ReadPemFile(path);
-    if (!token.ok()) return token.status();
-    o.bearer_token = std::string(absl::StripAsciiWhitespace(*token));
+    LIDARCAST_ASSIGN_OR_RETURN(const std::string token, ReadPemFile(path));
+    o.bearer_token = std::string(absl::StripAsciiWhitespace(token));
     if (o.bearer_token.empty()) return absl::InvalidArgumentError(path + " holds no token");
   }
   return o;

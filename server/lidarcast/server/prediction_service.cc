@@ -110,18 +110,18 @@ absl::Status PredictionService::StartPredictNext(grpc::CallbackServerContext* co
   LIDARCAST_ASSIGN_OR_RETURN(std::string identity, state_->Authorize(*context, id));
   settings.owner = identity;
   bool created = false;
-  absl::StatusOr<std::shared_ptr<SensorSession>> session = state_->sessions().GetOrCreate(id, [&] {
-    created = true;
-    return state_->NewSession(id, settings);
-  });
-  if (!session.ok()) return session.status();
-  LIDARCAST_RETURN_IF_ERROR(CheckUnaryAccess(**session, identity));
-  if (created) state_->SessionOpened(**session, "PredictNext");
+  LIDARCAST_ASSIGN_OR_RETURN(std::shared_ptr<SensorSession> session,
+                             state_->sessions().GetOrCreate(id, [&] {
+                               created = true;
+                               return state_->NewSession(id, settings);
+                             }));
+  LIDARCAST_RETURN_IF_ERROR(CheckUnaryAccess(*session, identity));
+  if (created) state_->SessionOpened(*session, "PredictNext");
   PredictorInput window;
   LIDARCAST_ASSIGN_OR_RETURN(
       AcceptedScan accepted,
-      (*session)->Accept(request->scan().sequence(), request->scan().timestamp_us(), scan.ranges,
-                         scan.pose, &window));
+      session->Accept(request->scan().sequence(), request->scan().timestamp_us(), scan.ranges,
+                      scan.pose, &window));
   if (!accepted.gap.empty()) {
     state_->metrics().RecordGap(accepted.window_restarted, accepted.missing_scans);
   }
@@ -134,10 +134,9 @@ absl::Status PredictionService::StartPredictNext(grpc::CallbackServerContext* co
   ScanMeta meta = MetaOf(request->scan());
   meta.filled_inputs = accepted.filled_inputs;
   absl::StatusOr<std::shared_ptr<WorkItem>> item = state_->SubmitWindow(
-      std::move(window), (*session)->settings(), std::move(meta), start,
+      std::move(window), session->settings(), std::move(meta), start,
       SteadyDeadline(context->deadline()), [context] { return context->IsCancelled(); },
-      [this, reactor, response, start, session = *session,
-       sequence](absl::StatusOr<v1::Prediction> p) {
+      [this, reactor, response, start, session, sequence](absl::StatusOr<v1::Prediction> p) {
         if (p.ok()) {
           *response->mutable_prediction() = std::move(*p);
         } else if (Retryable(p.status())) {
@@ -145,8 +144,8 @@ absl::Status PredictionService::StartPredictNext(grpc::CallbackServerContext* co
         }
         Finish(reactor, "PredictNext", start, p.status());
       },
-      *session);
-  if (!item.ok() && Retryable(item.status())) (*session)->Revert(sequence);
+      session);
+  if (!item.ok() && Retryable(item.status())) session->Revert(sequence);
   return item.status();
 }
 

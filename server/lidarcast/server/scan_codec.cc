@@ -100,15 +100,12 @@ absl::StatusOr<DecodedScan> DecodeScan(const v1::Scan& scan, const RangeProjecto
       return absl::InvalidArgumentError(
           absl::StrCat("unknown scan encoding ", static_cast<int>(scan.encoding())));
   }
-  if (!ranges.ok()) return ranges.status();
-  out.ranges = std::move(*ranges);
+  LIDARCAST_ASSIGN_OR_RETURN(out.ranges, std::move(ranges));
   // Every path (stream, PredictNext, Predict) sees ranges in the sessions' 2 mm steps, so the
   // same scans give the same prediction whichever RPC carries them.
   for (float& r : out.ranges) r = DequantizeRange(QuantizeRange(r));
   if (scan.has_pose()) {
-    absl::StatusOr<Pose> pose = DecodePose(scan.pose());
-    if (!pose.ok()) return pose.status();
-    out.pose = *pose;
+    LIDARCAST_ASSIGN_OR_RETURN(out.pose, DecodePose(scan.pose()));
   }
   return out;
 }

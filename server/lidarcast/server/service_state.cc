@@ -53,10 +53,9 @@ absl::StatusOr<std::unique_ptr<ServiceState>> ServiceState::Create(ServiceOption
   std::unique_ptr<ServiceState> state(new ServiceState(
       std::move(options), engine, std::move(metadata), std::move(projector), metrics));
   if (warm_up) {
-    absl::StatusOr<double> seconds = state->WarmUp();
-    if (!seconds.ok()) return seconds.status();
+    LIDARCAST_ASSIGN_OR_RETURN(const double seconds, state->WarmUp());
     LogEvent(LogLevel::kInfo, "warmed_up",
-             {{"seconds", absl::StrCat(*seconds)},
+             {{"seconds", absl::StrCat(seconds)},
               {"released_cache_mb", absl::StrCat(state->released_cache_bytes_ >> 20)}});
   }
   ServiceState* raw = state.get();
