@@ -8,8 +8,9 @@
 #   DEMO_PORT     gRPC port (default 50051; metrics on DEMO_PORT + 1)
 #   DEMO_SENSORS  sensors in the load test (default 1)
 #   DEMO_RATE     scans per second streamed to the model and in the load test (default 4: the
-#                 full-resolution default model takes about 190 ms a window on 2 cores, so this
-#                 machine cannot serve it at 10 Hz; docs/PERFORMANCE.md); the baselines get 10 Hz
+#                 full-resolution default model takes about 65 ms a window on 2 cores, and the
+#                 client's online Chamfer distance needs the same cores; docs/PERFORMANCE.md);
+#                 the baselines get 10 Hz
 #   DEMO_FULL=1   also time one forward of the paper's full 64 x 2048 network (random weights)
 set -euo pipefail
 cd "$(dirname "$0")/.."
