@@ -107,7 +107,7 @@ LIDARCAST_LANES_INLINE Lanes LogRange(Lanes r) {
 
 LIDARCAST_LANES_INLINE Lanes Relative(Lanes a, Lanes b) {
   const Lanes d = Min(Max((a - b) / Max(b, Splat(0.1f)), Splat(-2.0f)), Splat(2.0f));
-  return (a > 0) & (b > 0) ? d : Splat(0.0f);
+  return ((a > 0) & (b > 0)) ? d : Splat(0.0f);
 }
 
 // Share of the 3 x 3 neighbourhood (columns wrap around, rows do not) with a point: counts down
