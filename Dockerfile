@@ -1,8 +1,8 @@
 # lidarcast-server image. Multi-stage on Debian 12: the build stage installs only the packages the
 # binaries build with (scripts/setup.sh --image) and builds lidarcast-server and lidarcast-client;
-# the runtime stage, from the same base image, adds the shared libraries they load that the base
-# lacks (never glibc or its loader), the two binaries and the shipped model, and runs as the
-# non-root user 10001:10001. The build context is an allow-list (.dockerignore): no secret, host
+# the runtime stage, the same base image without its documentation and caches (slim-base), adds the
+# shared libraries they load that the base lacks (never glibc or its loader), the two binaries and
+# the shipped model, and runs as the non-root user 10001:10001. The build context is an allow-list (.dockerignore): no secret, host
 # build tree or .git goes into it.
 #   docker build -t lidarcast:0.1.0 .
 #   buildah bud --format docker -t lidarcast:0.1.0 .   (OCI format, buildah's default, drops the
@@ -54,7 +54,17 @@ RUN for lib in $(ldd /out/bin/* | awk '/=> \// {print $3}' | sort -u); do \
     done \
  && sort -u -o /out/lib-packages /out/lib-packages && du -sh /out/lib
 
-FROM ${BASE_IMAGE} AS runtime
+# The base image less what nothing runs: documentation, manual pages, translations, lintian
+# overrides, apt's caches and lists (what debian:12-slim drops, and the package lists). One layer:
+# files deleted in a later layer would still be pulled.
+FROM ${BASE_IMAGE} AS slim-base
+RUN rm -rf /usr/share/doc/* /usr/share/man/* /usr/share/info/* /usr/share/locale/* \
+      /usr/share/lintian /usr/share/linda /var/cache/apt/* /var/cache/debconf/*-old \
+      /var/lib/apt/lists/* /var/log/*
+
+FROM scratch AS runtime
+COPY --from=slim-base / /
+ENV PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin
 COPY --from=build /out/bin/ /usr/local/bin/
 COPY --from=build /out/lib/ /usr/local/lib/lidarcast/
 COPY --from=build /out/lib-packages /usr/local/lib/lidarcast/PACKAGES

@@ -71,6 +71,15 @@ ctr=$("${bah[@]}" from "$image")
 # The image's size: its files, unpacked (what a node's disk holds).
 mnt=$("${bah[@]}" mount "$ctr")
 size_bytes=$(du -sb "$mnt" | cut -f1)
+# What is in it: the libraries copied from the build stage, the binaries, the model, the rest (the
+# slimmed base image).
+part() { du -sb "$mnt/$1" | cut -f1; }
+libs_bytes=$(part usr/local/lib/lidarcast)
+bin_bytes=$(part usr/local/bin)
+model_bytes=$(part opt/lidarcast)
+base_bytes=$((size_bytes - libs_bytes - bin_bytes - model_bytes))
+largest_libs=$(cd "$mnt/usr/local/lib/lidarcast" && ls -S | head -5 | while read -r f; do
+  printf '"%s": %d, ' "$f" "$(stat -c %s "$f")"; done)
 "${bah[@]}" umount "$ctr" > /dev/null
 t0=$(date +%s.%N)
 "${bah[@]}" run --isolation chroot --network host "$ctr" -- lidarcast-server \
@@ -110,6 +119,9 @@ grep -q '"event":"stopped"' "$work/server.log" || fail "no 'stopped' in the serv
 mkdir -p "$(dirname "$out_json")"
 cat > "$out_json" << EOF
 {"image": "$image", "size_bytes": $size_bytes, "size_mb": $((size_bytes / 1000000)),
+ "contents_mb": {"libraries": $((libs_bytes / 1000000)), "binaries": $((bin_bytes / 1000000)),
+                 "model": $((model_bytes / 1000000)), "base": $((base_bytes / 1000000))},
+ "largest_libraries_bytes": {${largest_libs%, }},
  "build_s": $build_s, "cold_start_s": $cold_start_s, "predictions": $predictions,
  "runner": "buildah run --isolation chroot", "date": "$(date -u +%FT%TZ)"}
 EOF

@@ -13,7 +13,8 @@ target_precompile_headers(lidarcast_predict REUSE_FROM lidarcast_network)
 target_link_libraries(lidarcast_predict PUBLIC lidarcast_network lidarcast_geometry
                       PRIVATE lidarcast_base lidarcast_warnings)
 # The fusion prior's per-pixel loops vectorise only without FP-trap semantics (as the
-# projection's); no FMA contraction, so that every CPU computes the same features and choices.
+# projection's); no FMA contraction in the features, so that every CPU computes the same ones; the
+# selector's kernel may contract (its x86-64-v3 clone uses FMA).
 set_source_files_properties(fusion_candidates.cc PROPERTIES
                             COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off"
                             SKIP_PRECOMPILE_HEADERS ON)

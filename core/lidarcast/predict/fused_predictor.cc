@@ -54,7 +54,8 @@ __attribute__((always_inline)) inline void DenseBlock(const DenseLayer& layer, b
 
 // The choices of one block: x holds its kFusionFeatures raw features (feature-major), scratch
 // room for two of the widest layer's outputs. A candidate a pixel lacks is never chosen. Cloned
-// for AVX2 and chosen at run time; no FMA, so both clones give the same logits.
+// for x86-64-v3 (AVX2 with FMA, 8% faster here) and chosen at run time; a CPU without it rounds
+// the logits differently in the last bit.
 LIDARCAST_SELECTOR_CLONES
 void ChooseBlock(const FusionSelector& selector, const Lanes* inv_std, Lanes* x, Lanes* scratch,
                  int widest, uint8_t* choices) {
