@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <optional>
 
 #include "lidarcast/base/parallel_for.h"
@@ -86,9 +87,10 @@ class BlockSelector {
     // Room for two layers' outputs, aligned by hand (a std::vector<Lanes> would drop the
     // vector type's alignment).
     storage_.resize((2 * static_cast<size_t>(widest_) + 1) * kBlock);
-    const auto address = reinterpret_cast<uintptr_t>(storage_.data());
-    scratch_ =
-        reinterpret_cast<Lanes*>((address + sizeof(Lanes) - 1) / sizeof(Lanes) * sizeof(Lanes));
+    void* start = storage_.data();
+    size_t space = storage_.size() * sizeof(float);
+    scratch_ = static_cast<Lanes*>(
+        std::align(alignof(Lanes), 2 * static_cast<size_t>(widest_) * sizeof(Lanes), start, space));
     for (int k = 0; k < kFusionFeatures; ++k) inv_std_[k] = Lanes{} + 1.0f / selector.std[k];
   }
 

@@ -294,8 +294,8 @@ void StepFeatures::Block(size_t first, float* out) const {
                   0, out);
   }
   for (int l = 0; l < kFeatureBlock; ++l) {
-    const size_t i = std::min(first + l, n - 1);
-    out[12 * kFeatureBlock + l] = static_cast<float>(i / width_) / static_cast<float>(height_);
+    const size_t row = std::min(first + l, n - 1) / width_;
+    out[12 * kFeatureBlock + l] = static_cast<float>(row) / static_cast<float>(height_);
   }
 }
 
