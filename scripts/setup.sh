@@ -29,6 +29,7 @@ TEST_PACKAGES=(
   clang libclang-rt-14-dev dpkg-dev  # scripts/sanitize.sh and scripts/fuzz.sh (ASAN, TSAN, libFuzzer)
   python3 python3-numpy   # the reference-projection check (tests/reference)
   python3-torch           # tools/convert_checkpoint.py and the reference-model import test
+  python3-grpcio python3-protobuf python3-venv  # the Python client (client/python) and its test
 )
 # Only for `scripts/test.sh --all` (tests/integration/container_test.sh, the HTML report check).
 EXTRA_PACKAGES=(

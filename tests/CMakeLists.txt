@@ -48,6 +48,11 @@ if(LIDARCAST_PYTHON AND LIDARCAST_BUILD_TOOLS)
            COMMAND ${LIDARCAST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/reference/check_tcnet_import.py
                    --model_tool $<TARGET_FILE:lidarcast-model>)
   set_tests_properties(reference_tcnet_import PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  # The Python client (client/python) against the real lidarcast-server.
+  add_test(NAME python_client
+           COMMAND ${LIDARCAST_PYTHON} ${PROJECT_SOURCE_DIR}/client/python/tests/test_client.py)
+  set_tests_properties(python_client PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600
+                       ENVIRONMENT "LIDARCAST_BUILD=${PROJECT_BINARY_DIR}")
 endif()
 
 if(LIDARCAST_BUILD_TOOLS)

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cstdint>
 #include <limits>
-#include <memory>
 #include <optional>
 
 #include "lidarcast/base/parallel_for.h"
@@ -87,10 +86,9 @@ class BlockSelector {
     // Room for two layers' outputs, aligned by hand (a std::vector<Lanes> would drop the
     // vector type's alignment).
     storage_.resize((2 * static_cast<size_t>(widest_) + 1) * kBlock);
-    void* start = storage_.data();
-    size_t space = storage_.size() * sizeof(float);
-    scratch_ = static_cast<Lanes*>(
-        std::align(alignof(Lanes), 2 * static_cast<size_t>(widest_) * sizeof(Lanes), start, space));
+    const auto address = reinterpret_cast<uintptr_t>(storage_.data());
+    const uintptr_t aligned = (address + sizeof(Lanes) - 1) / sizeof(Lanes) * sizeof(Lanes);
+    scratch_ = reinterpret_cast<Lanes*>(aligned);  // NOLINT(performance-no-int-to-ptr)
     for (int k = 0; k < kFusionFeatures; ++k) inv_std_[k] = Lanes{} + 1.0f / selector.std[k];
   }
 

@@ -19,6 +19,11 @@ namespace {
 #define LIDARCAST_FEATURE_CLONES
 #endif
 #endif
+// Clang refuses an AVX clone that calls the (always inlined) vector helpers below, whose 32-byte
+// arguments would change the ABI; its builds (the sanitizers') run the features without clones.
+#if defined(__clang__)
+#define LIDARCAST_FEATURE_CLONES
+#endif
 #ifndef LIDARCAST_FEATURE_CLONES
 #define LIDARCAST_FEATURE_CLONES __attribute__((target_clones("avx2", "default")))
 #endif

@@ -1,0 +1,1 @@
+"""Stubs generated from proto/lidarcast/v1/lidarcast.proto."""
