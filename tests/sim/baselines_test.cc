@@ -4,6 +4,7 @@
 
 #include "lidarcast/geometry/chamfer.h"
 #include "lidarcast/io/kitti_sequence.h"
+#include "lidarcast/predict/window_motion.h"
 #include "lidarcast/sim/sequence_simulation.h"
 #include "test_paths.h"
 
@@ -55,6 +56,26 @@ TEST_F(BaselinesTest, IcpRecoversTheTrueMotion) {
   EXPECT_LT((icp->motion.translation() - truth.translation()).norm(), 0.05);
   const double angle = Eigen::AngleAxisd(icp->motion.linear().transpose() * truth.linear()).angle();
   EXPECT_LT(angle, 0.2 * M_PI / 180.0);
+}
+
+// A server fills a lost scan with an empty one when it has nothing better: ICP then looks past
+// it, and the motion per frame is the one between the scans around it, shared evenly.
+TEST_F(BaselinesTest, AnEmptyScanBeforeTheNewestIsSkippedByIcp) {
+  PredictorInput in = Window(false);
+  std::vector<PointCloud> clouds;
+  for (const auto& r : in.past_ranges) clouds.push_back(projector_->Reproject(r));
+  const WindowMotion whole = *EstimateWindowMotion(in, clouds, {});
+  in.past_ranges[3].assign(in.past_ranges[3].size(), -1.0f);
+  clouds[3] = PointCloud();
+  absl::StatusOr<WindowMotion> gap = EstimateWindowMotion(in, clouds, {});
+  ASSERT_TRUE(gap.ok()) << gap.status();
+  EXPECT_LT((gap->last_motion.translation() - whole.last_motion.translation()).norm(), 0.05);
+  const Pose two = gap->last_motion * gap->last_motion;
+  const Pose truth = RelativeMotion(seq_->poses()[2], seq_->poses()[4]);
+  EXPECT_LT((two.translation() - truth.translation()).norm(), 0.1);
+  for (BaselineKind kind : {BaselineKind::kConstantVelocity, BaselineKind::kRayTracing}) {
+    EXPECT_TRUE(BaselinePredictor(kind, *projector_, 5).Predict(in).ok());
+  }
 }
 
 TEST_F(BaselinesTest, MovingBaselinesBeatIdentityOnAMovingSensor) {

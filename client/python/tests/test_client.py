@@ -181,7 +181,7 @@ class PythonClientTest(unittest.TestCase):
     def test_a_gap_rewarms_or_fills(self):
         with self.client() as c:
             for policy in ("rewarm", "fill"):
-                with c.stream(f"py-gap-{policy}", gap_policy=policy, predictor="identity") as s:
+                with c.stream(f"py-gap-{policy}", gap_policy=policy, predictor="ray_tracing") as s:
                     for i, points in enumerate(self.scans):
                         if i != 7:  # scan 8 is lost
                             s.send(points, sequence=i + 1)

@@ -22,6 +22,25 @@ absl::Status CheckWindow(const PredictorInput& in, const RangeProjector& project
   return absl::OkStatus();
 }
 
+namespace {
+
+// The motion m with m^k = motion, for k >= 1: the rotation's angle divided by k about the same
+// axis, and the translation t_k that k steps of (R_k, t_k) add up to:
+// (I + R_k + ... + R_k^(k-1)) t_k = t.
+Pose EvenRoot(const Pose& motion, int k) {
+  if (k <= 1) return motion;
+  const Eigen::AngleAxisd whole(motion.linear());
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(whole.angle() / k, whole.axis()).toRotationMatrix();
+  Eigen::Matrix3d sum = Eigen::Matrix3d::Zero(), power = Eigen::Matrix3d::Identity();
+  for (int i = 0; i < k; ++i, power = power * r) sum += power;
+  Pose root = Pose::Identity();
+  root.linear() = r;
+  root.translation() = sum.colPivHouseholderQr().solve(motion.translation());
+  return root;
+}
+
+}  // namespace
+
 Pose PosePower(const Pose& motion, int k) {
   Pose out = Pose::Identity();
   for (int i = 0; i < k; ++i) out = out * motion;
@@ -53,9 +72,11 @@ absl::StatusOr<WindowMotion> EstimateWindowMotion(const PredictorInput& in,
   if (posed) {
     m.last_motion = RelativeMotion(in.past_poses[p - 2], in.past_poses[p - 1]);
   } else {
+    size_t previous = p - 2;
+    while (previous > 0 && clouds[previous].size() == 0) --previous;
     LIDARCAST_ASSIGN_OR_RETURN(
-        IcpResult r, EstimateMotionIcp(clouds[p - 1], clouds[p - 2], Pose::Identity(), icp));
-    m.last_motion = r.motion;
+        IcpResult r, EstimateMotionIcp(clouds[p - 1], clouds[previous], Pose::Identity(), icp));
+    m.last_motion = EvenRoot(r.motion, static_cast<int>(p - 1 - previous));
   }
   m.past_in_last.resize(p);
   for (size_t j = 0; j < p; ++j) {

@@ -27,7 +27,10 @@ struct WindowMotion {
   Pose LastInFuture(int k) const;
 };
 
-// clouds: the window's re-projected scans, oldest first. Fails only where ICP fails.
+// clouds: the window's re-projected scans, oldest first. Without poses the motion is ICP's
+// between the newest scan and the one before it, or, where that one is empty (a server fills a
+// lost scan with an empty one when it has no prediction for it), the newest earlier scan with
+// points, the motion then shared evenly over the frames between. Fails only where ICP fails.
 absl::StatusOr<WindowMotion> EstimateWindowMotion(const PredictorInput& input,
                                                   const std::vector<PointCloud>& clouds,
                                                   const IcpOptions& icp);
