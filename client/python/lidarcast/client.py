@@ -28,6 +28,20 @@ class LidarcastError(Exception):
         self.sequence = sequence
 
 
+def _varint(n):
+    out = bytearray()
+    while True:
+        out.append((n & 0x7F) | (0x80 if n > 0x7F else 0))
+        n >>= 7
+        if not n:
+            return bytes(out)
+
+
+def _health_request(service):
+    name = service.encode()
+    return b"\n" + _varint(len(name)) + name if name else b""
+
+
 def _raise_from(error):
     if isinstance(error, grpc.RpcError) and hasattr(error, "code"):
         raise LidarcastError(error.code(), error.details() or "") from None
@@ -140,11 +154,12 @@ class Client:
 
     def health(self, service=""):
         """The gRPC health service's answer: "SERVING", "NOT_SERVING", ..."""
-        check = self._channel.unary_unary(
-            "/grpc.health.v1.Health/Check",
-            request_serializer=lambda name: (b"\n" + bytes([len(name)]) + name.encode()) if name
-            else b"",
-            response_deserializer=lambda data: data)
+        # grpc.health.v1 has two one-field messages; written by hand, as Debian's grpcio has no
+        # health stubs: HealthCheckRequest {string service = 1}, HealthCheckResponse {enum status
+        # = 1}.
+        check = self._channel.unary_unary("/grpc.health.v1.Health/Check",
+                                          request_serializer=_health_request,
+                                          response_deserializer=lambda data: data)
         data = self._call(check, service)
         status = data[1] if len(data) >= 2 and data[0] == 0x08 else 0  # field 1, varint
         return _HEALTH_NAMES.get(status, str(status))
