@@ -261,8 +261,15 @@ class PythonClientTest(unittest.TestCase):
         if made.returncode != 0:
             self.skipTest(f"no venv with pip (Debian: python3-venv): {made.stderr.strip()}")
         python = os.path.join(venv, "bin", "python")
+        # pip builds in the package's folder (build/, *.egg-info): a copy, beside proto/ as in
+        # the repository, keeps the source tree clean.
+        source = os.path.join(WORK, "source")
+        shutil.copytree(PACKAGE_SRC, os.path.join(source, "client", "python"),
+                        ignore=shutil.ignore_patterns("__pycache__", "build", "*.egg-info"))
+        shutil.copytree(os.path.join(ROOT, "proto"), os.path.join(source, "proto"))
         run = subprocess.run([python, "-m", "pip", "install", "--no-build-isolation", "--no-index",
-                              PACKAGE_SRC], capture_output=True, text=True, timeout=300,
+                              os.path.join(source, "client", "python")],
+                             capture_output=True, text=True, timeout=300,
                              env=dict(os.environ, PIP_FIND_LINKS=""))
         self.assertEqual(run.returncode, 0, run.stdout + run.stderr)
         check = subprocess.run([python, "-c", "import lidarcast, lidarcast.v1.lidarcast_pb2 "

@@ -1,1 +1,0 @@
-"""Stubs generated from proto/lidarcast/v1/lidarcast.proto."""
