@@ -5,6 +5,7 @@
 #include <cstring>
 #include <limits>
 
+#include "lidarcast/base/target_clones.h"
 #include "lidarcast/geometry/fast_atan2.h"
 
 namespace lidarcast {
@@ -53,16 +54,7 @@ Eigen::Vector3f RayOf(double yaw, double pitch) {
       .cast<float>();
 }
 
-// The ifunc resolver of target_clones runs while the program is relocated, before a
-// ThreadSanitizer runtime exists, and crashes once instrumented: TSAN builds take the default.
-#if defined(__has_feature)
-#if __has_feature(thread_sanitizer)
-#define LIDARCAST_CLONES_AVX2
-#endif
-#endif
-#ifndef LIDARCAST_CLONES_AVX2
-#define LIDARCAST_CLONES_AVX2 __attribute__((target_clones("avx2", "default")))
-#endif
+#define LIDARCAST_CLONES_AVX2 LIDARCAST_TARGET_CLONES("avx2", "default")
 
 // Constants of the vectorised pass.
 struct ApproxParams {

@@ -7,19 +7,12 @@
 
 #include "lidarcast/base/parallel_for.h"
 #include "lidarcast/base/status_macros.h"
+#include "lidarcast/base/target_clones.h"
 
 namespace lidarcast {
 namespace {
 
-// As in range_projector.cc: the ifunc resolver of target_clones cannot run under ThreadSanitizer.
-#if defined(__has_feature)
-#if __has_feature(thread_sanitizer)
-#define LIDARCAST_SELECTOR_CLONES
-#endif
-#endif
-#ifndef LIDARCAST_SELECTOR_CLONES
-#define LIDARCAST_SELECTOR_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
-#endif
+#define LIDARCAST_SELECTOR_CLONES LIDARCAST_TARGET_CLONES("arch=x86-64-v3", "default")
 
 // The selector runs on blocks of kBlock pixels, one pixel per lane: a block's features are
 // stored feature-major (x[k] holds feature k of every pixel), so each weight is broadcast once

@@ -7,25 +7,19 @@
 
 #include "lidarcast/base/parallel_for.h"
 #include "lidarcast/base/status_macros.h"
+#include "lidarcast/base/target_clones.h"
 #include "lidarcast/model/fusion_selector.h"
 #include "lidarcast/predict/window_motion.h"
 
 namespace lidarcast {
 namespace {
 
-// As in range_projector.cc: the ifunc resolver of target_clones cannot run under ThreadSanitizer.
-#if defined(__has_feature)
-#if __has_feature(thread_sanitizer)
-#define LIDARCAST_FEATURE_CLONES
-#endif
-#endif
 // Clang refuses an AVX clone that calls the (always inlined) vector helpers below, whose 32-byte
 // arguments would change the ABI; its builds (the sanitizers') run the features without clones.
 #if defined(__clang__)
 #define LIDARCAST_FEATURE_CLONES
-#endif
-#ifndef LIDARCAST_FEATURE_CLONES
-#define LIDARCAST_FEATURE_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define LIDARCAST_FEATURE_CLONES LIDARCAST_TARGET_CLONES("avx2", "default")
 #endif
 
 // Ray tracing one past scan at a time (branch-free, in vector lanes): a pixel keeps the closest
