@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <random>
+
 #include "lidarcast/geometry/chamfer.h"
 #include "lidarcast/io/kitti_sequence.h"
 #include "lidarcast/network/model_file.h"
@@ -116,6 +119,63 @@ TEST_F(FusionTest, ASelectorChoosesOnlyWhatAPixelHas) {
                                                        : step.ray_tracing[i];
     ASSERT_EQ(out[i], want) << i;
   }
+}
+
+// A selector with hidden layers of odd widths (the vector code's tails) chooses what a plain
+// forward pass in double chooses wherever the two best logits are apart, and the predictor, which
+// computes features and choices block by block, answers what the per-image functions give.
+TEST_F(FusionTest, AHiddenLayerSelectorChoosesAsAPlainForwardPass) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> uniform(-0.5f, 0.5f);
+  FusionSelector s;
+  for (int k = 0; k < kFusionFeatures; ++k) {
+    s.mean.push_back(uniform(rng));
+    s.std.push_back(1.0f + uniform(rng));
+  }
+  int inputs = kFusionFeatures;
+  for (int outputs : {27, 7, kFusionChoices}) {
+    DenseLayer l;
+    l.inputs = inputs;
+    l.outputs = outputs;
+    for (int i = 0; i < inputs * outputs; ++i) l.weight.push_back(uniform(rng));
+    for (int o = 0; o < outputs; ++o) l.bias.push_back(uniform(rng));
+    s.layers.push_back(std::move(l));
+    inputs = outputs;
+  }
+  const PredictorInput in = Window(true);
+  const WindowCandidates c = *RenderFusionCandidates(in, *projector_, 5);
+  const PredictorOutput predicted = FusedPredictor(s, *projector_, 5).Choose(c);
+  int compared = 0;
+  for (int step = 0; step < 5; ++step) {
+    std::vector<float> features;
+    FusionFeatures(c, step, *projector_, &features);
+    const std::vector<uint8_t> choices = SelectFusionChoices(s, features);
+    ASSERT_EQ(predicted.ranges[step], ApplyFusionChoices(c, step, choices)) << step;
+    for (size_t i = 0; i < choices.size(); ++i) {
+      const float* f = features.data() + i * kFusionFeatures;
+      if (!(f[0] > 0 || f[1] > 0 || f[2] > 0)) continue;
+      std::vector<double> x(f, f + kFusionFeatures);
+      for (int k = 0; k < kFusionFeatures; ++k) x[k] = (x[k] - s.mean[k]) / s.std[k];
+      for (size_t l = 0; l < s.layers.size(); ++l) {
+        const DenseLayer& layer = s.layers[l];
+        std::vector<double> y(layer.bias.begin(), layer.bias.end());
+        for (int o = 0; o < layer.outputs; ++o) {
+          for (int k = 0; k < layer.inputs; ++k) y[o] += layer.weight[o * layer.inputs + k] * x[k];
+          if (l + 1 < s.layers.size()) y[o] = std::max(y[o], 0.0);
+        }
+        x = std::move(y);
+      }
+      std::vector<std::pair<double, int>> logits = {{x[kChooseNothing], kChooseNothing}};
+      for (int k = 0; k < kChooseNothing; ++k) {
+        if (f[k] > 0) logits.emplace_back(x[k], k);
+      }
+      std::sort(logits.rbegin(), logits.rend());
+      if (logits.size() > 1 && logits[0].first - logits[1].first < 1e-3) continue;
+      ASSERT_EQ(choices[i], logits[0].second) << step << " " << i;
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 5 * 16 * 256 / 2);
 }
 
 TEST_F(FusionTest, AFusionModelServedByTheEngineIsItsSelectorsChoice) {

@@ -20,81 +20,105 @@ namespace {
 constexpr int kBlock = kFeatureBlock;
 typedef float Lanes __attribute__((vector_size(kBlock * sizeof(float))));
 
-// Outputs [first, first + J) of a layer (weight row-major, outputs x inputs) for one block; the
-// J sums stay in registers. Summed in input order from the bias, as a scalar loop would.
+// Outputs [first, first + J) of a layer (weight row-major, outputs x inputs) for kPair blocks;
+// the J x kPair sums stay in registers and each weight is loaded once for all of them (one load
+// per multiply-add would leave the FMA units waiting on the load ports). Each pixel is summed in
+// input order from the bias, as a scalar loop would.
+constexpr int kPair = 2;
 template <int J>
 __attribute__((always_inline)) inline void DenseOutputs(const DenseLayer& layer, int first,
-                                                        bool relu, const Lanes* x, Lanes* y) {
-  Lanes acc[J];
-  for (int j = 0; j < J; ++j) acc[j] = Lanes{} + layer.bias[first + j];
+                                                        bool relu, const Lanes* const* x,
+                                                        Lanes* const* y) {
+  Lanes acc[kPair][J];
+  for (int b = 0; b < kPair; ++b) {
+    for (int j = 0; j < J; ++j) acc[b][j] = Lanes{} + layer.bias[first + j];
+  }
   const float* w = layer.weight.data() + static_cast<size_t>(first) * layer.inputs;
   for (int i = 0; i < layer.inputs; ++i) {
-    const Lanes xi = x[i];
-    for (int j = 0; j < J; ++j) acc[j] += w[j * layer.inputs + i] * xi;
+    Lanes xi[kPair];
+    for (int b = 0; b < kPair; ++b) xi[b] = x[b][i];
+    for (int j = 0; j < J; ++j) {
+      const float wj = w[j * layer.inputs + i];
+      for (int b = 0; b < kPair; ++b) acc[b][j] += wj * xi[b];
+    }
   }
   const Lanes zero{};
-  for (int j = 0; j < J; ++j) y[first + j] = relu ? (acc[j] > zero ? acc[j] : zero) : acc[j];
+  for (int b = 0; b < kPair; ++b) {
+    for (int j = 0; j < J; ++j) {
+      y[b][first + j] = relu ? (acc[b][j] > zero ? acc[b][j] : zero) : acc[b][j];
+    }
+  }
 }
 
-__attribute__((always_inline)) inline void DenseBlock(const DenseLayer& layer, bool relu,
-                                                      const Lanes* x, Lanes* y) {
+__attribute__((always_inline)) inline void DenseBlocks(const DenseLayer& layer, bool relu,
+                                                       const Lanes* const* x, Lanes* const* y) {
   int o = 0;
-  for (; o + 8 <= layer.outputs; o += 8) DenseOutputs<8>(layer, o, relu, x, y);
+  for (; o + 6 <= layer.outputs; o += 6) DenseOutputs<6>(layer, o, relu, x, y);
   if (o + 4 <= layer.outputs) DenseOutputs<4>(layer, o, relu, x, y), o += 4;
   if (o + 2 <= layer.outputs) DenseOutputs<2>(layer, o, relu, x, y), o += 2;
   if (o < layer.outputs) DenseOutputs<1>(layer, o, relu, x, y);
 }
 
-// The choices of one block: x holds its kFusionFeatures raw features (feature-major), scratch
-// room for two of the widest layer's outputs. A candidate a pixel lacks is never chosen. Cloned
-// for x86-64-v3 (AVX2 with FMA, 8% faster here) and chosen at run time; a CPU without it rounds
-// the logits differently in the last bit.
+// The choices of kPair blocks: x[b] holds block b's kFusionFeatures raw features
+// (feature-major), scratch room for 2 x kPair of the widest layer's outputs. A candidate a pixel
+// lacks is never chosen. Cloned for x86-64-v3 (AVX2 with FMA, 8% faster here) and chosen at run
+// time; a CPU without it rounds the logits differently in the last bit.
 LIDARCAST_SELECTOR_CLONES
-void ChooseBlock(const FusionSelector& selector, const Lanes* inv_std, Lanes* x, Lanes* scratch,
-                 int widest, uint8_t* choices) {
-  const Lanes present[3] = {x[0], x[1], x[2]};
-  Lanes* in = scratch;
-  for (int k = 0; k < kFusionFeatures; ++k) in[k] = (x[k] - selector.mean[k]) * inv_std[k];
-  Lanes* out = scratch + widest;
-  for (size_t l = 0; l < selector.layers.size(); ++l) {
-    DenseBlock(selector.layers[l], l + 1 < selector.layers.size(), in, out);
-    std::swap(in, out);
-  }
-  for (int p = 0; p < kBlock; ++p) {
-    int best = kChooseNothing;
-    float best_logit = in[kChooseNothing][p];
-    for (int c = 0; c < kChooseNothing; ++c) {
-      if (present[c][p] > 0 && in[c][p] > best_logit) best_logit = in[c][p], best = c;
+void ChooseBlocks(const FusionSelector& selector, const Lanes* inv_std, Lanes* const* x,
+                  Lanes* scratch, int widest, uint8_t (*choices)[kBlock]) {
+  Lanes* in[kPair];
+  Lanes* out[kPair];
+  for (int b = 0; b < kPair; ++b) {
+    in[b] = scratch + 2 * b * widest;
+    out[b] = in[b] + widest;
+    for (int k = 0; k < kFusionFeatures; ++k) {
+      in[b][k] = (x[b][k] - selector.mean[k]) * inv_std[k];
     }
-    choices[p] = static_cast<uint8_t>(best);
+  }
+  for (size_t l = 0; l < selector.layers.size(); ++l) {
+    DenseBlocks(selector.layers[l], l + 1 < selector.layers.size(), in, out);
+    for (int b = 0; b < kPair; ++b) std::swap(in[b], out[b]);
+  }
+  for (int b = 0; b < kPair; ++b) {
+    for (int p = 0; p < kBlock; ++p) {
+      int best = kChooseNothing;
+      float best_logit = in[b][kChooseNothing][p];
+      for (int c = 0; c < kChooseNothing; ++c) {
+        if (x[b][c][p] > 0 && in[b][c][p] > best_logit) best_logit = in[b][c][p], best = c;
+      }
+      choices[b][p] = static_cast<uint8_t>(best);
+    }
   }
 }
 
-// The selector's weights and scratch room for one thread: a block's raw features go in
-// features() (feature-major), Choose() gives the block's choices.
+// The selector's weights and scratch room for one thread. Blocks are chosen kPair at a time:
+// a block's raw features go in features(slot) (feature-major), Choose() gives the choices of
+// slots [0, kPair); a slot not filled since the last Choose() is computed and ignored.
 class BlockSelector {
  public:
   explicit BlockSelector(const FusionSelector& selector) : selector_(selector) {
     for (const DenseLayer& l : selector.layers) widest_ = std::max(widest_, l.outputs);
-    // Room for two layers' outputs, aligned by hand (a std::vector<Lanes> would drop the
-    // vector type's alignment).
-    storage_.resize((2 * static_cast<size_t>(widest_) + 1) * kBlock);
+    const size_t lanes = kPair * (kFusionFeatures + 2 * static_cast<size_t>(widest_));
+    // Aligned by hand (a std::vector<Lanes> would drop the vector type's alignment).
+    storage_.assign((lanes + 1) * kBlock, 0.0f);
     const auto address = reinterpret_cast<uintptr_t>(storage_.data());
     const uintptr_t aligned = (address + sizeof(Lanes) - 1) / sizeof(Lanes) * sizeof(Lanes);
-    scratch_ = reinterpret_cast<Lanes*>(aligned);  // NOLINT(performance-no-int-to-ptr)
+    auto* base = reinterpret_cast<Lanes*>(aligned);  // NOLINT(performance-no-int-to-ptr)
+    for (int b = 0; b < kPair; ++b) x_[b] = base + b * kFusionFeatures;
+    scratch_ = base + kPair * kFusionFeatures;
     for (int k = 0; k < kFusionFeatures; ++k) inv_std_[k] = Lanes{} + 1.0f / selector.std[k];
   }
 
-  float* features() { return reinterpret_cast<float*>(x_); }
-  void Choose(uint8_t* choices) {
-    ChooseBlock(selector_, inv_std_, x_, scratch_, widest_, choices);
+  float* features(int slot) { return reinterpret_cast<float*>(x_[slot]); }
+  void Choose(uint8_t (*choices)[kBlock]) {
+    ChooseBlocks(selector_, inv_std_, x_, scratch_, widest_, choices);
   }
 
  private:
   const FusionSelector& selector_;
   int widest_ = kFusionFeatures;
   Lanes inv_std_[kFusionFeatures];
-  Lanes x_[kFusionFeatures];
+  Lanes* x_[kPair] = {};
   std::vector<float> storage_;
   Lanes* scratch_ = nullptr;
 };
@@ -107,26 +131,35 @@ std::vector<uint8_t> SelectFusionChoices(const FusionSelector& selector,
   std::vector<uint8_t> choices(pixels, kChooseNothing);
   internal::ParallelFor(pixels, 0, 16384, [&](int64_t begin, int64_t end, int) {
     BlockSelector blocks(selector);
-    float* x = blocks.features();
-    int64_t pending[kBlock];
-    int filled = 0;
-    const auto run = [&] {
-      for (int l = filled; l < kBlock; ++l) {  // pad with the first pixel
+    int64_t pending[kPair][kBlock];
+    int filled[kPair] = {};
+    int slot = 0;
+    const auto run = [&] {  // the blocks in slots [0, slot)
+      uint8_t block_choices[kPair][kBlock];
+      blocks.Choose(block_choices);
+      for (int b = 0; b < slot; ++b) {
+        for (int l = 0; l < filled[b]; ++l) choices[pending[b][l]] = block_choices[b][l];
+        filled[b] = 0;
+      }
+      slot = 0;
+    };
+    const auto close_block = [&] {
+      float* x = blocks.features(slot);
+      for (int l = filled[slot]; l < kBlock; ++l) {  // pad with the first pixel
         for (int k = 0; k < kFusionFeatures; ++k) x[k * kBlock + l] = x[k * kBlock];
       }
-      uint8_t block_choices[kBlock];
-      blocks.Choose(block_choices);
-      for (int l = 0; l < filled; ++l) choices[pending[l]] = block_choices[l];
-      filled = 0;
+      if (++slot == kPair) run();
     };
     for (int64_t i = begin; i < end; ++i) {  // pixels with a candidate, gathered in blocks
       const float* f = features.data() + i * kFusionFeatures;
       if (!(f[0] > 0 || f[1] > 0 || f[2] > 0)) continue;
-      for (int k = 0; k < kFusionFeatures; ++k) x[k * kBlock + filled] = f[k];
-      pending[filled] = i;
-      if (++filled == kBlock) run();
+      float* x = blocks.features(slot);
+      for (int k = 0; k < kFusionFeatures; ++k) x[k * kBlock + filled[slot]] = f[k];
+      pending[slot][filled[slot]] = i;
+      if (++filled[slot] == kBlock) close_block();
     }
-    if (filled > 0) run();
+    if (filled[slot] > 0) close_block();
+    if (slot > 0) run();
   });
   return choices;
 }
@@ -180,23 +213,33 @@ PredictorOutput FusedPredictor::Choose(const WindowCandidates& candidates) const
   const int64_t chunks_per_step = (pixels + kChunk - 1) / kChunk;
   internal::ParallelFor(future_ * chunks_per_step, 0, 1, [&](int64_t begin, int64_t end, int) {
     BlockSelector selector(selector_);
-    uint8_t choices[kBlock];
-    for (int64_t chunk = begin; chunk < end; ++chunk) {
-      const int k = static_cast<int>(chunk / chunks_per_step);
-      const StepFeatures& features = *steps[k];
+    int64_t firsts[kPair];
+    int slots = 0;
+    const auto run = [&](int k) {
+      uint8_t choices[kPair][kBlock];
+      selector.Choose(choices);
       const StepCandidates& s = candidates.steps[k];
-      const int64_t chunk_first = (chunk % chunks_per_step) * kChunk;
-      for (int64_t first = chunk_first; first < std::min(pixels, chunk_first + kChunk);
-           first += kBlock) {
-        if (!features.AnyCandidate(first)) continue;
-        features.Block(first, selector.features());
-        selector.Choose(choices);
-        for (int64_t i = first; i < std::min(pixels, first + kBlock); ++i) {
-          const float r = ChosenRange(candidates, s, i, choices[i - first]);
+      for (int b = 0; b < slots; ++b) {
+        for (int64_t i = firsts[b]; i < std::min(pixels, firsts[b] + kBlock); ++i) {
+          const float r = ChosenRange(candidates, s, i, choices[b][i - firsts[b]]);
           out.ranges[k][i] = r;
           out.mask_prob[k][i] = r > 0 ? 1.0f : 0.0f;
         }
       }
+      slots = 0;
+    };
+    for (int64_t chunk = begin; chunk < end; ++chunk) {
+      const int k = static_cast<int>(chunk / chunks_per_step);
+      const StepFeatures& features = *steps[k];
+      const int64_t chunk_first = (chunk % chunks_per_step) * kChunk;
+      for (int64_t first = chunk_first; first < std::min(pixels, chunk_first + kChunk);
+           first += kBlock) {
+        if (!features.AnyCandidate(first)) continue;
+        features.Block(first, selector.features(slots));
+        firsts[slots] = first;
+        if (++slots == kPair) run(k);
+      }
+      if (slots > 0) run(k);
     }
   });
   return out;
