@@ -35,6 +35,50 @@ if(NOT embree_FOUND)
 endif()
 string(REGEX MATCH "^[0-9]+" LIDARCAST_EMBREE_MAJOR "${embree_VERSION}")
 find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
+# LZF, the compression of PCD's binary_compressed data (liblzf-dev).
+find_package(liblzf CONFIG REQUIRED)
+
+# ROS 1 bags for the recorded drives (core/lidarcast/drive): Debian's librosbag-storage-dev and
+# the sensor_msgs, nav_msgs and tf2_msgs headers. Optional: without them the tools read KITTI
+# sequences and PCD or PLY folders. Debian's rosbag headers include ROS 2's pluginlib, whose
+# headers sit one folder deeper (/usr/include/pluginlib/pluginlib/...).
+set(LIDARCAST_ROSBAG AUTO CACHE STRING "ROS bag support: AUTO, ON or OFF")
+set(LIDARCAST_WITH_ROSBAG OFF)
+if(NOT LIDARCAST_ROSBAG STREQUAL "OFF")
+  find_library(ROSBAG_STORAGE_LIBRARY rosbag_storage)
+  find_path(ROSBAG_INCLUDE_DIR rosbag/bag.h)
+  find_path(ROS_MESSAGES_INCLUDE_DIR sensor_msgs/PointCloud2.h)
+  find_path(ROS_NAV_MSGS_INCLUDE_DIR nav_msgs/Odometry.h)
+  find_path(ROS_TF2_MSGS_INCLUDE_DIR tf2_msgs/TFMessage.h)
+  find_path(PLUGINLIB_INCLUDE_DIR pluginlib/class_loader.hpp PATH_SUFFIXES pluginlib)
+  set(ros_libraries)
+  foreach(lib roscpp_serialization rostime cpp_common console_bridge)
+    find_library(ROS_${lib}_LIBRARY ${lib})
+    list(APPEND ros_libraries ${ROS_${lib}_LIBRARY})
+  endforeach()
+  if(ROSBAG_STORAGE_LIBRARY AND ROSBAG_INCLUDE_DIR AND ROS_MESSAGES_INCLUDE_DIR AND
+     ROS_NAV_MSGS_INCLUDE_DIR AND ROS_TF2_MSGS_INCLUDE_DIR AND PLUGINLIB_INCLUDE_DIR AND
+     ROS_roscpp_serialization_LIBRARY AND ROS_rostime_LIBRARY AND ROS_cpp_common_LIBRARY AND
+     ROS_console_bridge_LIBRARY)
+    set(LIDARCAST_WITH_ROSBAG ON)
+    add_library(lidarcast_rosbag INTERFACE)
+    get_filename_component(ros2_include ${PLUGINLIB_INCLUDE_DIR} DIRECTORY)
+    set(ros2_dirs)
+    foreach(dir pluginlib class_loader rcpputils rcutils ament_index_cpp)
+      if(IS_DIRECTORY ${ros2_include}/${dir})
+        list(APPEND ros2_dirs ${ros2_include}/${dir})
+      endif()
+    endforeach()
+    # SYSTEM: warnings in ROS's headers are not ours.
+    target_include_directories(lidarcast_rosbag SYSTEM INTERFACE ${ROSBAG_INCLUDE_DIR}
+                               ${ROS_MESSAGES_INCLUDE_DIR} ${ros2_dirs})
+    target_link_libraries(lidarcast_rosbag INTERFACE ${ROSBAG_STORAGE_LIBRARY} ${ros_libraries})
+  elseif(LIDARCAST_ROSBAG STREQUAL "ON")
+    message(FATAL_ERROR "LIDARCAST_ROSBAG=ON but librosbag-storage-dev or the message headers "
+                        "(libsensor-msgs-dev, libnav-msgs-dev, libtf2-msgs-dev) are missing")
+  endif()
+endif()
+message(STATUS "lidarcast: ROS bags ${LIDARCAST_WITH_ROSBAG}")
 
 # CUDA is used only when the LibTorch found was built with it (Debian's is CPU-only).
 if(TARGET torch_cuda OR TORCH_CUDA_LIBRARIES)

@@ -14,6 +14,7 @@ BUILD_PACKAGES=(
   libabsl-dev             # absl::Status, strings, command-line flags
   nlohmann-json3-dev      # JSON configs and machine-readable reports
   libnanoflann-dev        # KD-tree for exact Chamfer distance and ICP
+  liblzf-dev              # PCD files' binary_compressed data (LZF)
   libpng-dev              # PNG pictures of range images and clouds
   libcairo2-dev           # the text of the pictures (legends, scales, titles)
   libembree-dev           # ray casting in the LiDAR simulator and the ray-tracing prior (Embree 3)
@@ -30,6 +31,9 @@ TEST_PACKAGES=(
   python3 python3-numpy   # the reference-projection check (tests/reference)
   python3-torch           # tools/convert_checkpoint.py and the reference-model import test
   python3-grpcio python3-protobuf python3-venv  # the Python client (client/python) and its test
+  # ROS 1 bags for the tools (lidarcast/drive; optional at build: without them the tools read
+  # KITTI, PCD and PLY) and for the Python client's lidarcast.drives
+  librosbag-storage-dev libsensor-msgs-dev libnav-msgs-dev libtf2-msgs-dev python3-rosbag
 )
 # Only for `scripts/test.sh --all` (tests/integration/container_test.sh, the HTML report check).
 EXTRA_PACKAGES=(

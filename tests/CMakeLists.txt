@@ -34,6 +34,23 @@ target_link_libraries(lidarcast_sim_tests PRIVATE lidarcast_sim lidarcast_train 
 target_compile_definitions(lidarcast_sim_tests PRIVATE LIDARCAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(lidarcast_sim_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
+# Recorded drives: PCD and PLY files written by PCL, PointCloud2 layouts, TF chains, ROS bags
+# written by Debian's rosbag library (when this build reads bags). No LibTorch.
+set(drive_tests drive/point_cloud2_test.cc drive/point_cloud_files_test.cc
+                drive/transform_buffer_test.cc)
+if(LIDARCAST_WITH_ROSBAG)
+  list(APPEND drive_tests drive/rosbag_drive_test.cc)
+endif()
+add_executable(lidarcast_drive_tests ${drive_tests})
+target_include_directories(lidarcast_drive_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
+target_link_libraries(lidarcast_drive_tests PRIVATE lidarcast_drive GTest::gtest GTest::gtest_main
+                      lidarcast_warnings)
+if(LIDARCAST_WITH_ROSBAG)
+  target_link_libraries(lidarcast_drive_tests PRIVATE lidarcast_rosbag)
+endif()
+target_compile_definitions(lidarcast_drive_tests PRIVATE LIDARCAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(lidarcast_drive_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
 # The projection against a NumPy transcription of the reference implementation's formulas.
 # Debian's python3 (with python3-numpy from setup.sh) first, not a python3 earlier on the PATH.
 find_program(LIDARCAST_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
