@@ -12,7 +12,8 @@ seconds=${1:-60}
 shift || true
 targets=("$@")
 [ ${#targets[@]} -eq 0 ] && targets=(scan_decode_fuzzer prediction_decode_fuzzer npy_fuzzer
-                                     kitti_fuzzer model_metadata_fuzzer model_file_fuzzer)
+                                     kitti_fuzzer point_cloud_file_fuzzer model_metadata_fuzzer
+                                     model_file_fuzzer)
 bash scripts/sanitize.sh address --build-only "${targets[@]}"
 out=build-address/fuzz
 mkdir -p "$out/findings"

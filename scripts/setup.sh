@@ -34,6 +34,7 @@ TEST_PACKAGES=(
   # ROS 1 bags for the tools (lidarcast/drive; optional at build: without them the tools read
   # KITTI, PCD and PLY) and for the Python client's lidarcast.drives
   librosbag-storage-dev libsensor-msgs-dev libnav-msgs-dev libtf2-msgs-dev python3-rosbag
+  python3-sensor-msgs python3-tf2-msgs python3-geometry-msgs  # the drive test writes bags
 )
 # Only for `scripts/test.sh --all` (tests/integration/container_test.sh, the HTML report check).
 EXTRA_PACKAGES=(

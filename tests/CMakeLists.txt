@@ -70,6 +70,11 @@ if(LIDARCAST_PYTHON AND LIDARCAST_BUILD_TOOLS)
            COMMAND ${LIDARCAST_PYTHON} ${PROJECT_SOURCE_DIR}/client/python/tests/test_client.py)
   set_tests_properties(python_client PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600
                        ENVIRONMENT "LIDARCAST_BUILD=${PROJECT_BINARY_DIR}")
+  # Recorded drives (bags, PCD, PLY) through the Python package and the C++ tools alike.
+  add_test(NAME recorded_drives
+           COMMAND ${LIDARCAST_PYTHON} ${PROJECT_SOURCE_DIR}/client/python/tests/test_drives.py)
+  set_tests_properties(recorded_drives PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600
+                       ENVIRONMENT "LIDARCAST_BUILD=${PROJECT_BINARY_DIR}")
 endif()
 
 if(LIDARCAST_BUILD_TOOLS)

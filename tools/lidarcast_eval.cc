@@ -19,10 +19,12 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "lidarcast/base/status_macros.h"
+#include "lidarcast/cli/drive_flags.h"
 #include "lidarcast/cli/json_output.h"
 #include "lidarcast/cli/progress_bar.h"
 #include "lidarcast/cli/sensor_flags.h"
 #include "lidarcast/cli/tool_main.h"
+#include "lidarcast/drive/recorded_drive.h"
 #include "lidarcast/geometry/chamfer.h"
 #include "lidarcast/io/kitti_sequence.h"
 #include "lidarcast/predict/baselines.h"
@@ -35,8 +37,9 @@
 
 ABSL_FLAG(std::string, model, "", "Model file (without one: the baselines only, with --sensor)");
 ABSL_FLAG(std::string, dataset, "",
-          "Dataset roots holding sequences/, comma-separated, each ROOT or ROOT:SEQUENCES "
-          "(required); a root without its own sequences takes --sequences");
+          "Comma-separated: dataset roots holding sequences/, each ROOT or ROOT:SEQUENCES (a root "
+          "without its own sequences takes --sequences), or drives (a KITTI sequence folder, a "
+          "folder of .pcd or .ply files, a ROS bag); required");
 ABSL_FLAG(std::string, sequences, "08-10", "Test sequences of each root without its own");
 ABSL_FLAG(int, samples, 200, "Windows at most, spread evenly over the split");
 ABSL_FLAG(int, future, 5, "Prediction steps for the baselines when there is no model");
@@ -58,7 +61,8 @@ namespace fs = std::filesystem;
 struct Frames {
   std::string drive;  // "sequence", or "root/sequence" when several roots are measured
   std::string root;
-  KittiSequence seq;
+  std::string id;  // the sequence id, or the drive's file or folder name
+  RecordedDrive seq;
   std::vector<std::vector<float>> ranges;        // at the model's size: its input
   std::vector<std::vector<float>> truth_ranges;  // at the evaluation's size: truth, baselines
   std::vector<Pose> poses;                       // LiDAR poses, or empty
@@ -176,7 +180,8 @@ std::string RootName(const fs::path& root) {
 
 struct DatasetSpec {
   fs::path root;
-  std::vector<std::string> sequences;
+  std::vector<std::string> sequences;  // for a root with sequences/
+  bool named = false;                  // the sequences were given with the root
 };
 
 // "ROOT[:SEQUENCES],ROOT[:SEQUENCES],..." (a colon followed by a sequence list ends a root).
@@ -186,13 +191,14 @@ absl::StatusOr<std::vector<DatasetSpec>> ParseDatasets(const std::string& spec,
   for (absl::string_view item : absl::StrSplit(spec, ',', absl::SkipEmpty())) {
     std::string root(item), sequences = default_sequences;
     const size_t colon = root.rfind(':');
-    if (colon != std::string::npos && colon + 1 < root.size()) {
+    const bool named = colon != std::string::npos && colon + 1 < root.size();
+    if (named) {
       sequences = root.substr(colon + 1);
       root = root.substr(0, colon);
     }
     if (root.empty()) return absl::InvalidArgumentError(absl::StrCat("--dataset: '", item, "'"));
     LIDARCAST_ASSIGN_OR_RETURN(std::vector<std::string> ids, ParseSequenceList(sequences));
-    out.push_back({root, std::move(ids)});
+    out.push_back({root, std::move(ids), named});
   }
   if (out.empty()) return absl::InvalidArgumentError("--dataset is required (see --help)");
   return out;
@@ -220,12 +226,19 @@ absl::Status Run() {
   std::vector<Frames> data;
   std::vector<std::pair<size_t, int>> windows;
   std::string split_name;
+  const DriveOptions drive_options = tools::DriveOptionsFromFlags();
   for (const DatasetSpec& ds : datasets) {
-    for (const std::string& id : ds.sequences) {
-      LIDARCAST_ASSIGN_OR_RETURN(KittiSequence seq, KittiSequence::Open(ds.root, id));
+    // A root with sequences/ gives its sequences; any other path is one drive.
+    const bool has_sequences = fs::is_directory(ds.root / "sequences");
+    LIDARCAST_ASSIGN_OR_RETURN(
+        std::vector<NamedDrive> drives,
+        OpenDrives(ds.root, has_sequences || ds.named ? ds.sequences : std::vector<std::string>{},
+                   drive_options));
+    for (NamedDrive& named : drives) {
+      const std::string& id = named.id;
       const std::string drive =
-          datasets.size() == 1 ? id : absl::StrCat(RootName(ds.root), "/", id);
-      Frames fr{drive, ds.root.string(), std::move(seq), {}, {}, {}};
+          datasets.size() == 1 || !has_sequences ? id : absl::StrCat(RootName(ds.root), "/", id);
+      Frames fr{drive, ds.root.string(), id, std::move(named.drive), {}, {}, {}};
       fr.truth_ranges.resize(fr.seq.num_frames());
       if (engine) fr.ranges.resize(fr.seq.num_frames());
       std::vector<absl::Status> read(fr.seq.num_frames());
@@ -239,9 +252,7 @@ absl::Status Run() {
         fr.truth_ranges[f] = truth_projector.Project(*c, {false}).range;
       });
       for (const absl::Status& st : read) LIDARCAST_RETURN_IF_ERROR(st);
-      if (fr.seq.has_poses() && !absl::GetFlag(FLAGS_icp)) {
-        fr.poses = fr.seq.lidar_poses();
-      }
+      if (fr.seq.has_poses() && !absl::GetFlag(FLAGS_icp)) fr.poses = fr.seq.poses();
       for (int t = 0; t + past + future <= fr.seq.num_frames(); ++t)
         windows.emplace_back(data.size(), t);
       absl::StrAppend(&split_name, split_name.empty() ? "" : ", ", drive);
@@ -522,7 +533,7 @@ absl::Status Run() {
     md += "\n";
     drives.push_back({{"drive", data[q].drive},
                       {"dataset", data[q].root},
-                      {"sequence", data[q].seq.id()},
+                      {"sequence", data[q].id},
                       {"windows", count},
                       {"with_poses", !data[q].poses.empty()},
                       {"mean", means}});
@@ -537,7 +548,7 @@ absl::Status Run() {
     }
     per_window.push_back({{"drive", data[r.drive].drive},
                           {"dataset", data[r.drive].root},
-                          {"sequence", data[r.drive].seq.id()},
+                          {"sequence", data[r.drive].id},
                           {"first_frame", r.first_frame},
                           {"with_poses", !data[r.drive].poses.empty()},
                           {"chamfer", chamfer}});
@@ -570,8 +581,10 @@ int main(int argc, char** argv) {
       "ray-tracing baselines, Chamfer distance per step (full-scale and sampled), L_R, L_mask.\n"
       "  lidarcast-eval --model M --dataset D[:SEQS][,D2[:SEQS]...] [--sequences 08-10]\n"
       "                 [--samples 200] [--out_dir DIR]\n"
+      "Each D is a dataset root with sequences/NN (SEQS or --sequences picks them) or one drive.\n"
       "Writes table.md (Table 1 layout and a per-drive table), eval.json, windows.json (each\n"
       "window's Chamfer distance per method and step), boxplot_chamfer.png, bev_*.png, "
-      "strip_*.png.");
+      "strip_*.png.\n" +
+          std::string(lidarcast::tools::DriveInputsHelp()));
   return lidarcast::tools::ExitWith(lidarcast::Run());
 }

@@ -14,22 +14,28 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "lidarcast/base/status_macros.h"
+#include "lidarcast/cli/drive_flags.h"
 #include "lidarcast/cli/json_output.h"
 #include "lidarcast/cli/progress_bar.h"
 #include "lidarcast/cli/tool_main.h"
 #include "lidarcast/client/sensor_stream.h"
 #include "lidarcast/client_tools/client_flags.h"
 #include "lidarcast/client_tools/latency_stats.h"
+#include "lidarcast/drive/recorded_drive.h"
 #include "lidarcast/geometry/chamfer.h"
 #include "lidarcast/geometry/range_projector.h"
 #include "lidarcast/io/kitti_io.h"
-#include "lidarcast/io/kitti_sequence.h"
 #include "lidarcast/io/ply.h"
 #include "lidarcast/viz/render.h"
 
 ABSL_FLAG(bool, health, false, "Only check the server's health (exit 0 when SERVING)");
 ABSL_FLAG(bool, info, false, "Only print the server's model information");
-ABSL_FLAG(std::string, sequence, "", "KITTI-layout sequence folder (with velodyne/) to stream");
+ABSL_FLAG(std::string, sequence, "",
+          "The drive to stream: a KITTI sequence folder (velodyne/), a folder of .pcd or .ply "
+          "files, or a ROS bag (--topic, --pose_topic)");
+ABSL_FLAG(bool, drive_timestamps, true,
+          "Scans carry the drive's timestamps (a bag's header stamps, KITTI's times.txt) where it "
+          "has them; else, and without, the scan's index times the --rate period");
 ABSL_FLAG(int, frames, 0, "Frames to stream (0: all)");
 ABSL_FLAG(double, rate, 10, "Scans per second (0: as fast as the server answers)");
 ABSL_FLAG(std::string, sensor_id, "client-0", "Sensor id of the stream");
@@ -90,11 +96,15 @@ absl::Status Run() {
     return absl::InvalidArgumentError("--format is bin or ply");
   }
   LIDARCAST_ASSIGN_OR_RETURN(const v1::SessionOptions session, SessionOptionsFromFlags());
-  LIDARCAST_ASSIGN_OR_RETURN(KittiSequence seq, KittiSequence::Open(absl::GetFlag(FLAGS_sequence)));
+  LIDARCAST_ASSIGN_OR_RETURN(RecordedDrive seq, OpenRecordedDrive(absl::GetFlag(FLAGS_sequence),
+                                                                  tools::DriveOptionsFromFlags()));
   const int frames = absl::GetFlag(FLAGS_frames) > 0
                          ? std::min(absl::GetFlag(FLAGS_frames), seq.num_frames())
                          : seq.num_frames();
   const std::vector<Pose> poses = ScanPosesFromFlags(seq);
+  const std::vector<int64_t> stamps = absl::GetFlag(FLAGS_drive_timestamps) && seq.has_timestamps()
+                                          ? seq.timestamps_us()
+                                          : std::vector<int64_t>{};
   std::vector<PointCloud> scans;
   for (int i = 0; i < frames; ++i) {
     LIDARCAST_ASSIGN_OR_RETURN(PointCloud scan, seq.Scan(i));
@@ -227,8 +237,9 @@ absl::Status Run() {
       ++received;
       continue;
     }
-    v1::Scan scan = MakeScan(so.sensor_id, static_cast<uint64_t>(i),
-                             static_cast<int64_t>(i) * period_us, scans[i]);
+    const int64_t stamp =
+        i < static_cast<int>(stamps.size()) ? stamps[i] : static_cast<int64_t>(i) * period_us;
+    v1::Scan scan = MakeScan(so.sensor_id, static_cast<uint64_t>(i), stamp, scans[i]);
     if (i < static_cast<int>(poses.size())) SetScanPose(poses[i], &scan);
     absl::Status pushed = (*stream)->Push(std::move(scan));
     if (absl::IsResourceExhausted(pushed)) {
@@ -316,10 +327,13 @@ absl::Status Run() {
 int main(int argc, char** argv) {
   lidarcast::tools::InitTool(
       argc, argv,
-      "lidarcast-client: streams a KITTI-layout sequence through lidarcast-server.\n"
+      "lidarcast-client: streams a recorded drive through lidarcast-server.\n"
       "  lidarcast-client --target HOST:PORT --sequence DIR/sequences/00 [--rate 10]\n"
       "                   [--out DIR --format bin|ply] [--predictor tcnet] [--encoding range]\n"
+      "  lidarcast-client --target HOST:PORT --sequence drive.bag --topic /velodyne_points\n"
+      "                   [--pose_topic /tf]\n"
       "  lidarcast-client --target HOST:PORT --health | --info\n"
-      "Prints the per-step Chamfer distance against the real future scans and the latencies.");
+      "Prints the per-step Chamfer distance against the real future scans and the latencies.\n" +
+          std::string(lidarcast::tools::DriveInputsHelp()));
   return lidarcast::tools::ExitWith(lidarcast::client::Run());
 }

@@ -13,7 +13,9 @@
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
 #include "lidarcast/base/status_macros.h"
+#include "lidarcast/cli/drive_flags.h"
 #include "lidarcast/cli/json_output.h"
 #include "lidarcast/cli/tool_main.h"
 #include "lidarcast/client/sensor_stream.h"
@@ -21,10 +23,13 @@
 #include "lidarcast/client_tools/latency_stats.h"
 #include "lidarcast/client_tools/loadtest_report.h"
 #include "lidarcast/client_tools/metrics_scrape.h"
-#include "lidarcast/io/kitti_sequence.h"
+#include "lidarcast/drive/recorded_drive.h"
 #include "lidarcast/rpc/grpc_status.h"
 
-ABSL_FLAG(std::string, dataset, "", "Dataset root with sequences/NN (e.g. from lidarcast-sim)");
+ABSL_FLAG(std::string, dataset, "",
+          "Comma-separated dataset roots with sequences/NN (e.g. from lidarcast-sim) or drives (a "
+          "KITTI sequence folder, a folder of .pcd or .ply files, a ROS bag); sensors take them "
+          "in turn");
 ABSL_FLAG(int, sensors, 4, "Simulated sensors (each streams sequence i mod the sequences found)");
 ABSL_FLAG(double, rate, 10, "Scans per second per sensor");
 ABSL_FLAG(double, duration_s, 10, "Measured seconds (after the warm-up)");
@@ -82,27 +87,30 @@ struct Run {
 };
 
 absl::StatusOr<std::vector<std::vector<v1::Scan>>> LoadSequences() {
-  const std::filesystem::path root = absl::GetFlag(FLAGS_dataset);
-  if (root.empty()) return absl::InvalidArgumentError("--dataset is required");
   std::vector<std::vector<v1::Scan>> out;
-  std::vector<std::filesystem::path> dirs;
-  for (const auto& e : std::filesystem::directory_iterator(root / "sequences")) {
-    if (e.is_directory()) dirs.push_back(e.path());
-  }
-  std::sort(dirs.begin(), dirs.end());
-  for (const auto& dir : dirs) {
-    LIDARCAST_ASSIGN_OR_RETURN(KittiSequence seq, KittiSequence::Open(dir));
-    std::vector<v1::Scan> scans;
-    const int n = std::min(seq.num_frames(), std::max(2, absl::GetFlag(FLAGS_frames_per_sensor)));
-    const std::vector<Pose> poses = ScanPosesFromFlags(seq);
-    for (int i = 0; i < n; ++i) {
-      LIDARCAST_ASSIGN_OR_RETURN(PointCloud cloud, seq.Scan(i));
-      scans.push_back(MakeScan("", 0, 0, cloud));
-      if (i < static_cast<int>(poses.size())) SetScanPose(poses[i], &scans.back());
+  const DriveOptions options = tools::DriveOptionsFromFlags();
+  for (absl::string_view path :
+       absl::StrSplit(absl::GetFlag(FLAGS_dataset), ',', absl::SkipEmpty())) {
+    LIDARCAST_ASSIGN_OR_RETURN(std::vector<NamedDrive> drives,
+                               OpenDrives(std::string(path), {}, options));
+    for (const NamedDrive& d : drives) {
+      std::vector<v1::Scan> scans;
+      const int n =
+          std::min(d.drive.num_frames(), std::max(2, absl::GetFlag(FLAGS_frames_per_sensor)));
+      const std::vector<Pose> poses = ScanPosesFromFlags(d.drive);
+      for (int i = 0; i < n; ++i) {
+        LIDARCAST_ASSIGN_OR_RETURN(PointCloud cloud, d.drive.Scan(i));
+        scans.push_back(MakeScan("", 0, 0, cloud));
+        if (i < static_cast<int>(poses.size())) SetScanPose(poses[i], &scans.back());
+      }
+      if (scans.size() < 2) {
+        return absl::InvalidArgumentError(absl::StrCat(d.drive.name(), ": ", scans.size(),
+                                                       " scans; a sensor replays at least 2"));
+      }
+      out.push_back(std::move(scans));
     }
-    out.push_back(std::move(scans));
   }
-  if (out.empty()) return absl::NotFoundError(absl::StrCat("no sequences under ", root.string()));
+  if (out.empty()) return absl::InvalidArgumentError("--dataset is required");
   return out;
 }
 
@@ -515,6 +523,7 @@ int main(int argc, char** argv) {
       "lidarcast-loadtest: open-loop load from N simulated sensors at R Hz.\n"
       "  lidarcast-loadtest --target HOST:PORT --dataset DIR [--sensors 4] [--rate 10]\n"
       "                     [--duration_s 10] [--mode stream|unary] [--metrics_url URL] [--sweep]\n"
-      "Latency counts from each scan's scheduled send time. Writes a table and --json_out.");
+      "Latency counts from each scan's scheduled send time. Writes a table and --json_out.\n" +
+          std::string(lidarcast::tools::DriveInputsHelp()));
   return lidarcast::tools::ExitWith(lidarcast::client::Main());
 }

@@ -10,6 +10,7 @@ endfunction()
 
 lidarcast_fuzzer(npy_fuzzer lidarcast_io)
 lidarcast_fuzzer(kitti_fuzzer lidarcast_io)
+lidarcast_fuzzer(point_cloud_file_fuzzer lidarcast_io)
 lidarcast_fuzzer(model_metadata_fuzzer lidarcast_model)
 lidarcast_fuzzer(model_file_fuzzer lidarcast_network)
 if(LIDARCAST_BUILD_SERVER)

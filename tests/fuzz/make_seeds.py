@@ -80,6 +80,16 @@ def main():
     seeds["kitti_fuzzer/times"] = b"\x02" + b"".join((KITTI / "times.txt").read_bytes().splitlines(True)[:3])
     seeds["kitti_fuzzer/calib"] = b"\x03" + (KITTI / "calib.txt").read_bytes()
 
+    drives = ROOT / "tests/data/drives"  # written by PCL (make_fixtures.sh there)
+    for name in ["velodyne_ascii.pcd", "velodyne_binary.pcd", "velodyne_binary_compressed.pcd"]:
+        seeds[f"point_cloud_file_fuzzer/{name}"] = b"\x00" + (drives / name).read_bytes()
+    for name in ["velodyne_ascii.ply", "velodyne_binary.ply"]:
+        seeds[f"point_cloud_file_fuzzer/{name}"] = b"\x01" + (drives / name).read_bytes()
+    # PointCloud2: FuzzedDataProvider takes the layout's numbers from the end of the input, so
+    # a seed is points' data followed by bytes the fuzzer turns into layouts.
+    seeds["point_cloud_file_fuzzer/point_cloud2"] = (b"\x02" + struct.pack("<8f", 1, 2, 3, 4, 5, 6, 7, 8)
+                                                     + bytes(range(64)))
+
     seeds["model_metadata_fuzzer/network"] = b"\x00" + (ROOT / "models/tcnet-town-64x512.network.json").read_bytes()
     seeds["model_metadata_fuzzer/sensor"] = (
         b"\x01" + b'{"name": "hdl64e", "height": 64, "width": 512, "fov_up_deg": 3.0, '

@@ -17,7 +17,8 @@ ABSL_FLAG(std::string, auth_token_file, "",
 ABSL_FLAG(int, deadline_ms, 10000, "Deadline of each unary call");
 ABSL_FLAG(std::string, predictor, "tcnet", "tcnet, constant_velocity, ray_tracing or identity");
 ABSL_FLAG(bool, send_poses, true,
-          "Attach the sequence's poses (poses.txt) to the scans, as a vehicle's odometry would: "
+          "Attach the drive's poses (poses.txt, a bag's --pose_topic) to the scans, as a vehicle's "
+          "odometry would: "
           "the server's baselines and a model's prior then skip scan registration");
 ABSL_FLAG(std::string, encoding, "points", "Prediction encoding: points or range (compact)");
 ABSL_FLAG(std::string, gap_policy, "rewarm",
@@ -84,9 +85,9 @@ absl::StatusOr<ScanDropper> ScanDropperFromFlags(uint64_t stream) {
   return ScanDropper(rate, burst, absl::GetFlag(FLAGS_drop_seed) * 1000003 + stream);
 }
 
-std::vector<Pose> ScanPosesFromFlags(const KittiSequence& sequence) {
-  if (!absl::GetFlag(FLAGS_send_poses) || !sequence.has_poses()) return {};
-  return sequence.lidar_poses();
+std::vector<Pose> ScanPosesFromFlags(const RecordedDrive& drive) {
+  if (!absl::GetFlag(FLAGS_send_poses) || !drive.has_poses()) return {};
+  return drive.poses();
 }
 
 }  // namespace lidarcast::client

@@ -6,7 +6,7 @@
 #include "absl/status/statusor.h"
 #include "lidarcast/client/client.h"
 #include "lidarcast/client_tools/scan_dropper.h"
-#include "lidarcast/io/kitti_sequence.h"
+#include "lidarcast/drive/recorded_drive.h"
 
 namespace lidarcast::client {
 
@@ -15,7 +15,7 @@ absl::StatusOr<ClientOptions> ClientOptionsFromFlags();
 absl::StatusOr<v1::SessionOptions> SessionOptionsFromFlags();
 // --drop_rate, --drop_burst, --drop_seed; `stream` tells apart the droppers of several sensors.
 absl::StatusOr<ScanDropper> ScanDropperFromFlags(uint64_t stream);
-// The sequence's sensor poses when --send_poses and it has them (else none), for SetScanPose.
-std::vector<Pose> ScanPosesFromFlags(const KittiSequence& sequence);
+// The drive's sensor poses when --send_poses and it has them (else none), for SetScanPose.
+std::vector<Pose> ScanPosesFromFlags(const RecordedDrive& drive);
 
 }  // namespace lidarcast::client

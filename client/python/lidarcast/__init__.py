@@ -14,7 +14,9 @@ docs/PYTHON.md has the whole API.
 from ._version import __version__
 from .client import (Client, LidarcastError, ModelInfo, Prediction, SensorStream, TlsConfig,
                      WarmingUp, make_scan)
+from .drives import DriveError, DriveScan, open_drive, read_pcd, read_ply, read_rosbag
 from .geometry import SensorGeometry
 
-__all__ = ["Client", "LidarcastError", "ModelInfo", "Prediction", "SensorGeometry", "SensorStream",
-           "TlsConfig", "WarmingUp", "make_scan", "__version__"]
+__all__ = ["Client", "DriveError", "DriveScan", "LidarcastError", "ModelInfo", "Prediction",
+           "SensorGeometry", "SensorStream", "TlsConfig", "WarmingUp", "make_scan", "open_drive",
+           "read_pcd", "read_ply", "read_rosbag", "__version__"]

@@ -150,6 +150,36 @@ absl::StatusOr<RecordedDrive> OpenRecordedDrive(const fs::path& path, const Driv
 #endif
 }
 
+absl::StatusOr<std::vector<NamedDrive>> OpenDrives(const fs::path& path,
+                                                   const std::vector<std::string>& sequence_ids,
+                                                   const DriveOptions& options) {
+  std::vector<NamedDrive> out;
+  std::error_code ec;
+  if (fs::is_directory(path / "sequences", ec)) {
+    std::vector<std::string> ids = sequence_ids;
+    if (ids.empty()) {
+      LIDARCAST_ASSIGN_OR_RETURN(ids, ListSequences(path));
+    }
+    for (const std::string& id : ids) {
+      LIDARCAST_ASSIGN_OR_RETURN(KittiSequence seq, KittiSequence::Open(path, id));
+      out.push_back({id, FromKitti(std::move(seq))});
+    }
+    if (out.empty()) {
+      return absl::NotFoundError(absl::StrCat(path.string(), ": no sequences under sequences/"));
+    }
+    return out;
+  }
+  if (!sequence_ids.empty()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path.string(),
+                     ": sequences were named, but it is one drive, not a folder with sequences/"));
+  }
+  LIDARCAST_ASSIGN_OR_RETURN(RecordedDrive drive, OpenRecordedDrive(path, options));
+  std::string id = (path.filename().empty() ? path.parent_path() : path).filename().string();
+  out.push_back({std::move(id), std::move(drive)});
+  return out;
+}
+
 bool RosbagSupported() {
 #ifdef LIDARCAST_WITH_ROSBAG
   return true;

@@ -72,6 +72,18 @@ absl::StatusOr<RecordedDrive> OpenPointCloudFolder(const std::filesystem::path& 
 absl::StatusOr<RecordedDrive> OpenRecordedDrive(const std::filesystem::path& path,
                                                 const DriveOptions& options = {});
 
+// A drive and what reports call it: a sequence id ("08") or the drive's file or folder name.
+struct NamedDrive {
+  std::string id;
+  RecordedDrive drive;
+};
+// path is a dataset root (a folder with sequences/NN, each a KITTI sequence; sequence_ids picks
+// them, empty: every one there) or one drive (OpenRecordedDrive, id its file or folder name,
+// sequence_ids must then be empty).
+absl::StatusOr<std::vector<NamedDrive>> OpenDrives(const std::filesystem::path& path,
+                                                   const std::vector<std::string>& sequence_ids,
+                                                   const DriveOptions& options = {});
+
 // Whether this build reads ROS bags.
 bool RosbagSupported();
 
