@@ -5,11 +5,13 @@ lidarcast_library(lidarcast_server ${CMAKE_CURRENT_SOURCE_DIR}/lidarcast/server 
   lidarcast/server/caller_identity.cc
   lidarcast/server/clock.cc
   lidarcast/server/log_rate_limiter.cc
+  lidarcast/server/model_repository.cc
   lidarcast/server/periodic_thread.cc
   lidarcast/server/prediction_service.cc
   lidarcast/server/scan_codec.cc
   lidarcast/server/scan_gap.cc
   lidarcast/server/sensor_session.cc
+  lidarcast/server/served_models.cc
   lidarcast/server/server_metrics.cc
   lidarcast/server/service_state.cc
   lidarcast/server/session_store.cc

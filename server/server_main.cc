@@ -29,6 +29,18 @@ ABSL_FLAG(std::string, address, "0.0.0.0:50051", "gRPC listen address");
 ABSL_FLAG(int, metrics_port, 9464, "Port of the Prometheus /metrics endpoint (0: off)");
 ABSL_FLAG(std::string, metrics_address, "0.0.0.0", "Address of the /metrics endpoint");
 ABSL_FLAG(std::string, model, "models/fusion-hdl64e-64x2048.lcm", "Model file to serve");
+ABSL_FLAG(std::string, model_repository, "",
+          "A model repository, DIR/NAME/VERSION/model.lcm (with DIR/NAME/config.json for a "
+          "model's batching), served instead of --model: new versions load while serving");
+ABSL_FLAG(std::string, model_name, "",
+          "The repository's model to serve (empty: the repository's only one)");
+ABSL_FLAG(std::string, version_policy, "latest",
+          "Which versions serve: latest, all, or specific:N[,M...]; new sessions get the newest");
+ABSL_FLAG(int, repository_poll_s, 30,
+          "Seconds between scans of --model_repository for new versions (0: only on SIGHUP)");
+ABSL_FLAG(int, max_resident_versions, 2,
+          "Versions loaded at once at most, those still finishing their windows included (a "
+          "swap holds two; at least 2)");
 ABSL_FLAG(bool, baselines_only, false,
           "Serve only the baselines (no network; --model still "
           "gives the sensor geometry and P, F)");
@@ -170,6 +182,15 @@ absl::StatusOr<ServiceOptions> OptionsFromFlags() {
   o.batcher.max_queue_delay_us = delay >= 0 ? delay : (cuda ? 1000 : 0);
   o.batcher.max_queue_size = std::max(1, absl::GetFlag(FLAGS_max_queue_size));
   o.batcher.workers = engines > 0 ? engines : (cuda ? 2 : 1);
+  if (const std::string dir = absl::GetFlag(FLAGS_model_repository); !dir.empty()) {
+    o.repository.dir = dir;
+    o.repository.model = absl::GetFlag(FLAGS_model_name);
+    LIDARCAST_ASSIGN_OR_RETURN(o.repository.policy,
+                               ParseVersionPolicy(absl::GetFlag(FLAGS_version_policy)));
+    o.repository.max_resident_versions = absl::GetFlag(FLAGS_max_resident_versions);
+    o.repository_poll_s = std::max(0, absl::GetFlag(FLAGS_repository_poll_s));
+    o.model_path = dir;
+  }
   return o;
 }
 
@@ -197,21 +218,37 @@ int Run() {
   ServiceOptions options = std::move(*parsed_options);
   std::unique_ptr<Engine> engine;
   ModelMetadata metadata;
-  if (absl::GetFlag(FLAGS_baselines_only)) {
+  EngineOptions eo;
+  eo.device = absl::GetFlag(FLAGS_device);
+  eo.precision = options.precision;
+  eo.threads = absl::GetFlag(FLAGS_threads);
+  eo.cuda_streams = options.batcher.workers;
+  eo.cuda_graphs = absl::GetFlag(FLAGS_cuda_graphs);
+  eo.max_batch_size = options.batcher.max_batch_size;
+  for (int64_t b : CapturedBatchSizes(eo.max_batch_size)) {
+    eo.warm_batch_sizes.push_back(static_cast<int>(b));
+  }
+  ModelLoader loader;
+  const bool repository = !options.repository.dir.empty();
+  if (repository) {
+    if (absl::GetFlag(FLAGS_baselines_only)) {
+      return Fail(absl::InvalidArgumentError("--baselines_only serves no repository"));
+    }
+    absl::StatusOr<ModelMetadata> m = PeekRepositoryMetadata(options.repository);
+    if (!m.ok()) return Fail(m.status());
+    metadata = *m;
+    loader = [eo](const std::string& path) -> absl::StatusOr<std::unique_ptr<Engine>> {
+      LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<Engine> e, Engine::Load(path, eo));
+      if (const std::string error = e->cuda_graph_error(); !error.empty()) {
+        LogEvent(LogLevel::kWarning, "cuda_graphs_off", {{"error", error}, {"model", path}});
+      }
+      return e;
+    };
+  } else if (absl::GetFlag(FLAGS_baselines_only)) {
     absl::StatusOr<ModelMetadata> m = ReadModelMetadata(options.model_path);
     if (!m.ok()) return Fail(m.status());
     metadata = *m;
   } else {
-    EngineOptions eo;
-    eo.device = absl::GetFlag(FLAGS_device);
-    eo.precision = options.precision;
-    eo.threads = absl::GetFlag(FLAGS_threads);
-    eo.cuda_streams = options.batcher.workers;
-    eo.cuda_graphs = absl::GetFlag(FLAGS_cuda_graphs);
-    eo.max_batch_size = options.batcher.max_batch_size;
-    for (int64_t b : CapturedBatchSizes(eo.max_batch_size)) {
-      eo.warm_batch_sizes.push_back(static_cast<int>(b));
-    }
     absl::StatusOr<std::unique_ptr<Engine>> e = Engine::Load(options.model_path, eo);
     if (!e.ok()) return Fail(e.status());
     engine = std::move(*e);
@@ -221,13 +258,19 @@ int Run() {
     metadata = engine->metadata();
     options.precision = engine->precision();
   }
-  ModelLabels labels{
-      options.model_path, metadata.sensor.name,         engine ? engine->device() : "none",
-      options.precision,  metadata.network.past_frames, metadata.network.future_frames()};
+  ModelLabels labels{options.model_path,
+                     metadata.sensor.name,
+                     repository ? eo.device
+                     : engine   ? engine->device()
+                                : "none",
+                     options.precision,
+                     metadata.network.past_frames,
+                     metadata.network.future_frames()};
   ServerMetrics metrics(labels);
   absl::StatusOr<std::unique_ptr<ServiceState>> state =
-      ServiceState::Create(options, engine.get(), metadata, &metrics);
+      ServiceState::Create(options, engine.get(), metadata, &metrics, std::move(loader));
   if (!state.ok()) return Fail(state.status());
+  const Engine* serving = (*state)->engine();
   PredictionService service(state->get());
 
   std::unique_ptr<prometheus::Exposer> exposer;
@@ -285,10 +328,10 @@ int Run() {
             {"port", std::to_string(bound_port)},
             {"metrics_port", std::to_string(absl::GetFlag(FLAGS_metrics_port))},
             {"model", options.model_path},
-            {"device", engine ? engine->device() : "none"},
-            {"device_name", engine ? engine->device_name() : "none"},
-            {"precision", engine ? engine->precision() : "none"},
-            {"network", engine ? engine->network_path() : "none"},
+            {"device", serving ? serving->device() : "none"},
+            {"device_name", serving ? serving->device_name() : "none"},
+            {"precision", serving ? serving->precision() : "none"},
+            {"network", serving ? serving->network_path() : "none"},
             {"engines", std::to_string(options.batcher.workers)},
             {"max_batch_size", std::to_string(options.batcher.max_batch_size)},
             {"max_queue_delay_us", std::to_string(options.batcher.max_queue_delay_us)},
@@ -296,8 +339,14 @@ int Run() {
                                     metadata.sensor.width)}});
 
   int signal_number = 0;
-  // SIGHUP re-reads the token file (a bad one is refused and the tokens in use stay).
+  // SIGHUP scans the model repository and re-reads the token file (a bad one is refused and
+  // the tokens in use stay).
   while (sigwait(&signals, &signal_number) == 0 && signal_number == SIGHUP) {
+    if (repository) {
+      absl::StatusOr<std::string> changed = (*state)->ReloadModels();
+      LogEvent(changed.ok() ? LogLevel::kInfo : LogLevel::kError, "model_repository_scanned",
+               {{"changes", changed.ok() ? *changed : changed.status().ToString()}});
+    }
     const std::string path = absl::GetFlag(FLAGS_auth_tokens);
     if (path.empty()) continue;
     absl::StatusOr<TokenTable> tokens = ReadTokenFile(path);
@@ -331,8 +380,10 @@ int main(int argc, char** argv) {
   absl::SetProgramUsageMessage(
       "lidarcast-server: streams predicted LiDAR scans over gRPC.\n"
       "  lidarcast-server [--model models/fusion-hdl64e-64x2048.lcm] [--address 0.0.0.0:50051]\n"
+      "  lidarcast-server --model_repository DIR [--model_name NAME] [--version_policy latest]\n"
       "                   [--metrics_port 9464] [--flagfile server.flags]\n"
-      "Flags can come from a file with --flagfile (one --name=value per line). SIGTERM drains.");
+      "Flags can come from a file with --flagfile (one --name=value per line). SIGTERM drains;\n"
+      "SIGHUP re-reads --auth_tokens and scans --model_repository.");
   absl::ParseCommandLine(argc, argv);
   return lidarcast::server::Run();
 }

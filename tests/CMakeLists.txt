@@ -90,6 +90,7 @@ if(LIDARCAST_BUILD_SERVER)
     server/server_process_test.cc
     server/service_test.cc
     server/log_rate_limiter_test.cc
+    server/model_versions_test.cc
     server/scan_gap_test.cc
     server/session_store_test.cc
     server/stream_test.cc
@@ -130,6 +131,9 @@ if(LIDARCAST_BUILD_SERVER AND LIDARCAST_BUILD_TOOLS)
   add_test(NAME multi_replica
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/multi_replica.sh ${PROJECT_BINARY_DIR})
   set_tests_properties(multi_replica PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+  add_test(NAME rolling_update
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/rolling_update.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(rolling_update PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
 endif()
 
 if(LIDARCAST_BUILD_SERVER AND LIDARCAST_BUILD_TOOLS)

@@ -25,8 +25,17 @@ TestServer::TestServer(server::ServiceOptions options, bool with_network, int po
   const ModelMetadata& m = engine_->metadata();
   metrics_ = std::make_unique<server::ServerMetrics>(server::ModelLabels{
       "test", m.sensor.name, "cpu", "fp32", m.network.past_frames, m.network.future_frames()});
-  auto state = server::ServiceState::Create(options, with_network ? engine_.get() : nullptr, m,
-                                            metrics_.get());
+  absl::StatusOr<std::unique_ptr<server::ServiceState>> state;
+  if (!options.repository.dir.empty()) {
+    absl::StatusOr<ModelMetadata> peeked = server::PeekRepositoryMetadata(options.repository);
+    EXPECT_TRUE(peeked.ok()) << peeked.status();
+    state =
+        server::ServiceState::Create(options, nullptr, peeked.ok() ? *peeked : m, metrics_.get(),
+                                     [](const std::string& path) { return Engine::Load(path); });
+  } else {
+    state = server::ServiceState::Create(options, with_network ? engine_.get() : nullptr, m,
+                                         metrics_.get());
+  }
   EXPECT_TRUE(state.ok()) << state.status();
   state_ = std::move(*state);
   service_ = std::make_unique<server::PredictionService>(state_.get());

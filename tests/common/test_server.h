@@ -16,7 +16,8 @@ namespace lidarcast::testing {
 
 class TestServer {
  public:
-  // port 0: a free one.
+  // port 0: a free one. With options.repository.dir the network's versions come from that
+  // model repository (loaded with Engine::Load), not the small test engine.
   explicit TestServer(server::ServiceOptions options = {}, bool with_network = true, int port = 0);
   ~TestServer();
 

@@ -6,6 +6,7 @@
 #include <condition_variable>
 #include <future>
 #include <mutex>
+#include <thread>
 
 #include "lidarcast/predict/engine_predictor.h"
 #include "manual_time.h"
@@ -204,6 +205,38 @@ TEST(Batcher, WithdrawnWorkIsNeverAnswered) {
   EXPECT_TRUE(first.get_future().get().ok());
   f.batcher->Stop();
   EXPECT_EQ(f.identity->calls.load(), 1);
+}
+
+// A model version's queue goes only once nothing of it is queued or computing.
+TEST(Batcher, AQueueIsRemovedOnlyWhenNothingOfItIsQueuedOrComputing) {
+  Fixture f(BatcherOptions{});
+  f.identity->Hold();
+  std::promise<absl::StatusOr<WorkResult>> first, second;
+  ASSERT_TRUE(f.batcher->Submit(f.Item("identity", &first)).ok());
+  f.identity->WaitStarted(1);  // computing
+  EXPECT_EQ(f.batcher->RemoveQueue("identity").code(), absl::StatusCode::kFailedPrecondition);
+  ASSERT_TRUE(f.batcher->Submit(f.Item("identity", &second)).ok());
+  EXPECT_EQ(f.batcher->RemoveQueue("identity").code(), absl::StatusCode::kFailedPrecondition);
+  f.identity->Release();
+  EXPECT_TRUE(first.get_future().get().ok());
+  EXPECT_TRUE(second.get_future().get().ok());
+  // The worker lets go of the queue just after the answer: retried as housekeeping would.
+  absl::Status removed;
+  for (int i = 0; i < 200; ++i) {
+    removed = f.batcher->RemoveQueue("identity");
+    if (removed.ok()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_TRUE(removed.ok()) << removed;
+  EXPECT_FALSE(f.batcher->Serves("identity"));
+  EXPECT_EQ(f.batcher->RemoveQueue("identity").code(), absl::StatusCode::kNotFound);
+  std::promise<absl::StatusOr<WorkResult>> after;
+  EXPECT_EQ(f.batcher->Submit(f.Item("identity", &after)).code(),
+            absl::StatusCode::kInvalidArgument);
+  // The other queue serves on.
+  std::promise<absl::StatusOr<WorkResult>> network;
+  ASSERT_TRUE(f.batcher->Submit(f.Item("tcnet", &network)).ok());
+  EXPECT_TRUE(network.get_future().get().ok());
 }
 
 TEST(Batcher, StopFinishesQueuedWorkThenRefuses) {

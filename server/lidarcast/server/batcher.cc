@@ -55,6 +55,20 @@ absl::Status Batcher::AddQueue(const std::string& predictor, BatchFunction compu
   return absl::OkStatus();
 }
 
+absl::Status Batcher::RemoveQueue(const std::string& predictor) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto queue = queues_.find(predictor);
+  if (queue == queues_.end()) {
+    return absl::NotFoundError(absl::StrCat("no queue for '", predictor, "'"));
+  }
+  if (!queue->second.items.empty() || queue->second.busy > 0) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("the queue for '", predictor, "' has windows queued or computing"));
+  }
+  queues_.erase(queue);
+  return absl::OkStatus();
+}
+
 bool Batcher::Serves(const std::string& predictor) const {
   std::lock_guard<std::mutex> lock(mutex_);
   return queues_.count(predictor) > 0;
@@ -126,13 +140,14 @@ void Batcher::WorkerLoop() {
   while (true) {
     cv_.wait(lock, [this] { return stopping_ || queued_ > 0; });
     if (queued_ == 0) return;  // stopping with nothing left
-    const BatchFunction* compute = nullptr;
-    std::vector<std::shared_ptr<WorkItem>> batch = TakeBatch(lock);
-    if (!batch.empty()) compute = &queues_.at(batch[0]->predictor).compute;
+    Queue* queue = nullptr;
+    std::vector<std::shared_ptr<WorkItem>> batch = TakeBatch(lock, &queue);
     if (metrics_) metrics_->SetQueueDepth(queued_);
     lock.unlock();
-    if (compute != nullptr) Run(*compute, std::move(batch));
+    // The queue stays while busy (RemoveQueue waits for it), so its function can run unlocked.
+    if (!batch.empty()) Run(queue->compute, std::move(batch));
     lock.lock();
+    if (queue != nullptr) --queue->busy;
   }
 }
 
@@ -167,10 +182,14 @@ void Batcher::MarkServedLocked(const std::string& sensor_id) {
 // Takes the next window round-robin; windows of a queue that batches wait up to its
 // max_queue_delay (from the first one's submission) for more of its windows to join them. While
 // it waits, the forming batch is visible to Withdraw.
-std::vector<std::shared_ptr<WorkItem>> Batcher::TakeBatch(std::unique_lock<std::mutex>& lock) {
+std::vector<std::shared_ptr<WorkItem>> Batcher::TakeBatch(std::unique_lock<std::mutex>& lock,
+                                                          Queue** taken) {
   Queue* queue = nullptr;
   Item first;
+  *taken = nullptr;
   if (!NextFairLocked(nullptr, &queue, &first)) return {};
+  ++queue->busy;
+  *taken = queue;
   std::vector<std::shared_ptr<WorkItem>> batch = {*first};
   queue->items.erase(first);
   --queued_;

@@ -81,6 +81,9 @@ class Batcher {
 
   // A queue for the windows of `predictor`; a name already added is refused.
   absl::Status AddQueue(const std::string& predictor, BatchFunction compute, QueueOptions options);
+  // Removes an empty queue none of whose batches is forming or computing (FAILED_PRECONDITION
+  // otherwise, NOT_FOUND without it): a model version's, once it is unloaded.
+  absl::Status RemoveQueue(const std::string& predictor);
   bool Serves(const std::string& predictor) const;
   // Queues the item in its predictor's queue; RESOURCE_EXHAUSTED when the queues are full,
   // INVALID_ARGUMENT for a predictor without a queue, UNAVAILABLE once stopping. On an error the
@@ -98,11 +101,14 @@ class Batcher {
     BatchFunction compute;
     QueueOptions options;
     std::deque<std::shared_ptr<WorkItem>> items;
+    int busy = 0;  // batches of it forming or computing (a worker holds the queue)
   };
   using Item = std::deque<std::shared_ptr<WorkItem>>::iterator;
 
   void WorkerLoop();
-  std::vector<std::shared_ptr<WorkItem>> TakeBatch(std::unique_lock<std::mutex>& lock);
+  // The next batch and its queue (whose busy count it raised; null when there was none).
+  std::vector<std::shared_ptr<WorkItem>> TakeBatch(std::unique_lock<std::mutex>& lock,
+                                                   Queue** queue);
   void CollectLocked(Queue& queue, std::vector<std::shared_ptr<WorkItem>>* batch);
   // The window of `queue` (of any queue when null) to serve next: the oldest of the sensor served
   // least recently; false when there is none.

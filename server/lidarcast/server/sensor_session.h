@@ -25,6 +25,10 @@ enum class GapPolicy { kRewarm = 0, kFill = 1 };
 
 struct SessionSettings {
   std::string predictor = "tcnet";
+  // The network's model and version ("" and 0: the served model's default, followed to each
+  // new version); see SessionOptions.model.
+  std::string model;
+  int64_t model_version = 0;
   int prediction_encoding = 1;  // lidarcast.v1.PredictionEncoding
   bool latest_wins = false;
   bool stream_owned = false;  // a stream's session lives as long as the stream, never idles out

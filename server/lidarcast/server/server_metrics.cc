@@ -74,6 +74,17 @@ ServerMetrics::ServerMetrics(const ModelLabels& model)
                       .Help("Windows waiting for an engine")
                       .Register(*registry_)
                       .Add({});
+  resident_versions_ = &prometheus::BuildGauge()
+                            .Name("lidarcast_model_versions_resident")
+                            .Help(
+                                "Network versions loaded: serving, and superseded ones still "
+                                "finishing their windows")
+                            .Register(*registry_)
+                            .Add({});
+  model_predictions_ = &prometheus::BuildCounter()
+                            .Name("lidarcast_model_predictions_total")
+                            .Help("Predictions computed by each network version")
+                            .Register(*registry_);
   prometheus::BuildGauge()
       .Name("lidarcast_model_info")
       .Help("The served model (value 1)")
@@ -119,6 +130,19 @@ void ServerMetrics::RecordInference(const std::string& predictor, int batch_size
   }
   h->Observe(seconds);
   batch_size_->Observe(batch_size);
+}
+
+void ServerMetrics::RecordModelPrediction(const std::string& model, int64_t version) {
+  prometheus::Counter* c;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto& slot = predictions_by_version_[{model, version}];
+    if (slot == nullptr) {
+      slot = &model_predictions_->Add({{"model", model}, {"version", std::to_string(version)}});
+    }
+    c = slot;
+  }
+  c->Increment();
 }
 
 void ServerMetrics::RecordGap(bool restarted, int64_t missing) {

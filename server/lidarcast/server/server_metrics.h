@@ -39,6 +39,10 @@ class ServerMetrics {
   void RecordGap(bool restarted, int64_t missing);
   void SetActiveSessions(double n) { active_sessions_->Set(n); }
   void SetQueueDepth(double n) { queue_depth_->Set(n); }
+  // One prediction of a network version (labels model, version).
+  void RecordModelPrediction(const std::string& model, int64_t version);
+  // Network versions resident: serving, and superseded but still finishing their windows.
+  void SetResidentModelVersions(double n) { resident_versions_->Set(n); }
 
  private:
   std::shared_ptr<prometheus::Registry> registry_;
@@ -54,11 +58,14 @@ class ServerMetrics {
   prometheus::Histogram* points_per_scan_;
   prometheus::Gauge* active_sessions_;
   prometheus::Gauge* queue_depth_;
+  prometheus::Gauge* resident_versions_;
+  prometheus::Family<prometheus::Counter>* model_predictions_;
   std::mutex mutex_;  // guards the lazily added label combinations below
   std::map<std::pair<std::string, std::string>, prometheus::Counter*> request_counters_;
   std::map<std::string, prometheus::Histogram*> latency_by_rpc_;
   std::map<std::string, prometheus::Histogram*> inference_by_predictor_;
   std::map<std::string, prometheus::Counter*> dropped_by_reason_;
+  std::map<std::pair<std::string, int64_t>, prometheus::Counter*> predictions_by_version_;
 };
 
 }  // namespace lidarcast::server

@@ -21,53 +21,97 @@ Clock::time_point SteadyDeadline(std::chrono::system_clock::time_point deadline)
 absl::StatusOr<std::unique_ptr<ServiceState>> ServiceState::Create(ServiceOptions options,
                                                                    const Engine* engine,
                                                                    ModelMetadata metadata,
-                                                                   ServerMetrics* metrics) {
-  if (metadata.network.input_xyz || metadata.network.input_intensity) {
-    return absl::FailedPreconditionError(
-        "the server serves range-only models; this one also takes xyz or intensity inputs");
-  }
-  if (metadata.sensor.height != metadata.network.height ||
-      metadata.sensor.width != metadata.network.width) {
-    return absl::FailedPreconditionError("the model's sensor and network sizes differ");
-  }
-  if (metadata.sensor.max_range_m > kWireMaxRangeM) {
-    return absl::FailedPreconditionError(
-        absl::StrCat("the model's sensor reaches ", metadata.sensor.max_range_m,
-                     " m; the wire format's uint16 ranges end at ", kWireMaxRangeM,
-                     " m, so farther returns would vanish from sessions and answers"));
-  }
+                                                                   ServerMetrics* metrics,
+                                                                   ModelLoader loader) {
+  LIDARCAST_RETURN_IF_ERROR(CheckServable(metadata));
   if (options.max_unanswered_per_stream < 1 || options.max_queued_per_sensor < 1 ||
       options.max_unwritten_bytes_per_stream < 1 || options.max_unwritten_bytes < 1 ||
       options.write_stall_timeout_ms < 0 || options.housekeeping_period_ms < 1 ||
       options.max_sessions < 1 || options.session_idle_timeout_s < 1 ||
       !(options.gap_tolerance > 0.0 && options.gap_tolerance < 0.5) ||
-      !(options.session_log_per_s > 0.0)) {
+      !(options.session_log_per_s > 0.0) || options.repository_poll_s < 0) {
     return absl::InvalidArgumentError(
         "max_unanswered_per_stream, max_queued_per_sensor, the unwritten-byte budgets, "
         "housekeeping_period_ms, max_sessions, session_idle_timeout_s and session_log_per_s "
-        "must be positive, write_stall_timeout_ms at least 0, gap_tolerance between 0 and 0.5");
+        "must be positive, write_stall_timeout_ms and repository_poll_s at least 0, "
+        "gap_tolerance between 0 and 0.5");
+  }
+  const bool repository = !options.repository.dir.empty();
+  if (repository && (engine != nullptr || !loader)) {
+    return absl::InvalidArgumentError("a model repository takes a loader and no engine");
   }
   LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(metadata.sensor));
   const bool warm_up = options.warm_up;
   if (options.cpu_cache_bytes > 0) SetCachingCpuAllocatorLimit(options.cpu_cache_bytes);
-  std::unique_ptr<ServiceState> state(new ServiceState(
-      std::move(options), engine, std::move(metadata), std::move(projector), metrics));
-  if (warm_up) {
-    LIDARCAST_ASSIGN_OR_RETURN(const double seconds, state->WarmUp());
-    LogEvent(LogLevel::kInfo, "warmed_up",
-             {{"seconds", absl::StrCat(seconds)},
-              {"released_cache_mb", absl::StrCat(state->released_cache_bytes_ >> 20)}});
-  }
+  std::unique_ptr<ServiceState> state(
+      new ServiceState(std::move(options), std::move(metadata), std::move(projector), metrics));
   ServiceState* raw = state.get();
+  ModelWarmUp warm;
+  if (warm_up) {
+    warm = [raw](const ModelVersion& v) -> absl::Status {
+      LIDARCAST_ASSIGN_OR_RETURN(const double seconds, raw->WarmUp(*v.network));
+      LogEvent(LogLevel::kInfo, "warmed_up",
+               {{"model", v.name},
+                {"version", absl::StrCat(v.version)},
+                {"seconds", absl::StrCat(seconds)},
+                {"released_cache_mb", absl::StrCat(raw->released_cache_bytes_ >> 20)}});
+      return absl::OkStatus();
+    };
+  }
+  const QueueOptions batching{state->options_.batcher.max_batch_size,
+                              state->options_.batcher.max_queue_delay_us};
+  if (repository) {
+    RepositoryOptions ro = state->options_.repository;
+    ro.default_batching = batching;
+    LIDARCAST_ASSIGN_OR_RETURN(state->models_,
+                               ServedModels::FromRepository(std::move(ro), std::move(loader),
+                                                            state->batcher_.get(), warm));
+    if (absl::Status like = CheckServable(state->models_->Default()->metadata); !like.ok()) {
+      return like;
+    }
+    if (!(state->models_->Default()->metadata.sensor == state->metadata_.sensor)) {
+      return absl::FailedPreconditionError(
+          "the repository's serving version has another sensor than its metadata said");
+    }
+  } else if (engine != nullptr) {
+    LIDARCAST_ASSIGN_OR_RETURN(state->models_,
+                               ServedModels::Fixed(state->options_.model_path, engine, batching,
+                                                   state->batcher_.get(), warm));
+  }
   state->housekeeping_ = std::make_unique<PeriodicThread>(
       std::chrono::milliseconds(state->options_.housekeeping_period_ms),
       [raw] { raw->Housekeep(); });
+  if (repository && state->options_.repository_poll_s > 0) {
+    state->repository_poll_ = std::make_unique<PeriodicThread>(
+        std::chrono::seconds(state->options_.repository_poll_s), [raw] {
+          absl::StatusOr<std::string> changed = raw->ReloadModels();
+          if (!changed.ok()) {
+            LogEvent(LogLevel::kError, "model_repository_unreadable",
+                     {{"error", changed.status().ToString()}});
+          }
+        });
+  }
   return state;
 }
 
-absl::StatusOr<double> ServiceState::WarmUp() {
+absl::StatusOr<std::string> ServiceState::ReloadModels() {
+  if (models_ == nullptr) return std::string();
+  LIDARCAST_ASSIGN_OR_RETURN(std::string changed, models_->Reload());
+  if (!changed.empty()) {
+    LogEvent(LogLevel::kInfo, "model_repository_changed", {{"changes", changed}});
+  }
+  metrics_->SetResidentModelVersions(models_->resident());
+  return changed;
+}
+
+const Engine* ServiceState::engine() const {
+  if (models_ == nullptr) return nullptr;
+  const std::shared_ptr<const ModelVersion> v = models_->Default();
+  return v ? v->engine : nullptr;
+}
+
+absl::StatusOr<double> ServiceState::WarmUp(const EnginePredictor& network) {
   const Clock::time_point start = Clock::now();
-  if (tcnet_ == nullptr) return 0.0;
   PredictorInput window;
   window.past_ranges.assign(past_frames(),
                             std::vector<float>(projector_.height() * projector_.width(), 10.0f));
@@ -76,7 +120,7 @@ absl::StatusOr<double> ServiceState::WarmUp() {
   std::vector<const PredictorInput*> batch;
   for (int b = 1; b <= options_.batcher.max_batch_size; ++b) {
     batch.push_back(&window);
-    LIDARCAST_ASSIGN_OR_RETURN(std::vector<PredictorOutput> out, tcnet_->PredictBatch(batch));
+    LIDARCAST_ASSIGN_OR_RETURN(std::vector<PredictorOutput> out, network.PredictBatch(batch));
   }
   // Each batch size left its own blocks in the caching allocator (2 GB for the shipped model up
   // to batch 8). The kernels oneDNN built stay; the memory goes, except that of batches of two
@@ -85,15 +129,14 @@ absl::StatusOr<double> ServiceState::WarmUp() {
   released_cache_bytes_ = ReleaseCachingCpuAllocatorCache();
   for (int b = std::min(2, options_.batcher.max_batch_size); b >= 1; --b) {
     batch.assign(b, &window);
-    LIDARCAST_ASSIGN_OR_RETURN(std::vector<PredictorOutput> out, tcnet_->PredictBatch(batch));
+    LIDARCAST_ASSIGN_OR_RETURN(std::vector<PredictorOutput> out, network.PredictBatch(batch));
   }
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-ServiceState::ServiceState(ServiceOptions options, const Engine* engine, ModelMetadata metadata,
-                           RangeProjector projector, ServerMetrics* metrics)
+ServiceState::ServiceState(ServiceOptions options, ModelMetadata metadata, RangeProjector projector,
+                           ServerMetrics* metrics)
     : options_(std::move(options)),
-      engine_(engine),
       metadata_(std::move(metadata)),
       projector_(std::move(projector)),
       metrics_(metrics),
@@ -101,13 +144,6 @@ ServiceState::ServiceState(ServiceOptions options, const Engine* engine, ModelMe
       auth_tokens_(std::make_shared<const TokenTable>(options_.auth_tokens)),
       session_log_(options_.session_log_per_s, 5 * options_.session_log_per_s) {
   batcher_ = std::make_unique<Batcher>(options_.batcher, metrics_);
-  if (engine_ != nullptr) {
-    tcnet_ = std::make_unique<EnginePredictor>(engine_);
-    batcher_
-        ->AddQueue("tcnet", NetworkBatches(tcnet_.get()),
-                   {options_.batcher.max_batch_size, options_.batcher.max_queue_delay_us})
-        .IgnoreError();  // the first queue of a new batcher
-  }
   for (BaselineKind kind :
        {BaselineKind::kIdentity, BaselineKind::kConstantVelocity, BaselineKind::kRayTracing}) {
     auto p = std::make_unique<BaselinePredictor>(kind, projector_, future_frames());
@@ -133,13 +169,15 @@ void ServiceState::ReplaceAuthTokens(TokenTable tokens) {
 }
 
 ServiceState::~ServiceState() {
+  repository_poll_.reset();
   housekeeping_.reset();
   batcher_->Stop();
 }
 
 std::vector<std::string> ServiceState::predictors() const {
   std::vector<std::string> names;
-  for (const char* n : {"tcnet", "constant_velocity", "ray_tracing", "identity"}) {
+  if (models_ != nullptr && models_->Default() != nullptr) names.emplace_back("tcnet");
+  for (const char* n : {"constant_velocity", "ray_tracing", "identity"}) {
     if (batcher_->Serves(n)) names.emplace_back(n);
   }
   return names;
@@ -149,10 +187,24 @@ absl::StatusOr<SessionSettings> ServiceState::ResolveSettings(
     const v1::SessionOptions& options) const {
   SessionSettings s;
   s.predictor = PredictorName(options.predictor());
-  if (!batcher_->Serves(s.predictor)) {
+  const bool network = s.predictor == "tcnet" && models_ != nullptr;
+  if (!network && (s.predictor == "tcnet" || !batcher_->Serves(s.predictor))) {
     return absl::InvalidArgumentError(
         absl::StrCat("unknown predictor '", BoundedEcho(options.predictor()), "'; this server has ",
                      absl::StrJoin(predictors(), ", ")));
+  }
+  if (options.model_version() < 0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "model_version must be 0 (the default) or a version, not ", options.model_version()));
+  }
+  if (network) {
+    s.model = options.model();
+    s.model_version = options.model_version();
+    LIDARCAST_RETURN_IF_ERROR(models_->Resolve(s.model, s.model_version).status());
+  } else if (!options.model().empty() || options.model_version() != 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("model and model_version name a network's version; the predictor '",
+                     s.predictor, "' has none"));
   }
   LIDARCAST_ASSIGN_OR_RETURN(v1::PredictionEncoding encoding,
                              ResolveEncoding(options.prediction_encoding()));
@@ -204,8 +256,20 @@ absl::StatusOr<std::shared_ptr<WorkItem>> ServiceState::SubmitWindow(
         absl::StrCat("sensor '", meta.sensor_id, "' already has ", options_.max_queued_per_sensor,
                      " windows waiting or computing, its share of the queue; retry later"));
   }
+  // A network window goes to the version it resolves to now and holds it until answered.
+  std::shared_ptr<const ModelVersion> version;
+  if (settings.predictor == "tcnet") {
+    absl::StatusOr<std::shared_ptr<const ModelVersion>> resolved =
+        models_ == nullptr ? absl::UnavailableError("this server serves no network")
+                           : models_->Resolve(settings.model, settings.model_version);
+    if (!resolved.ok()) {
+      if (session != nullptr) session->ReleaseWindow();
+      return resolved.status();
+    }
+    version = *std::move(resolved);
+  }
   auto item = std::make_shared<WorkItem>();
-  item->predictor = settings.predictor;
+  item->predictor = version ? version->queue : settings.predictor;
   item->sensor_id = meta.sensor_id;
   item->input = std::move(window);
   item->submitted = Clock::now();
@@ -214,8 +278,11 @@ absl::StatusOr<std::shared_ptr<WorkItem>> ServiceState::SubmitWindow(
   const auto encoding = static_cast<v1::PredictionEncoding>(settings.prediction_encoding);
   meta.period_us = settings.period_us;
   const bool remember = session != nullptr && settings.gap_policy == GapPolicy::kFill;
+  const double mask_threshold =
+      version ? version->metadata.network.mask_threshold : metadata_.network.mask_threshold;
   item->done = [this, meta = std::move(meta), predictor = settings.predictor, encoding, accepted,
-                done = std::move(done), session, remember](absl::StatusOr<WorkResult> result) {
+                done = std::move(done), session, remember, version,
+                mask_threshold](absl::StatusOr<WorkResult> result) {
     if (session != nullptr) session->ReleaseWindow();
     if (!result.ok()) {
       done(result.status());
@@ -224,14 +291,19 @@ absl::StatusOr<std::shared_ptr<WorkItem>> ServiceState::SubmitWindow(
     if (remember) {
       std::vector<std::vector<uint16_t>> frames;
       for (size_t f = 0; f < result->output.ranges.size(); ++f) {
-        frames.push_back(QuantizeRanges(result->output.ranges[f], result->output.mask_prob[f],
-                                        metadata_.network.mask_threshold));
+        frames.push_back(
+            QuantizeRanges(result->output.ranges[f], result->output.mask_prob[f], mask_threshold));
       }
       session->RememberPrediction(meta.sequence, std::move(frames));
     }
     v1::Prediction prediction;
-    EncodePrediction(result->output, meta, predictor, encoding, projector_,
-                     metadata_.network.mask_threshold, &prediction);
+    EncodePrediction(result->output, meta, version ? version->predictor : predictor, encoding,
+                     projector_, mask_threshold, &prediction);
+    if (version) {
+      prediction.set_model(version->name);
+      prediction.set_model_version(version->version);
+      metrics_->RecordModelPrediction(version->name, version->version);
+    }
     v1::Timings* t = prediction.mutable_timings();
     t->set_queue_seconds(result->queue_seconds);
     t->set_inference_seconds(result->inference_seconds);
@@ -267,25 +339,34 @@ void ServiceState::FillModelInfo(v1::ModelInfo* info) const {
   info->add_prediction_encodings(v1::PREDICTION_ENCODING_POINTS_F32);
   info->add_prediction_encodings(v1::PREDICTION_ENCODING_RANGE_IMAGE_U16);
   info->set_range_scale_m(kWireRangeScaleM);
-  info->set_parameters(metadata_.network.ParameterCount());
-  info->set_gmac_per_window(static_cast<double>(metadata_.network.Macs()) * 1e-9);
-  info->set_device(engine_ ? engine_->device() : "none");
-  if (engine_ != nullptr) {
-    info->set_device_name(engine_->device_name());
-    info->set_device_memory_bytes(engine_->device_memory_bytes());
-    info->set_network_path(engine_->network_path());
+  const std::shared_ptr<const ModelVersion> serving = models_ ? models_->Default() : nullptr;
+  const ModelMetadata& m = serving ? serving->metadata : metadata_;
+  info->set_parameters(m.network.ParameterCount());
+  info->set_gmac_per_window(static_cast<double>(m.network.Macs()) * 1e-9);
+  info->set_device(serving ? serving->engine->device() : "none");
+  if (serving != nullptr) {
+    info->set_device_name(serving->engine->device_name());
+    info->set_device_memory_bytes(serving->engine->device_memory_bytes());
+    info->set_network_path(serving->engine->network_path());
+    if (models_->repository()) info->set_model_path(serving->path);
+    models_->FillStatus(info);
   }
+  info->set_model_repository(options_.repository.dir);
   info->set_engines(options_.batcher.workers);
   info->set_max_batch_size(options_.batcher.max_batch_size);
-  info->set_precision(options_.precision);
+  info->set_precision(serving ? serving->engine->precision() : options_.precision);
   info->set_max_points_per_scan(static_cast<uint32_t>(options_.max_points_per_scan));
-  info->set_mask_threshold(metadata_.network.mask_threshold);
-  info->set_metadata_json(ModelMetadataToJson(metadata_));
+  info->set_mask_threshold(m.network.mask_threshold);
+  info->set_metadata_json(ModelMetadataToJson(m));
   info->set_period_us(model_period_us());
 }
 
 void ServiceState::Housekeep() {
   ExpireIdleSessions();
+  if (models_ != nullptr) {
+    models_->UnloadIdle();
+    metrics_->SetResidentModelVersions(models_->resident());
+  }
   if (options_.write_stall_timeout_ms > 0) {
     const int cancelled = write_watchdog_.CancelStalled(
         Clock::now(), std::chrono::milliseconds(options_.write_stall_timeout_ms));

@@ -19,6 +19,7 @@
 #include "lidarcast/server/log_rate_limiter.h"
 #include "lidarcast/server/periodic_thread.h"
 #include "lidarcast/server/scan_codec.h"
+#include "lidarcast/server/served_models.h"
 #include "lidarcast/server/server_metrics.h"
 #include "lidarcast/server/session_store.h"
 #include "lidarcast/server/write_watchdog.h"
@@ -71,21 +72,31 @@ struct ServiceOptions {
   // Bytes of freed CPU tensor blocks the caching allocator may keep for reuse (0: no bound). The
   // warm-up's blocks of every batch size are released after it either way.
   size_t cpu_cache_bytes = size_t{1} << 30;
+  // A model repository (--model_repository; empty: the one model_path, for the server's life).
+  RepositoryOptions repository;
+  int repository_poll_s = 0;  // how often the repository is scanned for changes (0: on SIGHUP)
 };
 
 class ServiceState {
  public:
-  // `engine` may be null: then only the baselines are served.
+  // `engine` may be null: then only the baselines are served. With options.repository.dir the
+  // network's versions come from the repository through `loader` (engine null), and metadata is
+  // the repository's (PeekRepositoryMetadata): its sensor and window are the served model's.
   static absl::StatusOr<std::unique_ptr<ServiceState>> Create(ServiceOptions options,
                                                               const Engine* engine,
                                                               ModelMetadata metadata,
-                                                              ServerMetrics* metrics);
+                                                              ServerMetrics* metrics,
+                                                              ModelLoader loader = nullptr);
   ~ServiceState();
 
   const ServiceOptions& options() const { return options_; }
   const ModelMetadata& metadata() const { return metadata_; }
   const RangeProjector& projector() const { return projector_; }
-  const Engine* engine() const { return engine_; }
+  // The default version's engine (null with the baselines only).
+  const Engine* engine() const;
+  ServedModels* models() { return models_.get(); }
+  // Scans the model repository and loads, swaps and retires versions (the poll thread, SIGHUP).
+  absl::StatusOr<std::string> ReloadModels();
   SessionStore& sessions() { return sessions_; }
   Batcher& batcher() { return *batcher_; }
   ServerMetrics& metrics() { return *metrics_; }
@@ -129,26 +140,26 @@ class ServiceState {
       PredictionCallback done, const std::shared_ptr<SensorSession>& session = nullptr);
 
   void FillModelInfo(v1::ModelInfo* info) const;
-  // The warm-up of ServiceOptions::warm_up (called by Create); returns the seconds it took.
-  absl::StatusOr<double> WarmUp();
+  // The warm-up of ServiceOptions::warm_up, of each network version before it serves; returns
+  // the seconds it took.
+  absl::StatusOr<double> WarmUp(const EnginePredictor& network);
   // Ends PredictNext sessions idle for longer than the timeout and cancels streams whose writes
   // stalled (called every housekeeping_period_ms by the state's own thread).
   void Housekeep();
   void ExpireIdleSessions();
 
  private:
-  ServiceState(ServiceOptions options, const Engine* engine, ModelMetadata metadata,
-               RangeProjector projector, ServerMetrics* metrics);
+  ServiceState(ServiceOptions options, ModelMetadata metadata, RangeProjector projector,
+               ServerMetrics* metrics);
 
   const ServiceOptions options_;
-  const Engine* engine_;
   const ModelMetadata metadata_;
   const RangeProjector projector_;
   ServerMetrics* metrics_;
   SessionStore sessions_;
   // The predictors the batcher's queues compute with: declared before it, so they outlive it.
-  std::unique_ptr<EnginePredictor> tcnet_;
   std::vector<std::unique_ptr<Predictor>> baselines_;
+  std::unique_ptr<ServedModels> models_;  // null with the baselines only
   std::unique_ptr<Batcher> batcher_;
   size_t released_cache_bytes_ = 0;  // by the warm-up
   mutable absl::Mutex tokens_mutex_;
@@ -156,6 +167,7 @@ class ServiceState {
   WriteWatchdog write_watchdog_;
   std::atomic<int64_t> unwritten_bytes_{0};
   std::unique_ptr<PeriodicThread> housekeeping_;  // started by Create, stopped first
+  std::unique_ptr<PeriodicThread> repository_poll_;
   LogRateLimiter session_log_;
 };
 
