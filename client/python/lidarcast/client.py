@@ -66,6 +66,9 @@ class ModelInfo:
     period_us: int
     predictors: list
     proto: object  # the whole lidarcast.v1.ModelInfo
+    # A model repository's versions: dicts of name, version, state ("READY", "LOADING",
+    # "UNLOADING", "FAILED"), reason, is_default.
+    versions: list = dataclasses.field(default_factory=list)
 
 
 @dataclasses.dataclass
@@ -82,6 +85,8 @@ class Prediction:
     ranges: list
     filled_inputs: int
     proto: object
+    model: str = ""        # the network's model and version that computed it
+    model_version: int = 0
 
 
 @dataclasses.dataclass
@@ -166,8 +171,12 @@ class Client:
 
     def model_info(self):
         info = self._call(self._stub.GetModelInfo, pb.GetModelInfoRequest())
+        versions = [{"name": v.name, "version": v.version,
+                     "state": pb.ModelVersionState.Name(v.state).replace("MODEL_VERSION_", ""),
+                     "reason": v.reason, "is_default": v.is_default} for v in info.versions]
         self._model = ModelInfo(geometry.SensorGeometry.from_proto(info.sensor), info.past_frames,
-                                info.future_frames, info.period_us, list(info.predictors), info)
+                                info.future_frames, info.period_us, list(info.predictors), info,
+                                versions)
         self._directions = None
         return self._model
 
@@ -193,10 +202,10 @@ class Client:
                 frames.append(geometry.decode_points(frame.data))
         return Prediction(prediction.sensor_id, prediction.sequence, prediction.timestamp_us,
                           prediction.predictor, frames, stamps, ranges, prediction.filled_inputs,
-                          prediction)
+                          prediction, prediction.model, prediction.model_version)
 
     @staticmethod
-    def _options(predictor, encoding, gap_policy, period_us=None):
+    def _options(predictor, encoding, gap_policy, period_us=None, model=None, model_version=0):
         if encoding not in ENCODINGS:
             raise ValueError(f"encoding is one of {sorted(ENCODINGS)}, not {encoding!r}")
         if gap_policy not in GAP_POLICIES:
@@ -206,15 +215,21 @@ class Client:
                                     gap_policy=GAP_POLICIES[gap_policy])
         if period_us:
             options.period_us = int(period_us)
+        options.model = model or ""
+        options.model_version = int(model_version)
         return options
 
-    def predict(self, sensor_id, window, predictor="", encoding="range"):
+    def predict(self, sensor_id, window, predictor="", encoding="range", model=None,
+                model_version=0):
         """One prediction from a whole window: a list of (points, pose or None, timestamp_us or
-        None), oldest first, of the model's past_frames scans."""
+        None), oldest first, of the model's past_frames scans. model, model_version: a model
+        repository's version (0: the default)."""
         scans = [make_scan(sensor_id, i, points, pose, stamp)
                  for i, (points, pose, stamp) in enumerate(window)]
         request = pb.PredictRequest(scans=scans,
-                                    options=self._options(predictor, encoding, "rewarm"))
+                                    options=self._options(predictor, encoding, "rewarm",
+                                                          model=model,
+                                                          model_version=model_version))
         return self.decode(self._call(self._stub.Predict, request).prediction)
 
     def predict_next(self, sensor_id, sequence, points, pose=None, timestamp_us=None,
@@ -236,10 +251,13 @@ class Client:
                           pb.CloseSessionRequest(sensor_id=sensor_id)).scans_accepted
 
     def stream(self, sensor_id, gap_policy="rewarm", predictor="", encoding="range",
-               max_in_flight=4, period_us=None):
-        """A SensorStream (a context manager): send() scans, answers() or predictions() back."""
-        return SensorStream(self, sensor_id, self._options(predictor, encoding, gap_policy,
-                                                           period_us), max_in_flight)
+               max_in_flight=4, period_us=None, model=None, model_version=0):
+        """A SensorStream (a context manager): send() scans, answers() or predictions() back.
+        model, model_version: a model repository's version (0: the default, followed to each
+        new version at the next window)."""
+        return SensorStream(self, sensor_id,
+                            self._options(predictor, encoding, gap_policy, period_us, model,
+                                          model_version), max_in_flight)
 
 
 _CLOSED = object()

@@ -241,6 +241,35 @@ class PythonClientTest(unittest.TestCase):
                     s.send(self.scans[0])
                     time.sleep(0.05)
 
+    def test_model_repository_versions(self):
+        repo = os.path.join(WORK, "repo")
+        for version in ("1", "2"):
+            os.makedirs(os.path.join(repo, "town", version), exist_ok=True)
+            shutil.copy(MODEL, os.path.join(repo, "town", version, "model.lcm"))
+        server = Server("--model_repository", repo, "--version_policy", "all",
+                        "--repository_poll_s", "0")
+        try:
+            with lidarcast.Client(server.target) as c:
+                info = c.model_info()
+                self.assertEqual([(v["version"], v["state"], v["is_default"]) for v in info.versions],
+                                 [(1, "READY", False), (2, "READY", True)])
+                for pinned, want in ((0, 2), (1, 1)):
+                    with c.stream(f"py-v{pinned}", model_version=pinned) as s:
+                        for points in self.scans[:6]:
+                            s.send(points)
+                        s.close()
+                        got = list(s.predictions())
+                    self.assertEqual([(p.model, p.model_version, p.predictor) for p in got],
+                                     [("town", want, f"town/{want}")] * 2)
+                with self.assertRaises(lidarcast.LidarcastError) as e:
+                    with c.stream("py-v9", model_version=9) as s:
+                        s.send(self.scans[0])
+                        s.close()
+                        list(s.answers())
+                self.assertEqual(e.exception.code, grpc.StatusCode.NOT_FOUND)
+        finally:
+            self.assertEqual(server.stop(), 0)
+
     def test_the_documented_example_runs(self):
         doc = open(os.path.join(ROOT, "docs", "PYTHON.md")).read()
         example = re.search(r"```python\n(.*?)```", doc, re.S).group(1)
