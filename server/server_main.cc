@@ -33,7 +33,8 @@ ABSL_FLAG(std::string, model_repository, "",
           "A model repository, DIR/NAME/VERSION/model.lcm (with DIR/NAME/config.json for a "
           "model's batching), served instead of --model: new versions load while serving");
 ABSL_FLAG(std::string, model_name, "",
-          "The repository's model to serve (empty: the repository's only one)");
+          "The repository's default model, for sessions that name neither a model nor a sensor "
+          "(empty: the first by name); every model in the repository is served");
 ABSL_FLAG(std::string, version_policy, "latest",
           "Which versions serve: latest, all, or specific:N[,M...]; new sessions get the newest");
 ABSL_FLAG(int, repository_poll_s, 30,

@@ -27,12 +27,14 @@ class ModelVersionsTest : public testing::TempDirTest {
  protected:
   // DIR/m/VERSION/model.lcm: the small test network with weights of `seed`, written beside and
   // moved in, as a deployment would.
-  void WriteVersion(int64_t version, uint64_t seed, int width = 0) {
+  void WriteVersion(int64_t version, uint64_t seed, int width = 0, const std::string& model = "m",
+                    const std::string& sensor = "") {
     ModelMetadata m = testing::SmallMetadata();
     if (width > 0) m.sensor.width = m.network.width = width;
+    if (!sensor.empty()) m.sensor.name = sensor;
     TCNet net(m.network);
     testing::RandomizeNet(net, seed);
-    const fs::path folder = dir() / "repo" / "m" / std::to_string(version);
+    const fs::path folder = dir() / "repo" / model / std::to_string(version);
     fs::create_directories(folder);
     ASSERT_TRUE(SaveModel(folder / "model.tmp", m, net).ok());
     fs::rename(folder / "model.tmp", folder / "model.lcm");
@@ -267,6 +269,111 @@ TEST_F(ModelVersionsTest, SessionsMayPinAVersionThePolicyServes) {
   grpc::Status st;
   StreamScans(s, "car-5", 1, std::chrono::milliseconds(0), nullptr, baseline, &st);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+}
+
+// Two models of different sensors in one server: a session names its model, or its sensor, or
+// gets the default; each is decoded, batched and answered with its own model's geometry.
+TEST_F(ModelVersionsTest, TwoModelsOfDifferentSensorsAreServedEachToItsOwnSessions) {
+  WriteVersion(1, 1, 0, "a");
+  WriteVersion(1, 2, 64, "b", "small-64");
+  server::ServiceOptions options = Options();
+  options.repository.model = "a";
+  TestServer s(options);
+  ASSERT_EQ(s.state().model_count(), 2);
+  const v1::ModelInfo info = Info(s);
+  EXPECT_EQ(info.sensor().width(), 128);  // the default model's
+  ASSERT_EQ(info.versions_size(), 2);
+  EXPECT_EQ(info.versions(0).name(), "a");
+  EXPECT_EQ(info.versions(1).name(), "b");
+  EXPECT_EQ(info.versions(1).sensor().width(), 64);
+  EXPECT_EQ(info.versions(1).sensor().name(), "small-64");
+  EXPECT_TRUE(info.versions(1).is_default());  // b's default version
+
+  // Scans of the 64-column sensor, sent as range images of its size.
+  SensorConfig narrow = s.sensor();
+  narrow.width = 64;
+  narrow.name = "small-64";
+  const auto range_scans = [](const SensorConfig& sensor, const std::string& id) {
+    std::vector<v1::Scan> scans;
+    for (int i = 0; i < 6; ++i) {
+      v1::Scan scan = PointScan(sensor, id, 1 + i, 0.3 * i);
+      scans.push_back(scan);
+    }
+    return scans;
+  };
+  struct Case {
+    std::string sensor_id, model, sensor, predictor;
+    int width;
+  };
+  const std::vector<Case> cases = {{"by-name", "b", "", "", 64},
+                                   {"by-sensor", "", "small-64", "", 64},
+                                   {"default", "", "", "", 128},
+                                   {"b-baseline", "b", "", "ray_tracing", 64}};
+  std::vector<std::thread> threads;
+  std::vector<std::vector<v1::StreamPredictResponse>> answers(cases.size());
+  for (size_t c = 0; c < cases.size(); ++c) {
+    threads.emplace_back([&, c] {
+      grpc::ClientContext ctx;
+      std::unique_ptr<Stream> stream = s.stub().StreamPredict(&ctx);
+      const SensorConfig& sensor = cases[c].width == 64 ? narrow : s.sensor();
+      const std::vector<v1::Scan> scans = range_scans(sensor, cases[c].sensor_id);
+      for (size_t i = 0; i < scans.size(); ++i) {
+        v1::StreamPredictRequest req;
+        *req.mutable_scan() = scans[i];
+        if (i == 0) {
+          req.mutable_options()->set_model(cases[c].model);
+          req.mutable_options()->set_sensor(cases[c].sensor);
+          req.mutable_options()->set_predictor(cases[c].predictor);
+          req.mutable_options()->set_prediction_encoding(v1::PREDICTION_ENCODING_RANGE_IMAGE_U16);
+        }
+        stream->Write(req);
+      }
+      stream->WritesDone();
+      v1::StreamPredictResponse r;
+      while (stream->Read(&r)) answers[c].push_back(r);
+      EXPECT_TRUE(stream->Finish().ok()) << cases[c].sensor_id;
+    });
+  }
+  for (auto& t : threads) t.join();
+  for (size_t c = 0; c < cases.size(); ++c) {
+    ASSERT_EQ(answers[c].size(), 6u) << cases[c].sensor_id;
+    const v1::StreamPredictResponse& last = answers[c][5];
+    ASSERT_TRUE(last.has_prediction()) << cases[c].sensor_id << ": " << last.DebugString();
+    const v1::Prediction& p = last.prediction();
+    // A range image of its own model's sensor: 16 rows x width columns of uint16.
+    EXPECT_EQ(p.frames(0).data().size(), 16u * cases[c].width * 2) << cases[c].sensor_id;
+    if (cases[c].predictor.empty()) {
+      EXPECT_EQ(p.predictor(), (cases[c].width == 64 ? "b/1" : "a/1")) << cases[c].sensor_id;
+    } else {
+      EXPECT_EQ(p.predictor(), "ray_tracing");
+      EXPECT_EQ(p.model_version(), 0);
+    }
+  }
+  EXPECT_GT(s.Metric("lidarcast_model_predictions_total{model=\"b\",version=\"1\"}"), 0);
+  EXPECT_GT(s.Metric("lidarcast_inference_seconds_count{predictor=\"tcnet@b/1\"}"), 0);
+
+  // A sensor no model is for, and a PredictNext session that changes model, are refused.
+  grpc::Status st;
+  v1::SessionOptions unknown;
+  unknown.set_sensor("os1-128");
+  StreamScans(s, "car-x", 1, std::chrono::milliseconds(0), nullptr, unknown, &st);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_NE(st.error_message().find("a (small), b (small-64)"), std::string::npos)
+      << st.error_message();
+  v1::PredictNextRequest next;
+  *next.mutable_scan() = PointScan(s.sensor(), "switcher", 1);
+  v1::PredictNextResponse out;
+  grpc::ClientContext c1;
+  ASSERT_TRUE(s.stub().PredictNext(&c1, next, &out).ok());
+  next.mutable_options()->set_model("b");
+  *next.mutable_scan() = PointScan(narrow, "switcher", 2);
+  grpc::ClientContext c2;
+  EXPECT_EQ(s.stub().PredictNext(&c2, next, &out).error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);
+  // Each model's versions reload on their own.
+  WriteVersion(2, 3, 64, "b", "small-64");
+  EXPECT_EQ(*s.state().ReloadModels(),
+            "b: version 2 loaded, version 2 serving, version 1 unloading");
 }
 
 TEST(ModelRepositoryTest, PoliciesPickVersionsAndConfigsAreChecked) {

@@ -205,7 +205,8 @@ class Client:
                           prediction, prediction.model, prediction.model_version)
 
     @staticmethod
-    def _options(predictor, encoding, gap_policy, period_us=None, model=None, model_version=0):
+    def _options(predictor, encoding, gap_policy, period_us=None, model=None, model_version=0,
+                 sensor=None):
         if encoding not in ENCODINGS:
             raise ValueError(f"encoding is one of {sorted(ENCODINGS)}, not {encoding!r}")
         if gap_policy not in GAP_POLICIES:
@@ -217,6 +218,7 @@ class Client:
             options.period_us = int(period_us)
         options.model = model or ""
         options.model_version = int(model_version)
+        options.sensor = sensor or ""
         return options
 
     def predict(self, sensor_id, window, predictor="", encoding="range", model=None,
@@ -251,13 +253,14 @@ class Client:
                           pb.CloseSessionRequest(sensor_id=sensor_id)).scans_accepted
 
     def stream(self, sensor_id, gap_policy="rewarm", predictor="", encoding="range",
-               max_in_flight=4, period_us=None, model=None, model_version=0):
+               max_in_flight=4, period_us=None, model=None, model_version=0, sensor=None):
         """A SensorStream (a context manager): send() scans, answers() or predictions() back.
-        model, model_version: a model repository's version (0: the default, followed to each
-        new version at the next window)."""
+        model, model_version: a model repository's model and version (0: its default, followed
+        to each new version at the next window); sensor: without model, the model for this
+        sensor preset ("hdl64e", "os1-64"); neither: the server's default model."""
         return SensorStream(self, sensor_id,
                             self._options(predictor, encoding, gap_policy, period_us, model,
-                                          model_version), max_in_flight)
+                                          model_version, sensor), max_in_flight)
 
 
 _CLOSED = object()

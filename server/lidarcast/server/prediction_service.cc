@@ -105,7 +105,7 @@ absl::Status PredictionService::StartPredictNext(grpc::CallbackServerContext* co
                                                  grpc::ServerUnaryReactor* reactor,
                                                  Clock::time_point start) {
   LIDARCAST_ASSIGN_OR_RETURN(SessionSettings settings, state_->ResolveSettings(request->options()));
-  LIDARCAST_ASSIGN_OR_RETURN(DecodedScan scan, state_->Decode(request->scan()));
+  LIDARCAST_ASSIGN_OR_RETURN(DecodedScan scan, state_->Decode(request->scan(), settings));
   const std::string& id = request->scan().sensor_id();
   LIDARCAST_ASSIGN_OR_RETURN(std::string identity, state_->Authorize(*context, id));
   settings.owner = identity;
@@ -116,6 +116,12 @@ absl::Status PredictionService::StartPredictNext(grpc::CallbackServerContext* co
                                return state_->NewSession(id, settings);
                              }));
   LIDARCAST_RETURN_IF_ERROR(CheckUnaryAccess(*session, identity));
+  if (session->settings().model_index != settings.model_index) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("sensor '", BoundedEcho(id), "' has a session for the model '",
+                     state_->model(session->settings().model_index).name,
+                     "'; close it (CloseSession) before sending scans for another model"));
+  }
   if (created) state_->SessionOpened(*session, "PredictNext");
   PredictorInput window;
   LIDARCAST_ASSIGN_OR_RETURN(
@@ -152,7 +158,7 @@ absl::Status PredictionService::StartPredictNext(grpc::CallbackServerContext* co
 absl::StatusOr<PredictorInput> PredictionService::DecodeWindow(const v1::PredictRequest& request,
                                                                const SessionSettings& settings,
                                                                ScanMeta* last) {
-  const int past = state_->past_frames();
+  const int past = state_->model(settings.model_index).past_frames();
   if (request.scans_size() != past) {
     return absl::InvalidArgumentError(absl::StrCat("Predict takes a window of exactly ", past,
                                                    " scans, not ", request.scans_size()));
@@ -179,7 +185,7 @@ absl::StatusOr<PredictorInput> PredictionService::DecodeWindow(const v1::Predict
                          " us) apart: ", gap.why));
       }
     }
-    absl::StatusOr<DecodedScan> decoded = state_->Decode(scan);
+    absl::StatusOr<DecodedScan> decoded = state_->Decode(scan, settings);
     if (!decoded.ok()) {
       return absl::Status(decoded.status().code(),
                           absl::StrCat("scan ", i, ": ", decoded.status().message()));

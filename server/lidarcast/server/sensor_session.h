@@ -29,6 +29,9 @@ struct SessionSettings {
   // new version); see SessionOptions.model.
   std::string model;
   int64_t model_version = 0;
+  // Which of the server's models (ServiceState::model) the session's scans are for: its sensor
+  // geometry, window, baselines and network versions. 0: the default model.
+  int model_index = 0;
   int prediction_encoding = 1;  // lidarcast.v1.PredictionEncoding
   bool latest_wins = false;
   bool stream_owned = false;  // a stream's session lives as long as the stream, never idles out

@@ -62,19 +62,18 @@ absl::StatusOr<ModelMetadata> PeekRepositoryMetadata(const RepositoryOptions& op
                              ScanModelRepository(options.dir, options.policy));
   std::vector<std::string> why;
   for (const RepositoryModel& m : scanned) {
-    if (!options.model.empty() ? m.name != options.model : scanned.size() != 1) continue;
+    // The default model: the one named, or the first by name.
+    if (options.model.empty() ? &m != &scanned.front() : m.name != options.model) continue;
     for (auto v = m.versions.rbegin(); v != m.versions.rend(); ++v) {
       absl::StatusOr<ModelMetadata> metadata = ReadModelMetadata(v->file);
       if (metadata.ok()) return metadata;
       why.push_back(std::string(metadata.status().message()));
     }
   }
-  return absl::NotFoundError(
-      absl::StrCat("no readable model version in ", options.dir,
-                   options.model.empty()
-                       ? std::string(" (name the model with --model_name when it holds several)")
-                       : absl::StrCat(" for model '", options.model, "'"),
-                   why.empty() ? std::string() : absl::StrCat(": ", absl::StrJoin(why, "; "))));
+  return absl::NotFoundError(absl::StrCat(
+      "no readable model version in ", options.dir,
+      options.model.empty() ? std::string() : absl::StrCat(" for model '", options.model, "'"),
+      why.empty() ? std::string() : absl::StrCat(": ", absl::StrJoin(why, "; "))));
 }
 
 absl::StatusOr<std::unique_ptr<ServedModels>> ServedModels::Fixed(const std::string& path,
@@ -114,14 +113,11 @@ absl::StatusOr<std::unique_ptr<ServedModels>> ServedModels::FromRepository(
                              ScanModelRepository(options.dir, options.policy));
   std::string name = options.model;
   if (name.empty()) {
-    if (scanned.size() != 1) {
-      std::vector<std::string> names;
-      for (const RepositoryModel& m : scanned) names.push_back(m.name);
-      return absl::InvalidArgumentError(
-          absl::StrCat("the model repository ", options.dir, " holds ", scanned.size(), " models (",
-                       absl::StrJoin(names, ", "), "); name one with --model_name"));
+    if (scanned.empty()) {
+      return absl::NotFoundError(
+          absl::StrCat("the model repository ", options.dir, " holds no model"));
     }
-    name = scanned.front().name;
+    name = scanned.front().name;  // the first by name
   }
   std::unique_ptr<ServedModels> models(
       new ServedModels(std::move(options), std::move(loader), batcher, warm_up));

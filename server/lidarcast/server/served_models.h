@@ -58,7 +58,7 @@ using ModelWarmUp = std::function<absl::Status(const ModelVersion&)>;
 
 struct RepositoryOptions {
   std::string dir;
-  std::string model;  // the model served; empty: the repository's only one
+  std::string model;  // the model these versions are of; empty: the first by name
   VersionPolicy policy;
   int max_resident_versions = 2;  // loaded at once, the versions being unloaded included
   QueueOptions default_batching;  // the server's flags; a model's config.json overrides them

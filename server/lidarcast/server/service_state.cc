@@ -23,7 +23,6 @@ absl::StatusOr<std::unique_ptr<ServiceState>> ServiceState::Create(ServiceOption
                                                                    ModelMetadata metadata,
                                                                    ServerMetrics* metrics,
                                                                    ModelLoader loader) {
-  LIDARCAST_RETURN_IF_ERROR(CheckServable(metadata));
   if (options.max_unanswered_per_stream < 1 || options.max_queued_per_sensor < 1 ||
       options.max_unwritten_bytes_per_stream < 1 || options.max_unwritten_bytes < 1 ||
       options.write_stall_timeout_ms < 0 || options.housekeeping_period_ms < 1 ||
@@ -40,16 +39,14 @@ absl::StatusOr<std::unique_ptr<ServiceState>> ServiceState::Create(ServiceOption
   if (repository && (engine != nullptr || !loader)) {
     return absl::InvalidArgumentError("a model repository takes a loader and no engine");
   }
-  LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(metadata.sensor));
   const bool warm_up = options.warm_up;
   if (options.cpu_cache_bytes > 0) SetCachingCpuAllocatorLimit(options.cpu_cache_bytes);
-  std::unique_ptr<ServiceState> state(
-      new ServiceState(std::move(options), std::move(metadata), std::move(projector), metrics));
+  std::unique_ptr<ServiceState> state(new ServiceState(std::move(options), metrics));
   ServiceState* raw = state.get();
   ModelWarmUp warm;
   if (warm_up) {
     warm = [raw](const ModelVersion& v) -> absl::Status {
-      LIDARCAST_ASSIGN_OR_RETURN(const double seconds, raw->WarmUp(*v.network));
+      LIDARCAST_ASSIGN_OR_RETURN(const double seconds, raw->WarmUp(v));
       LogEvent(LogLevel::kInfo, "warmed_up",
                {{"model", v.name},
                 {"version", absl::StrCat(v.version)},
@@ -60,21 +57,60 @@ absl::StatusOr<std::unique_ptr<ServiceState>> ServiceState::Create(ServiceOption
   }
   const QueueOptions batching{state->options_.batcher.max_batch_size,
                               state->options_.batcher.max_queue_delay_us};
+  std::string default_name = std::filesystem::path(state->options_.model_path).stem().string();
+  if (repository) {
+    default_name = state->options_.repository.model;
+    if (default_name.empty()) {  // the first by name
+      LIDARCAST_ASSIGN_OR_RETURN(
+          const std::vector<RepositoryModel> scanned,
+          ScanModelRepository(state->options_.repository.dir, state->options_.repository.policy));
+      if (scanned.empty()) {
+        return absl::NotFoundError(absl::StrCat("the model repository ",
+                                                state->options_.repository.dir, " holds no model"));
+      }
+      default_name = scanned.front().name;
+    }
+  }
+  LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<ServedModel> first,
+                             state->NewModel(default_name, std::move(metadata), ""));
+  state->served_.push_back(std::move(first));
   if (repository) {
     RepositoryOptions ro = state->options_.repository;
     ro.default_batching = batching;
-    LIDARCAST_ASSIGN_OR_RETURN(state->models_,
-                               ServedModels::FromRepository(std::move(ro), std::move(loader),
-                                                            state->batcher_.get(), warm));
-    if (absl::Status like = CheckServable(state->models_->Default()->metadata); !like.ok()) {
-      return like;
-    }
-    if (!(state->models_->Default()->metadata.sensor == state->metadata_.sensor)) {
+    ro.model = default_name;
+    LIDARCAST_ASSIGN_OR_RETURN(
+        state->served_[0]->versions,
+        ServedModels::FromRepository(ro, loader, state->batcher_.get(), warm));
+    if (!(state->served_[0]->versions->Default()->metadata.sensor ==
+          state->served_[0]->metadata.sensor)) {
       return absl::FailedPreconditionError(
           "the repository's serving version has another sensor than its metadata said");
     }
+    // The repository's other models, each with its own sensor, baselines and versions; one none
+    // of whose versions can serve is left out (logged), the default model must serve.
+    LIDARCAST_ASSIGN_OR_RETURN(const std::vector<RepositoryModel> scanned,
+                               ScanModelRepository(ro.dir, ro.policy));
+    for (const RepositoryModel& m : scanned) {
+      if (m.name == state->served_[0]->name) continue;
+      RepositoryOptions other = ro;
+      other.model = m.name;
+      absl::Status added = [&]() -> absl::Status {
+        LIDARCAST_ASSIGN_OR_RETURN(ModelMetadata peeked, PeekRepositoryMetadata(other));
+        LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<ServedModel> model,
+                                   state->NewModel(m.name, std::move(peeked), "@" + m.name));
+        LIDARCAST_ASSIGN_OR_RETURN(
+            model->versions,
+            ServedModels::FromRepository(other, loader, state->batcher_.get(), warm));
+        state->served_.push_back(std::move(model));
+        return absl::OkStatus();
+      }();
+      if (!added.ok()) {
+        LogEvent(LogLevel::kError, "model_not_served",
+                 {{"model", m.name}, {"error", added.ToString()}});
+      }
+    }
   } else if (engine != nullptr) {
-    LIDARCAST_ASSIGN_OR_RETURN(state->models_,
+    LIDARCAST_ASSIGN_OR_RETURN(state->served_[0]->versions,
                                ServedModels::Fixed(state->options_.model_path, engine, batching,
                                                    state->batcher_.get(), warm));
   }
@@ -94,29 +130,57 @@ absl::StatusOr<std::unique_ptr<ServiceState>> ServiceState::Create(ServiceOption
   return state;
 }
 
+absl::StatusOr<std::unique_ptr<ServedModel>> ServiceState::NewModel(const std::string& name,
+                                                                    ModelMetadata metadata,
+                                                                    std::string queue_suffix) {
+  LIDARCAST_RETURN_IF_ERROR(CheckServable(metadata));
+  LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(metadata.sensor));
+  auto model = std::unique_ptr<ServedModel>(
+      new ServedModel{name, std::move(metadata), std::move(projector), std::move(queue_suffix)});
+  for (BaselineKind kind :
+       {BaselineKind::kIdentity, BaselineKind::kConstantVelocity, BaselineKind::kRayTracing}) {
+    auto p = std::make_unique<BaselinePredictor>(kind, model->projector, model->future_frames());
+    LIDARCAST_RETURN_IF_ERROR(
+        batcher_->AddQueue(p->name() + model->queue_suffix, OneWindowAtATime(p.get()), {}));
+    model->baselines.push_back(std::move(p));
+  }
+  return model;
+}
+
 absl::StatusOr<std::string> ServiceState::ReloadModels() {
-  if (models_ == nullptr) return std::string();
-  LIDARCAST_ASSIGN_OR_RETURN(std::string changed, models_->Reload());
+  std::vector<std::string> changes;
+  int resident = 0;
+  for (const auto& model : served_) {
+    if (model->versions == nullptr) continue;
+    LIDARCAST_ASSIGN_OR_RETURN(std::string changed, model->versions->Reload());
+    if (!changed.empty()) {
+      changes.push_back(served_.size() > 1 ? absl::StrCat(model->name, ": ", changed) : changed);
+    }
+    resident += model->versions->resident();
+  }
+  const std::string changed = absl::StrJoin(changes, "; ");
   if (!changed.empty()) {
     LogEvent(LogLevel::kInfo, "model_repository_changed", {{"changes", changed}});
   }
-  metrics_->SetResidentModelVersions(models_->resident());
+  metrics_->SetResidentModelVersions(resident);
   return changed;
 }
 
 const Engine* ServiceState::engine() const {
-  if (models_ == nullptr) return nullptr;
-  const std::shared_ptr<const ModelVersion> v = models_->Default();
+  if (served_[0]->versions == nullptr) return nullptr;
+  const std::shared_ptr<const ModelVersion> v = served_[0]->versions->Default();
   return v ? v->engine : nullptr;
 }
 
-absl::StatusOr<double> ServiceState::WarmUp(const EnginePredictor& network) {
+absl::StatusOr<double> ServiceState::WarmUp(const ModelVersion& version) {
   const Clock::time_point start = Clock::now();
+  const EnginePredictor& network = *version.network;
+  const SensorConfig& sensor = version.metadata.sensor;
+  const int past = version.metadata.network.past_frames;
   PredictorInput window;
-  window.past_ranges.assign(past_frames(),
-                            std::vector<float>(projector_.height() * projector_.width(), 10.0f));
+  window.past_ranges.assign(past, std::vector<float>(sensor.height * sensor.width, 10.0f));
   // With poses a model's prior needs no scan registration, which a featureless window defeats.
-  window.past_poses.assign(past_frames(), Pose::Identity());
+  window.past_poses.assign(past, Pose::Identity());
   std::vector<const PredictorInput*> batch;
   for (int b = 1; b <= options_.batcher.max_batch_size; ++b) {
     batch.push_back(&window);
@@ -134,22 +198,13 @@ absl::StatusOr<double> ServiceState::WarmUp(const EnginePredictor& network) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-ServiceState::ServiceState(ServiceOptions options, ModelMetadata metadata, RangeProjector projector,
-                           ServerMetrics* metrics)
+ServiceState::ServiceState(ServiceOptions options, ServerMetrics* metrics)
     : options_(std::move(options)),
-      metadata_(std::move(metadata)),
-      projector_(std::move(projector)),
       metrics_(metrics),
       sessions_(options_.max_sessions),
       auth_tokens_(std::make_shared<const TokenTable>(options_.auth_tokens)),
       session_log_(options_.session_log_per_s, 5 * options_.session_log_per_s) {
   batcher_ = std::make_unique<Batcher>(options_.batcher, metrics_);
-  for (BaselineKind kind :
-       {BaselineKind::kIdentity, BaselineKind::kConstantVelocity, BaselineKind::kRayTracing}) {
-    auto p = std::make_unique<BaselinePredictor>(kind, projector_, future_frames());
-    batcher_->AddQueue(p->name(), OneWindowAtATime(p.get()), {}).IgnoreError();
-    baselines_.push_back(std::move(p));
-  }
 }
 
 absl::StatusOr<std::string> ServiceState::Authorize(const grpc::ServerContextBase& context,
@@ -176,7 +231,8 @@ ServiceState::~ServiceState() {
 
 std::vector<std::string> ServiceState::predictors() const {
   std::vector<std::string> names;
-  if (models_ != nullptr && models_->Default() != nullptr) names.emplace_back("tcnet");
+  const ServedModels* versions = served_[0]->versions.get();
+  if (versions != nullptr && versions->Default() != nullptr) names.emplace_back("tcnet");
   for (const char* n : {"constant_velocity", "ray_tracing", "identity"}) {
     if (batcher_->Serves(n)) names.emplace_back(n);
   }
@@ -186,9 +242,30 @@ std::vector<std::string> ServiceState::predictors() const {
 absl::StatusOr<SessionSettings> ServiceState::ResolveSettings(
     const v1::SessionOptions& options) const {
   SessionSettings s;
+  // The session's model: named, or the one for the named sensor, or the default.
+  if (!options.model().empty() || !options.sensor().empty()) {
+    s.model_index = -1;
+    for (size_t i = 0; i < served_.size() && s.model_index < 0; ++i) {
+      if (options.model().empty() ? served_[i]->metadata.sensor.name == options.sensor()
+                                  : served_[i]->name == options.model()) {
+        s.model_index = static_cast<int>(i);
+      }
+    }
+    if (s.model_index < 0) {
+      std::vector<std::string> have;
+      for (const auto& m : served_) {
+        have.push_back(absl::StrCat(m->name, " (", m->metadata.sensor.name, ")"));
+      }
+      return absl::NotFoundError(
+          absl::StrCat(options.model().empty() ? "no model for the sensor '" : "no model '",
+                       BoundedEcho(options.model().empty() ? options.sensor() : options.model()),
+                       "'; this server serves ", absl::StrJoin(have, ", ")));
+    }
+  }
+  const ServedModel& model = *served_[s.model_index];
   s.predictor = PredictorName(options.predictor());
-  const bool network = s.predictor == "tcnet" && models_ != nullptr;
-  if (!network && (s.predictor == "tcnet" || !batcher_->Serves(s.predictor))) {
+  const bool network = s.predictor == "tcnet" && model.versions != nullptr;
+  if (!network && (s.predictor == "tcnet" || !batcher_->Serves(s.predictor + model.queue_suffix))) {
     return absl::InvalidArgumentError(
         absl::StrCat("unknown predictor '", BoundedEcho(options.predictor()), "'; this server has ",
                      absl::StrJoin(predictors(), ", ")));
@@ -200,11 +277,10 @@ absl::StatusOr<SessionSettings> ServiceState::ResolveSettings(
   if (network) {
     s.model = options.model();
     s.model_version = options.model_version();
-    LIDARCAST_RETURN_IF_ERROR(models_->Resolve(s.model, s.model_version).status());
-  } else if (!options.model().empty() || options.model_version() != 0) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("model and model_version name a network's version; the predictor '",
-                     s.predictor, "' has none"));
+    LIDARCAST_RETURN_IF_ERROR(model.versions->Resolve(s.model, s.model_version).status());
+  } else if (options.model_version() != 0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "model_version names a network's version; the predictor '", s.predictor, "' has none"));
   }
   LIDARCAST_ASSIGN_OR_RETURN(v1::PredictionEncoding encoding,
                              ResolveEncoding(options.prediction_encoding()));
@@ -224,7 +300,7 @@ absl::StatusOr<SessionSettings> ServiceState::ResolveSettings(
           absl::StrCat("unknown gap policy ", static_cast<int>(options.gap_policy())));
   }
   if (options.period_us() == 0) {
-    s.period_us = model_period_us();
+    s.period_us = model_period_us(s.model_index);
   } else if (options.period_us() < 1000 || options.period_us() > 10000000) {
     return absl::InvalidArgumentError(absl::StrCat(
         "period_us must be 0 (the model's) or 1,000 to 10,000,000, not ", options.period_us()));
@@ -234,16 +310,19 @@ absl::StatusOr<SessionSettings> ServiceState::ResolveSettings(
   return s;
 }
 
-absl::StatusOr<DecodedScan> ServiceState::Decode(const v1::Scan& scan) {
-  absl::StatusOr<DecodedScan> decoded = DecodeScan(scan, projector_, options_.max_points_per_scan);
+absl::StatusOr<DecodedScan> ServiceState::Decode(const v1::Scan& scan,
+                                                 const SessionSettings& settings) {
+  absl::StatusOr<DecodedScan> decoded =
+      DecodeScan(scan, served_[settings.model_index]->projector, options_.max_points_per_scan);
   if (decoded.ok() && decoded->points > 0) metrics_->RecordPointsPerScan(decoded->points);
   return decoded;
 }
 
 std::shared_ptr<SensorSession> ServiceState::NewSession(const std::string& sensor_id,
                                                         const SessionSettings& settings) const {
-  return std::make_shared<SensorSession>(sensor_id, past_frames(),
-                                         projector_.height() * projector_.width(), settings);
+  const ServedModel& model = *served_[settings.model_index];
+  return std::make_shared<SensorSession>(
+      sensor_id, model.past_frames(), model.projector.height() * model.projector.width(), settings);
 }
 
 absl::StatusOr<std::shared_ptr<WorkItem>> ServiceState::SubmitWindow(
@@ -259,9 +338,10 @@ absl::StatusOr<std::shared_ptr<WorkItem>> ServiceState::SubmitWindow(
   // A network window goes to the version it resolves to now and holds it until answered.
   std::shared_ptr<const ModelVersion> version;
   if (settings.predictor == "tcnet") {
+    const ServedModels* versions = served_[settings.model_index]->versions.get();
     absl::StatusOr<std::shared_ptr<const ModelVersion>> resolved =
-        models_ == nullptr ? absl::UnavailableError("this server serves no network")
-                           : models_->Resolve(settings.model, settings.model_version);
+        versions == nullptr ? absl::UnavailableError("this server serves no network")
+                            : versions->Resolve(settings.model, settings.model_version);
     if (!resolved.ok()) {
       if (session != nullptr) session->ReleaseWindow();
       return resolved.status();
@@ -269,7 +349,8 @@ absl::StatusOr<std::shared_ptr<WorkItem>> ServiceState::SubmitWindow(
     version = *std::move(resolved);
   }
   auto item = std::make_shared<WorkItem>();
-  item->predictor = version ? version->queue : settings.predictor;
+  const ServedModel& model = *served_[settings.model_index];
+  item->predictor = version ? version->queue : settings.predictor + model.queue_suffix;
   item->sensor_id = meta.sensor_id;
   item->input = std::move(window);
   item->submitted = Clock::now();
@@ -279,10 +360,11 @@ absl::StatusOr<std::shared_ptr<WorkItem>> ServiceState::SubmitWindow(
   meta.period_us = settings.period_us;
   const bool remember = session != nullptr && settings.gap_policy == GapPolicy::kFill;
   const double mask_threshold =
-      version ? version->metadata.network.mask_threshold : metadata_.network.mask_threshold;
+      version ? version->metadata.network.mask_threshold : model.metadata.network.mask_threshold;
+  const RangeProjector* projector = &model.projector;
   item->done = [this, meta = std::move(meta), predictor = settings.predictor, encoding, accepted,
-                done = std::move(done), session, remember, version,
-                mask_threshold](absl::StatusOr<WorkResult> result) {
+                done = std::move(done), session, remember, version, mask_threshold,
+                projector](absl::StatusOr<WorkResult> result) {
     if (session != nullptr) session->ReleaseWindow();
     if (!result.ok()) {
       done(result.status());
@@ -298,7 +380,7 @@ absl::StatusOr<std::shared_ptr<WorkItem>> ServiceState::SubmitWindow(
     }
     v1::Prediction prediction;
     EncodePrediction(result->output, meta, version ? version->predictor : predictor, encoding,
-                     projector_, mask_threshold, &prediction);
+                     *projector, mask_threshold, &prediction);
     if (version) {
       prediction.set_model(version->name);
       prediction.set_model_version(version->version);
@@ -319,7 +401,7 @@ absl::StatusOr<std::shared_ptr<WorkItem>> ServiceState::SubmitWindow(
 }
 
 void ServiceState::FillModelInfo(v1::ModelInfo* info) const {
-  const SensorConfig& s = metadata_.sensor;
+  const SensorConfig& s = metadata().sensor;
   info->set_model_path(options_.model_path);
   v1::SensorGeometry* g = info->mutable_sensor();
   g->set_name(s.name);
@@ -339,8 +421,9 @@ void ServiceState::FillModelInfo(v1::ModelInfo* info) const {
   info->add_prediction_encodings(v1::PREDICTION_ENCODING_POINTS_F32);
   info->add_prediction_encodings(v1::PREDICTION_ENCODING_RANGE_IMAGE_U16);
   info->set_range_scale_m(kWireRangeScaleM);
-  const std::shared_ptr<const ModelVersion> serving = models_ ? models_->Default() : nullptr;
-  const ModelMetadata& m = serving ? serving->metadata : metadata_;
+  const ServedModels* models = served_[0]->versions.get();
+  const std::shared_ptr<const ModelVersion> serving = models ? models->Default() : nullptr;
+  const ModelMetadata& m = serving ? serving->metadata : metadata();
   info->set_parameters(m.network.ParameterCount());
   info->set_gmac_per_window(static_cast<double>(m.network.Macs()) * 1e-9);
   info->set_device(serving ? serving->engine->device() : "none");
@@ -348,8 +431,27 @@ void ServiceState::FillModelInfo(v1::ModelInfo* info) const {
     info->set_device_name(serving->engine->device_name());
     info->set_device_memory_bytes(serving->engine->device_memory_bytes());
     info->set_network_path(serving->engine->network_path());
-    if (models_->repository()) info->set_model_path(serving->path);
-    models_->FillStatus(info);
+    if (models->repository()) info->set_model_path(serving->path);
+  }
+  // Every model's versions, each with its model's sensor and window.
+  for (const auto& model : served_) {
+    if (model->versions == nullptr) continue;
+    const int first = info->versions_size();
+    model->versions->FillStatus(info);
+    for (int i = first; i < info->versions_size(); ++i) {
+      v1::ModelVersionStatus* v = info->mutable_versions(i);
+      const SensorConfig& ms = model->metadata.sensor;
+      v1::SensorGeometry* vg = v->mutable_sensor();
+      vg->set_name(ms.name);
+      vg->set_height(ms.height);
+      vg->set_width(ms.width);
+      vg->set_fov_up_deg(ms.fov_up_deg);
+      vg->set_fov_down_deg(ms.fov_down_deg);
+      vg->set_min_range_m(ms.min_range_m);
+      vg->set_max_range_m(ms.max_range_m);
+      v->set_past_frames(model->past_frames());
+      v->set_future_frames(model->future_frames());
+    }
   }
   info->set_model_repository(options_.repository.dir);
   info->set_engines(options_.batcher.workers);
@@ -363,10 +465,13 @@ void ServiceState::FillModelInfo(v1::ModelInfo* info) const {
 
 void ServiceState::Housekeep() {
   ExpireIdleSessions();
-  if (models_ != nullptr) {
-    models_->UnloadIdle();
-    metrics_->SetResidentModelVersions(models_->resident());
+  int resident = 0;
+  for (const auto& model : served_) {
+    if (model->versions == nullptr) continue;
+    model->versions->UnloadIdle();
+    resident += model->versions->resident();
   }
+  metrics_->SetResidentModelVersions(resident);
   if (options_.write_stall_timeout_ms > 0) {
     const int cancelled = write_watchdog_.CancelStalled(
         Clock::now(), std::chrono::milliseconds(options_.write_stall_timeout_ms));

@@ -77,6 +77,19 @@ struct ServiceOptions {
   int repository_poll_s = 0;  // how often the repository is scanned for changes (0: on SIGHUP)
 };
 
+// One model the server serves: its sensor geometry and window, its baselines and its network
+// versions. Model 0 is the default, for sessions that name none.
+struct ServedModel {
+  std::string name;
+  ModelMetadata metadata;
+  RangeProjector projector;
+  std::string queue_suffix;  // of its baselines' batcher queues: "" for model 0, else "@NAME"
+  std::vector<std::unique_ptr<Predictor>> baselines;
+  std::unique_ptr<ServedModels> versions;  // null: the baselines only
+  int past_frames() const { return metadata.network.past_frames; }
+  int future_frames() const { return metadata.network.future_frames(); }
+};
+
 class ServiceState {
  public:
   // `engine` may be null: then only the baselines are served. With options.repository.dir the
@@ -90,22 +103,25 @@ class ServiceState {
   ~ServiceState();
 
   const ServiceOptions& options() const { return options_; }
-  const ModelMetadata& metadata() const { return metadata_; }
-  const RangeProjector& projector() const { return projector_; }
+  // The default model's (model 0's) metadata and geometry.
+  const ModelMetadata& metadata() const { return served_[0]->metadata; }
+  const RangeProjector& projector() const { return served_[0]->projector; }
+  int model_count() const { return static_cast<int>(served_.size()); }
+  const ServedModel& model(int index) const { return *served_[index]; }
   // The default version's engine (null with the baselines only).
   const Engine* engine() const;
-  ServedModels* models() { return models_.get(); }
+  ServedModels* models() { return served_[0]->versions.get(); }
   // Scans the model repository and loads, swaps and retires versions (the poll thread, SIGHUP).
   absl::StatusOr<std::string> ReloadModels();
   SessionStore& sessions() { return sessions_; }
   Batcher& batcher() { return *batcher_; }
   ServerMetrics& metrics() { return *metrics_; }
-  int past_frames() const { return metadata_.network.past_frames; }
-  // The scan period of the model's sensor (its training data's rate): sessions' default.
-  int64_t model_period_us() const {
-    return static_cast<int64_t>(std::llround(1e6 / metadata_.sensor.scan_rate_hz));
+  int past_frames() const { return served_[0]->past_frames(); }
+  // The scan period of a model's sensor (its training data's rate): its sessions' default.
+  int64_t model_period_us(int index = 0) const {
+    return static_cast<int64_t>(std::llround(1e6 / served_[index]->metadata.sensor.scan_rate_hz));
   }
-  int future_frames() const { return metadata_.network.future_frames(); }
+  int future_frames() const { return served_[0]->future_frames(); }
   std::vector<std::string> predictors() const;
 
   absl::StatusOr<SessionSettings> ResolveSettings(const v1::SessionOptions& options) const;
@@ -115,7 +131,8 @@ class ServiceState {
       ABSL_LOCKS_EXCLUDED(tokens_mutex_);
   // A new token table for calls from now on (SIGHUP); sessions keep their owners.
   void ReplaceAuthTokens(TokenTable tokens) ABSL_LOCKS_EXCLUDED(tokens_mutex_);
-  absl::StatusOr<DecodedScan> Decode(const v1::Scan& scan);
+  // A scan of a session of settings.model_index's model, into that model's range image.
+  absl::StatusOr<DecodedScan> Decode(const v1::Scan& scan, const SessionSettings& settings);
   std::shared_ptr<SensorSession> NewSession(const std::string& sensor_id,
                                             const SessionSettings& settings) const;
   void SessionsChanged() { metrics_->SetActiveSessions(sessions_.size()); }
@@ -142,24 +159,24 @@ class ServiceState {
   void FillModelInfo(v1::ModelInfo* info) const;
   // The warm-up of ServiceOptions::warm_up, of each network version before it serves; returns
   // the seconds it took.
-  absl::StatusOr<double> WarmUp(const EnginePredictor& network);
+  absl::StatusOr<double> WarmUp(const ModelVersion& version);
   // Ends PredictNext sessions idle for longer than the timeout and cancels streams whose writes
   // stalled (called every housekeeping_period_ms by the state's own thread).
   void Housekeep();
   void ExpireIdleSessions();
 
  private:
-  ServiceState(ServiceOptions options, ModelMetadata metadata, RangeProjector projector,
-               ServerMetrics* metrics);
+  ServiceState(ServiceOptions options, ServerMetrics* metrics);
+  // A model's context: its projector and baselines (their queues added to the batcher).
+  absl::StatusOr<std::unique_ptr<ServedModel>> NewModel(const std::string& name,
+                                                        ModelMetadata metadata,
+                                                        std::string queue_suffix);
 
   const ServiceOptions options_;
-  const ModelMetadata metadata_;
-  const RangeProjector projector_;
   ServerMetrics* metrics_;
   SessionStore sessions_;
   // The predictors the batcher's queues compute with: declared before it, so they outlive it.
-  std::vector<std::unique_ptr<Predictor>> baselines_;
-  std::unique_ptr<ServedModels> models_;  // null with the baselines only
+  std::vector<std::unique_ptr<ServedModel>> served_;  // [0]: the default model
   std::unique_ptr<Batcher> batcher_;
   size_t released_cache_bytes_ = 0;  // by the warm-up
   mutable absl::Mutex tokens_mutex_;

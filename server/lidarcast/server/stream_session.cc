@@ -63,7 +63,7 @@ absl::Status StreamSession::HandleScan(uint64_t slot, Clock::time_point accepted
     settings_ = *settings;
     settings_.stream_owned = true;
   }
-  absl::StatusOr<DecodedScan> decoded = state_->Decode(scan);
+  absl::StatusOr<DecodedScan> decoded = state_->Decode(scan, settings_);
   if (!decoded.ok()) {
     AnswerError(slot, scan.sequence(), decoded.status(), accepted);
     return absl::OkStatus();
