@@ -225,6 +225,24 @@ TEST_F(ModelVersionsTest, BrokenAndUnlikeVersionsAreRefusedWhileTheServingOneGoe
   EXPECT_EQ(*s.state().ReloadModels(), "version 3 loaded, version 3 serving, version 1 unloading");
 }
 
+// A roll-back while the old version still finishes its windows keeps that version loaded.
+TEST_F(ModelVersionsTest, ARollBackBeforeTheOldVersionIsUnloadedServesItAgain) {
+  WriteVersion(1, 1);
+  server::ServiceOptions options = Options();
+  options.housekeeping_period_ms = 60000;  // nothing is unloaded during the test
+  TestServer s(options);
+  WriteVersion(2, 2);
+  EXPECT_EQ(*s.state().ReloadModels(), "version 2 loaded, version 2 serving, version 1 unloading");
+  EXPECT_EQ(Versions(s), "1:MODEL_VERSION_UNLOADING 2:MODEL_VERSION_READY* ");
+  fs::remove_all(dir() / "repo/m/2");
+  EXPECT_EQ(*s.state().ReloadModels(), "version 1 kept, version 1 serving, version 2 unloading");
+  EXPECT_EQ(Versions(s), "1:MODEL_VERSION_READY* 2:MODEL_VERSION_UNLOADING ");
+  const std::vector<Answer> answers =
+      StreamScans(s, "car-1", 6, std::chrono::milliseconds(0), nullptr);
+  ASSERT_EQ(answers.size(), 6u);
+  EXPECT_EQ(answers[5].predictor, "m/1");
+}
+
 TEST_F(ModelVersionsTest, SessionsMayPinAVersionThePolicyServes) {
   WriteVersion(1, 1);
   WriteVersion(2, 2);

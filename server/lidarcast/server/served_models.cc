@@ -190,6 +190,17 @@ absl::StatusOr<std::string> ServedModels::Reload() {
       {
         absl::MutexLock lock(&mutex_);
         if (ready_.count(rv.version) > 0) continue;
+        // Wanted again while still finishing its windows (a roll-back): it serves again as it is.
+        const auto back = std::find_if(unloading_.begin(), unloading_.end(),
+                                       [&](const auto& v) { return v->version == rv.version; });
+        if (back != unloading_.end()) {
+          ready_[rv.version] = std::move(*back);
+          unloading_.erase(back);
+          statuses_[rv.version].state = v1::MODEL_VERSION_READY;
+          statuses_[rv.version].reason.clear();
+          changes.push_back(absl::StrCat("version ", rv.version, " kept"));
+          continue;
+        }
         const auto seen = statuses_.find(rv.version);
         if (seen != statuses_.end() && seen->second.state == v1::MODEL_VERSION_FAILED &&
             seen->second.size == rv.size && seen->second.modified_ns == rv.modified_ns) {
