@@ -78,7 +78,7 @@ libs_bytes=$(part usr/local/lib/lidarcast)
 bin_bytes=$(part usr/local/bin)
 model_bytes=$(part opt/lidarcast)
 base_bytes=$((size_bytes - libs_bytes - bin_bytes - model_bytes))
-largest_libs=$(cd "$mnt/usr/local/lib/lidarcast" && ls -S | head -5 | while read -r f; do
+largest_libs=$(cd "$mnt/usr/local/lib/lidarcast" && ls -S | sed -n 1,5p | while read -r f; do
   printf '"%s": %d, ' "$f" "$(stat -c %s "$f")"; done)
 "${bah[@]}" umount "$ctr" > /dev/null
 t0=$(date +%s.%N)
