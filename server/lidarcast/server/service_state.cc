@@ -11,6 +11,19 @@
 #include "lidarcast/server/structured_log.h"
 
 namespace lidarcast::server {
+namespace {
+
+void FillSensorGeometry(const SensorConfig& s, v1::SensorGeometry* g) {
+  g->set_name(s.name);
+  g->set_height(s.height);
+  g->set_width(s.width);
+  g->set_fov_up_deg(s.fov_up_deg);
+  g->set_fov_down_deg(s.fov_down_deg);
+  g->set_min_range_m(s.min_range_m);
+  g->set_max_range_m(s.max_range_m);
+}
+
+}  // namespace
 
 Clock::time_point SteadyDeadline(std::chrono::system_clock::time_point deadline) {
   const auto now = std::chrono::system_clock::now();
@@ -401,16 +414,8 @@ absl::StatusOr<std::shared_ptr<WorkItem>> ServiceState::SubmitWindow(
 }
 
 void ServiceState::FillModelInfo(v1::ModelInfo* info) const {
-  const SensorConfig& s = metadata().sensor;
   info->set_model_path(options_.model_path);
-  v1::SensorGeometry* g = info->mutable_sensor();
-  g->set_name(s.name);
-  g->set_height(s.height);
-  g->set_width(s.width);
-  g->set_fov_up_deg(s.fov_up_deg);
-  g->set_fov_down_deg(s.fov_down_deg);
-  g->set_min_range_m(s.min_range_m);
-  g->set_max_range_m(s.max_range_m);
+  FillSensorGeometry(metadata().sensor, info->mutable_sensor());
   info->set_past_frames(past_frames());
   info->set_future_frames(future_frames());
   for (const std::string& p : predictors()) info->add_predictors(p);
@@ -440,15 +445,7 @@ void ServiceState::FillModelInfo(v1::ModelInfo* info) const {
     model->versions->FillStatus(info);
     for (int i = first; i < info->versions_size(); ++i) {
       v1::ModelVersionStatus* v = info->mutable_versions(i);
-      const SensorConfig& ms = model->metadata.sensor;
-      v1::SensorGeometry* vg = v->mutable_sensor();
-      vg->set_name(ms.name);
-      vg->set_height(ms.height);
-      vg->set_width(ms.width);
-      vg->set_fov_up_deg(ms.fov_up_deg);
-      vg->set_fov_down_deg(ms.fov_down_deg);
-      vg->set_min_range_m(ms.min_range_m);
-      vg->set_max_range_m(ms.max_range_m);
+      FillSensorGeometry(model->metadata.sensor, v->mutable_sensor());
       v->set_past_frames(model->past_frames());
       v->set_future_frames(model->future_frames());
     }
