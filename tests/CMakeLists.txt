@@ -18,6 +18,7 @@ add_executable(lidarcast_core_tests
   core/render_test.cc
   core/sensor_config_test.cc
   core/tcnet_test.cc
+  core/wire_format_test.cc
 )
 target_link_libraries(lidarcast_core_tests PRIVATE lidarcast_train lidarcast_viz lidarcast_test_support
                       nlohmann_json::nlohmann_json

@@ -16,6 +16,7 @@
 #include "lidarcast/base/random.h"
 #include "lidarcast/io/kitti_sequence.h"
 #include "lidarcast/predict/baselines.h"
+#include "lidarcast/predict/engine_predictor.h"
 #include "lidarcast/predict/fused_predictor.h"
 #include "lidarcast/predict/fusion_candidates.h"
 #include "lidarcast/sim/sequence_simulation.h"
@@ -145,6 +146,28 @@ void BM_RayTracing2048(benchmark::State& state) {
   state.SetLabel(state.range(0) ? "poses" : "ICP");
 }
 BENCHMARK(BM_RayTracing2048)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
+
+// The shipped default as the server runs it: EnginePredictor::PredictBatch on state.range(0)
+// windows at once (the fusion prior of each in parallel, then the engine, whose network is
+// skipped); compare with BM_FusedPredictor/1, the prior of one window alone.
+const Engine& ShippedFusionEngine() {
+  static const Engine* engine = [] {
+    auto loaded = Engine::Load(std::filesystem::path(LIDARCAST_SOURCE_DIR) /
+                               "models/fusion-hdl64e-64x2048.lcm");
+    if (!loaded.ok()) std::abort();
+    return loaded->release();
+  }();
+  return *engine;
+}
+
+void BM_ServedFusionBatch(benchmark::State& state) {
+  const Drive& d = TownDrive(2048);
+  const EnginePredictor predictor(&ShippedFusionEngine());
+  const std::vector<const PredictorInput*> batch(state.range(0), &d.with_poses);
+  for (auto _ : state) benchmark::DoNotOptimize(predictor.PredictBatch(batch)->size());
+  state.SetLabel("poses, per batch");
+}
+BENCHMARK(BM_ServedFusionBatch)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace lidarcast

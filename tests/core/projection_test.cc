@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <random>
 
@@ -213,6 +214,55 @@ TEST(RangeProjector, RoundTripOnRandomPointsWithCollisions) {
   p.Project(cloud, {}, &stats);
   EXPECT_GT(stats.occluded, 0);
   ExpectRoundTrip(p, cloud);
+}
+
+TEST(RangeProjector, MovedRangesEqualTheMergedCloudsProjection) {
+  const RangeProjector p = Hdl64();
+  testing::SyntheticScanOptions scan;
+  scan.azimuth_steps = 900;
+  std::vector<PointCloud> clouds;
+  std::vector<Eigen::Isometry3f> transforms;
+  for (int c = 0; c < 3; ++c) {
+    scan.seed = 20 + c;
+    clouds.push_back(testing::SyntheticScan(*SensorPreset("hdl64e"), scan));
+    Eigen::Isometry3f t = Eigen::Isometry3f::Identity();
+    t.rotate(Eigen::AngleAxisf(0.03f * static_cast<float>(c), Eigen::Vector3f::UnitZ()));
+    t.translation() << 0.9f * static_cast<float>(c), 0.1f, -0.05f * static_cast<float>(c);
+    transforms.push_back(t);
+  }
+  // Points on pixel borders, out of range, beyond the field, non-finite and at the origin.
+  clouds[1].points.emplace_back(0.0f, 0.0f, 0.0f);
+  clouds[1].points.emplace_back(std::numeric_limits<float>::quiet_NaN(), 1.0f, 1.0f);
+  clouds[1].points.emplace_back(200.0f, 0.0f, 0.0f);
+  clouds[1].points.emplace_back(10.0f, 0.0f, 9.0f);
+  clouds[1].points.emplace_back(10.0f, 0.0f, -9.0f);
+  for (int i = 0; i < 64; ++i)
+    clouds[2].points.push_back(p.PixelDirection(i, 7, PixelAnchor::kCorner) * 12.0f);
+  std::vector<const PointCloud*> pointers;
+  PointCloud merged;
+  for (size_t c = 0; c < clouds.size(); ++c) {
+    pointers.push_back(&clouds[c]);
+    for (const Eigen::Vector3f& q : clouds[c].points) merged.points.push_back(transforms[c] * q);
+  }
+  for (const bool drop : {false, true}) {
+    for (const bool filter : {false, true}) {
+      ProjectionOptions options;
+      options.with_attributes = false;
+      options.drop_outside_fov = drop;
+      options.filter_range = filter;
+      const std::vector<float> expected = p.Project(merged, options).range;
+      const std::vector<float> ranges = p.ProjectMovedRanges(pointers, transforms, options);
+      ASSERT_EQ(ranges.size(), expected.size());
+      int filled = 0;
+      for (size_t i = 0; i < ranges.size(); ++i) {
+        // Bit for bit: the same pixel, the same float.
+        ASSERT_EQ(std::memcmp(&ranges[i], &expected[i], sizeof(float)), 0)
+            << "pixel " << i << ": " << ranges[i] << " vs " << expected[i];
+        filled += ranges[i] > 0 ? 1 : 0;
+      }
+      EXPECT_GT(filled, 50000);
+    }
+  }
 }
 
 TEST(RangeProjector, CornerAnchorMatchesTheReferenceReprojection) {

@@ -229,6 +229,23 @@ TEST_F(FusionTest, AFusionModelServedByTheEngineIsItsSelectorsChoice) {
       }
     }
   }
+  // A batch is mapped window by window, as the network maps it (the skipped network's outputs
+  // come from tables built once: Engine::constant_prior_outputs).
+  EXPECT_NE((*engine)->constant_prior_outputs(), nullptr);
+  EXPECT_EQ((*engine_run)->constant_prior_outputs(), nullptr);
+  {
+    const PredictorInput a = Window(true, 1);
+    const PredictorInput b = Window(false, 2);
+    const std::vector<const PredictorInput*> both = {&a, &b};
+    const absl::StatusOr<std::vector<PredictorOutput>> batch = served.PredictBatch(both);
+    const absl::StatusOr<std::vector<PredictorOutput>> batch_run = served_run.PredictBatch(both);
+    ASSERT_TRUE(batch.ok() && batch_run.ok());
+    ASSERT_EQ(batch->size(), 2u);
+    for (size_t w = 0; w < 2; ++w) {
+      EXPECT_EQ((*batch)[w].ranges, (*batch_run)[w].ranges) << w;
+      EXPECT_EQ((*batch)[w].mask_prob, (*batch_run)[w].mask_prob) << w;
+    }
+  }
   // With a bias in the zero output layer, the logits are that bias: skipping still changes
   // nothing, and the bias shows in the answer.
   const PredictorInput in = Window(true, 1);

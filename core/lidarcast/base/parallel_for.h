@@ -1,7 +1,8 @@
-// Splits [0, n) into contiguous blocks run on up to `threads` std::threads (0: all cores).
+// Splits [0, n) into contiguous blocks and runs them on the calling thread and helper threads.
 #pragma once
 
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <exception>
 #include <functional>
@@ -17,9 +18,33 @@ inline int ResolveThreads(int threads) {
   return std::max(1u, std::thread::hardware_concurrency());
 }
 
-// body(begin, end, block) is called once per block. An exception thrown by a block (on any
-// thread) is rethrown here after every block has ended, never std::terminate; a thread that cannot
-// be started leaves its blocks to the calling thread.
+// Helper threads running ParallelFor blocks now, in the whole process.
+inline std::atomic<int>& ParallelForHelpers() {
+  static std::atomic<int> helpers{0};
+  return helpers;
+}
+
+// Takes up to `wanted` helpers such that callers' helpers together stay below the core count:
+// a ParallelFor inside another one's block (a batch's windows, each parallel inside) or beside
+// it (two engine workers) gets the cores that are left, often none, and runs its blocks itself,
+// instead of putting more threads on busy cores.
+inline int ReserveParallelForHelpers(int wanted) {
+  const int limit = ResolveThreads(0) - 1;
+  std::atomic<int>& helpers = ParallelForHelpers();
+  int now = helpers.load();
+  while (true) {
+    const int take = std::max(0, std::min(wanted, limit - now));
+    if (take == 0) return 0;
+    if (helpers.compare_exchange_weak(now, now + take)) return take;
+  }
+}
+
+// body(begin, end, block) is called once per block. There are min(threads (0: all cores),
+// n / min_block) blocks, whatever runs them, so per-block results (partial sums) do not depend
+// on how busy the machine is; the calling thread and the helpers it could reserve take blocks
+// in turn until none is left. An exception thrown by a block (on any thread) is rethrown here
+// after every started block has ended, never std::terminate; blocks not yet started when one
+// throws still run. A helper that cannot be started leaves its share to the others.
 inline void ParallelFor(int64_t n, int threads, int64_t min_block,
                         const std::function<void(int64_t, int64_t, int)>& body) {
   const int64_t max_blocks = std::max<int64_t>(1, n / std::max<int64_t>(1, min_block));
@@ -30,32 +55,29 @@ inline void ParallelFor(int64_t n, int threads, int64_t min_block,
   }
   std::mutex error_mutex;
   std::exception_ptr error;
-  const auto guarded = [&](int64_t begin, int64_t end, int block) {
-    try {
-      body(begin, end, block);
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(error_mutex);
-      if (!error) error = std::current_exception();
-    }
-  };
   const int64_t step = (n + blocks - 1) / blocks;
-  const auto block_range = [&](int b) {
-    const int64_t begin = std::min<int64_t>(n, b * step);
-    return std::pair<int64_t, int64_t>(begin, std::min<int64_t>(n, begin + step));
-  };
-  std::vector<std::thread> workers;
-  int started = 1;
-  try {
-    workers.reserve(blocks - 1);
-    for (; started < blocks; ++started) {
-      const auto [begin, end] = block_range(started);
-      workers.emplace_back(guarded, begin, end, started);
+  std::atomic<int> next{0};
+  const auto run_blocks = [&] {
+    for (int b = next++; b < blocks; b = next++) {
+      const int64_t begin = std::min<int64_t>(n, b * step);
+      try {
+        body(begin, std::min<int64_t>(n, begin + step), b);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(error_mutex);
+        if (!error) error = std::current_exception();
+      }
     }
-  } catch (const std::exception&) {  // no memory or no thread: the rest runs here
+  };
+  const int reserved = ReserveParallelForHelpers(blocks - 1);
+  std::vector<std::thread> workers;
+  try {
+    workers.reserve(reserved);
+    for (int t = 0; t < reserved; ++t) workers.emplace_back(run_blocks);
+  } catch (const std::exception&) {  // no memory or no thread: the others take its blocks
   }
-  guarded(0, block_range(0).second, 0);
-  for (int b = started; b < blocks; ++b) guarded(block_range(b).first, block_range(b).second, b);
+  run_blocks();
   for (std::thread& t : workers) t.join();
+  ParallelForHelpers() -= reserved;
   if (error) std::rethrow_exception(error);
 }
 

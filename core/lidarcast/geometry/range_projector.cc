@@ -13,6 +13,7 @@ namespace {
 
 constexpr int kChunk = 1024;
 constexpr uint64_t kEmptyKey = ~uint64_t{0};
+constexpr uint32_t kEmptyRangeKey = ~uint32_t{0};
 
 uint32_t FloatToBits(float f) {
   uint32_t bits;
@@ -110,6 +111,14 @@ LIDARCAST_CLONES_AVX2 int64_t DecodeKeys(const uint64_t* __restrict keys, size_t
     filled += empty ? 0 : 1;
   }
   return filled;
+}
+
+// The ranges of ProjectMovedRanges' keys.
+LIDARCAST_CLONES_AVX2 void DecodeRangeKeys(const uint32_t* __restrict keys, size_t n,
+                                           float* __restrict range) {
+  for (size_t px = 0; px < n; ++px) {
+    range[px] = BitsToFloat(keys[px] == kEmptyRangeKey ? kInvalidRangeBits : keys[px]);
+  }
 }
 
 }  // namespace
@@ -212,23 +221,11 @@ void RangeProjector::ProjectInto(const PointCloud& cloud, RangeImage* image,
   if (stats != nullptr) *stats = local;
 }
 
-void RangeProjector::ProjectChunk(const PointCloud& cloud, int64_t begin, int64_t end,
-                                  const ProjectionOptions& options, uint64_t* keys,
-                                  ProjectionStats* stats) const {
+void RangeProjector::ChunkPixels(const float* xs, const float* ys, const float* zs, int count,
+                                 const ProjectionOptions& options, float* depth, int32_t* pixel,
+                                 ProjectionStats* stats) const {
   const bool filter_range = options.filter_range;
-  float xs[kChunk];
-  float ys[kChunk];
-  float zs[kChunk];
-  float depth[kChunk];
-  int32_t pixel[kChunk];
   int32_t slow[kChunk];
-  const int count = static_cast<int>(end - begin);
-  const Eigen::Vector3f* pts = cloud.points.data() + begin;
-  for (int j = 0; j < count; ++j) {
-    xs[j] = pts[j].x();
-    ys[j] = pts[j].y();
-    zs[j] = pts[j].z();
-  }
   const int width = config_.width;
   const int stride = KeyStride(width);
   ApproxParams params;
@@ -244,28 +241,94 @@ void RangeProjector::ProjectChunk(const PointCloud& cloud, int64_t begin, int64_
   params.hi = filter_range ? max_range_f_ : std::numeric_limits<float>::max();
   ApproxPixels(params, xs, ys, zs, count, depth, pixel, slow);
   for (int j = 0; j < count; ++j) {
+    if (!slow[j]) continue;
     const float d = depth[j];
-    int32_t px = pixel[j];
-    if (slow[j]) {
-      if (!(d > 0.0f && d <= std::numeric_limits<float>::max())) {
-        ++stats->dropped_invalid;
-        continue;
-      }
-      if (filter_range && (d < min_range_f_ || d > max_range_f_)) {
-        ++stats->dropped_range;
-        continue;
-      }
-      const float row = ExactRowCoordinate(pts[j], d);
-      if (options.drop_outside_fov && !(row >= 0.0f && row < static_cast<float>(config_.height))) {
-        ++stats->dropped_fov;
-        continue;
-      }
-      px = ClampFloor(row, config_.height) * stride + ExactCol(pts[j]);
+    pixel[j] = -1;
+    if (!(d > 0.0f && d <= std::numeric_limits<float>::max())) {
+      ++stats->dropped_invalid;
+      continue;
     }
+    if (filter_range && (d < min_range_f_ || d > max_range_f_)) {
+      ++stats->dropped_range;
+      continue;
+    }
+    const Eigen::Vector3f p(xs[j], ys[j], zs[j]);
+    const float row = ExactRowCoordinate(p, d);
+    if (options.drop_outside_fov && !(row >= 0.0f && row < static_cast<float>(config_.height))) {
+      ++stats->dropped_fov;
+      continue;
+    }
+    pixel[j] = ClampFloor(row, config_.height) * stride + ExactCol(p);
+  }
+}
+
+void RangeProjector::ProjectChunk(const PointCloud& cloud, int64_t begin, int64_t end,
+                                  const ProjectionOptions& options, uint64_t* keys,
+                                  ProjectionStats* stats) const {
+  float xs[kChunk];
+  float ys[kChunk];
+  float zs[kChunk];
+  float depth[kChunk];
+  int32_t pixel[kChunk];
+  const int count = static_cast<int>(std::min<int64_t>(end - begin, kChunk));
+  if (count <= 0) return;
+  const Eigen::Vector3f* pts = cloud.points.data() + begin;
+  for (int j = 0; j < count; ++j) {
+    xs[j] = pts[j].x();
+    ys[j] = pts[j].y();
+    zs[j] = pts[j].z();
+  }
+  ChunkPixels(xs, ys, zs, count, options, depth, pixel, stats);
+  for (int j = 0; j < count; ++j) {
+    const int32_t px = pixel[j];
+    if (px < 0) continue;
     const uint64_t key =
-        (static_cast<uint64_t>(FloatToBits(d)) << 32) | static_cast<uint64_t>(begin + j);
+        (static_cast<uint64_t>(FloatToBits(depth[j])) << 32) | static_cast<uint64_t>(begin + j);
     keys[px] = std::min(keys[px], key);
   }
+}
+
+std::vector<float> RangeProjector::ProjectMovedRanges(
+    absl::Span<const PointCloud* const> clouds, absl::Span<const Eigen::Isometry3f> transforms,
+    const ProjectionOptions& options) const {
+  // Positive floats order as their bits, so each pixel keeps the smallest range's bits; no point
+  // index is needed, since equal ranges give the same answer whichever point wins.
+  thread_local std::vector<uint32_t> keys;
+  const int stride = KeyStride(config_.width);
+  keys.assign(static_cast<size_t>(config_.height) * stride, kEmptyRangeKey);
+  ProjectionStats unused;
+  float xs[kChunk];
+  float ys[kChunk];
+  float zs[kChunk];
+  float depth[kChunk];
+  int32_t pixel[kChunk];
+  for (size_t c = 0; c < clouds.size(); ++c) {
+    const std::vector<Eigen::Vector3f>& points = clouds[c]->points;
+    const Eigen::Isometry3f& t = transforms[c];
+    const auto n = static_cast<int64_t>(points.size());
+    for (int64_t begin = 0; begin < n; begin += kChunk) {
+      const int count = static_cast<int>(std::min<int64_t>(n - begin, kChunk));
+      const Eigen::Vector3f* pts = points.data() + begin;
+      for (int j = 0; j < count; ++j) {
+        const Eigen::Vector3f q = t * pts[j];
+        xs[j] = q.x();
+        ys[j] = q.y();
+        zs[j] = q.z();
+      }
+      ChunkPixels(xs, ys, zs, count, options, depth, pixel, &unused);
+      for (int j = 0; j < count; ++j) {
+        const int32_t px = pixel[j];
+        if (px >= 0) keys[px] = std::min(keys[px], FloatToBits(depth[j]));
+      }
+    }
+  }
+  const size_t pixels = static_cast<size_t>(config_.height) * config_.width;
+  std::vector<float> range(pixels);
+  for (int row = 0; row < config_.height; ++row) {
+    DecodeRangeKeys(keys.data() + static_cast<size_t>(row) * stride, config_.width,
+                    range.data() + static_cast<size_t>(row) * config_.width);
+  }
+  return range;
 }
 
 void RangeProjector::FillAttributes(const PointCloud& cloud, RangeImage* image) {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <vector>
 
@@ -66,6 +67,13 @@ class RangeProjector {
   void ProjectInto(const PointCloud& cloud, RangeImage* image,
                    const ProjectionOptions& options = {}, ProjectionStats* stats = nullptr) const;
 
+  // The ranges alone of the clouds, each moved by its transform (q = t * p in float),
+  // projected together: equal to Project(the moved clouds merged).range,
+  // without the moved copies or the point indices. Clouds and transforms pair up one to one.
+  std::vector<float> ProjectMovedRanges(absl::Span<const PointCloud* const> clouds,
+                                        absl::Span<const Eigen::Isometry3f> transforms,
+                                        const ProjectionOptions& options) const;
+
   // Unit ray of a pixel.
   Eigen::Vector3f PixelDirection(int row, int col, PixelAnchor anchor) const;
   // Unit rays of all pixels, row-major, (height * width) entries.
@@ -81,6 +89,10 @@ class RangeProjector {
 
  private:
   explicit RangeProjector(const SensorConfig& config);
+  // The key buffer's pixel of each of count points (-1: dropped, counted in *stats) and its range.
+  void ChunkPixels(const float* xs, const float* ys, const float* zs, int count,
+                   const ProjectionOptions& options, float* depth, int32_t* pixel,
+                   ProjectionStats* stats) const;
   void ProjectChunk(const PointCloud& cloud, int64_t begin, int64_t end,
                     const ProjectionOptions& options, uint64_t* keys, ProjectionStats* stats) const;
   float ExactRowCoordinate(const Eigen::Vector3f& p, float depth) const;

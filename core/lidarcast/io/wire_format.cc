@@ -1,6 +1,8 @@
 #include "lidarcast/io/wire_format.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <limits>
 
@@ -72,19 +74,16 @@ std::string EncodePoints(absl::Span<const Eigen::Vector3f> points) {
   return out;
 }
 
-uint16_t QuantizeRange(float range_m) {
-  if (!(range_m > 0.0f) || !std::isfinite(range_m)) return 0;
-  const float code = std::round(range_m / kWireRangeScaleM);
-  if (code >= static_cast<float>(std::numeric_limits<uint16_t>::max())) return 0;
-  return static_cast<uint16_t>(std::max(code, 1.0f));
-}
-
 std::vector<uint16_t> QuantizeRanges(absl::Span<const float> range, absl::Span<const float> mask,
                                      float threshold) {
   std::vector<uint16_t> codes(range.size());
-  for (size_t i = 0; i < range.size(); ++i) {
-    const bool kept = mask.empty() || mask[i] >= threshold;
-    codes[i] = kept ? QuantizeRange(range[i]) : 0;
+  if (mask.empty()) {
+    for (size_t i = 0; i < range.size(); ++i) codes[i] = QuantizeRange(range[i]);
+  } else {
+    for (size_t i = 0; i < range.size(); ++i) {
+      const uint16_t code = QuantizeRange(range[i]);
+      codes[i] = mask[i] >= threshold ? code : uint16_t{0};
+    }
   }
   return codes;
 }

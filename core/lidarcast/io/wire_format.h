@@ -28,8 +28,19 @@ std::string EncodePoints(const PointCloud& cloud, bool with_intensity);
 // Points only (xyz) from a flat (N, 3) float buffer, e.g. a predicted frame.
 std::string EncodePoints(absl::Span<const Eigen::Vector3f> points);
 
-// Range in metres to the uint16 code (0 for <= 0, non-finite or beyond the code's range).
-uint16_t QuantizeRange(float range_m);
+// Range in metres to the uint16 code (0 for <= 0, non-finite or beyond the code's range): the
+// nearest step, halves away from zero. Inline, so that loops over images vectorise.
+inline uint16_t QuantizeRange(float range_m) {
+  // std::round(q) for q > 0, without branches or calls: trunc(q) plus one where the fraction
+  // (exact in float below 2^23) is at least a half. round(q) >= 65535 exactly when
+  // q >= 65534.5; inf and NaN fail the tests too.
+  const float q = range_m / kWireRangeScaleM;
+  const bool valid = (range_m > 0.0f) & (q < 65534.5f);
+  const float kept = valid ? q : 0.0f;
+  const auto whole = static_cast<int32_t>(kept);
+  const int32_t code = whole + static_cast<int32_t>(kept - static_cast<float>(whole) >= 0.5f);
+  return valid ? static_cast<uint16_t>(code < 1 ? 1 : code) : uint16_t{0};
+}
 inline float DequantizeRange(uint16_t code) {
   return code == 0 ? -1.0f : static_cast<float>(code) * kWireRangeScaleM;
 }

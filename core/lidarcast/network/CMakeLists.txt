@@ -4,6 +4,7 @@
 lidarcast_library(lidarcast_network ${CMAKE_CURRENT_SOURCE_DIR} lidarcast/network
   batch_norm_folding.cc
   caching_cpu_allocator.cc
+  constant_prior_outputs.cc
   fast_tcnet.cc
   model_file.cc
   onednn_tcnet.cc

@@ -37,16 +37,18 @@ absl::StatusOr<PredictorOutput> BaselinePredictor::Predict(const PredictorInput&
     const size_t p = clouds.size();
     for (int k = 1; k <= future_; ++k) {
       const Pose last_in_future = motion.LastInFuture(k);
-      PointCloud merged;
+      std::vector<const PointCloud*> moved;
+      std::vector<Eigen::Isometry3f> transforms;
       if (kind_ == BaselineKind::kConstantVelocity) {
-        merged = Transformed(clouds.back(), last_in_future);
+        moved.push_back(&clouds.back());
+        transforms.push_back(last_in_future.cast<float>());
       } else {
         for (size_t j = 0; j < p; ++j) {
-          const PointCloud moved = Transformed(clouds[j], last_in_future * motion.past_in_last[j]);
-          merged.points.insert(merged.points.end(), moved.points.begin(), moved.points.end());
+          moved.push_back(&clouds[j]);
+          transforms.push_back((last_in_future * motion.past_in_last[j]).cast<float>());
         }
       }
-      out.ranges.push_back(projector_.Project(merged, po).range);
+      out.ranges.push_back(projector_.ProjectMovedRanges(moved, transforms, po));
     }
   }
   for (const auto& r : out.ranges) {

@@ -15,6 +15,7 @@
 #include "lidarcast/base/status_macros.h"
 #include "lidarcast/geometry/range_projector.h"
 #include "lidarcast/network/caching_cpu_allocator.h"
+#include "lidarcast/network/constant_prior_outputs.h"
 #include "lidarcast/network/fast_tcnet.h"
 #include "lidarcast/network/onednn_tcnet.h"
 #include "lidarcast/network/range_tensor.h"
@@ -88,6 +89,9 @@ struct Engine::Impl {
   // (1, C, F, H, W / fold): the logits of a network whose output layer is zero; undefined
   // otherwise.
   torch::Tensor constant_logits;
+  // Its outputs per pixel, for a model with a prior on the CPU (EnginePredictor maps windows
+  // with them directly).
+  std::unique_ptr<ConstantPriorOutputs> constant_prior;
 
   torch::Tensor Logits(const torch::Tensor& standardized) const {
     if (graph) return graph->Logits(standardized);
@@ -125,6 +129,9 @@ struct Engine::Impl {
             ? torch::Tensor()
             : torch::zeros({1, c.future_frames(), c.height, c.width}, options);
     constant_logits = Logits(model.net->Standardize(past, prior)).contiguous();
+    if (c.prior != PriorKind::kNone && device.is_cpu()) {
+      constant_prior = std::make_unique<ConstantPriorOutputs>(constant_logits, c);
+    }
   }
 
   absl::Status StartCuda(const EngineOptions& options) {
@@ -219,6 +226,9 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::FromModel(LoadedModel model,
 
 const ModelMetadata& Engine::metadata() const { return impl_->model.metadata; }
 bool Engine::network_skipped() const { return impl_->constant_logits.defined(); }
+const ConstantPriorOutputs* Engine::constant_prior_outputs() const {
+  return impl_->constant_prior.get();
+}
 std::string Engine::device() const { return impl_->device.str(); }
 std::string Engine::precision() const { return impl_->precision; }
 std::string Engine::device_name() const { return impl_->description.name; }

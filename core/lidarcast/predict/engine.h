@@ -14,6 +14,8 @@
 
 namespace lidarcast {
 
+class ConstantPriorOutputs;
+
 struct EngineOptions {
   std::string device = "cpu";  // "cpu", "cuda" or "cuda:N"
   int threads = 0;  // intra-op CPU threads (process-wide in LibTorch); 0: the hardware threads
@@ -73,6 +75,9 @@ class Engine {
   const ModelMetadata& metadata() const;
   // Whether the network's forward is skipped (EngineOptions::skip_constant_network).
   bool network_skipped() const;
+  // For a skipped network with a prior on the CPU: its outputs per pixel, which give what
+  // Predict() gives at horizon F without tensors (nullptr otherwise).
+  const ConstantPriorOutputs* constant_prior_outputs() const;
   std::string device() const;
   // The device's model name ("NVIDIA H100 80GB HBM3", or the CPU's) and memory in bytes.
   std::string device_name() const;

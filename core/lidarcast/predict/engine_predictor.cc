@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "lidarcast/base/parallel_for.h"
 #include "lidarcast/base/status_macros.h"
+#include "lidarcast/network/constant_prior_outputs.h"
 #include "lidarcast/predict/baselines.h"
 #include "lidarcast/predict/fused_predictor.h"
 
@@ -81,18 +82,40 @@ absl::StatusOr<std::vector<PredictorOutput>> EnginePredictor::PredictBatch(
     }
     windows.push_back(&ranges);
   }
-  const torch::Tensor x = StackRangeImages(windows, net.height, net.width);
-  torch::Tensor prior;
+  std::vector<absl::StatusOr<PredictorOutput>> priors;
   if (*prior_ != nullptr) {
-    std::vector<absl::StatusOr<PredictorOutput>> priors(batch, absl::UnknownError("not run"));
+    priors.assign(batch, absl::UnknownError("not run"));
     internal::ParallelFor(batch, 0, 1, [&](int64_t begin, int64_t end, int) {
       for (int64_t b = begin; b < end; ++b) priors[b] = PredictPrior(**prior_, *inputs[b]);
     });
-    std::vector<const std::vector<std::vector<float>>*> prior_ranges;
     for (const auto& p : priors) {
       if (!p.ok()) return p.status();
-      prior_ranges.push_back(&p->ranges);
     }
+  }
+  const ConstantPriorOutputs* constant = engine_->constant_prior_outputs();
+  if (constant != nullptr && *prior_ != nullptr &&
+      (options_.horizon == 0 || options_.horizon == constant->frames())) {
+    // The network's output does not depend on the window: each prior is mapped as the engine
+    // would, without tensors.
+    std::vector<PredictorOutput> out(batch);
+    for (int64_t b = 0; b < batch; ++b) {
+      const float* newest = inputs[b]->past_ranges.back().data();
+      out[b].ranges.resize(constant->frames());
+      out[b].mask_prob.resize(constant->frames());
+      for (int f = 0; f < constant->frames(); ++f) {
+        out[b].ranges[f].resize(pixels);
+        out[b].mask_prob[f].resize(pixels);
+        constant->Map(f, priors[b]->ranges[f].data(), newest, out[b].ranges[f].data(),
+                      out[b].mask_prob[f].data());
+      }
+    }
+    return out;
+  }
+  const torch::Tensor x = StackRangeImages(windows, net.height, net.width);
+  torch::Tensor prior;
+  if (*prior_ != nullptr) {
+    std::vector<const std::vector<std::vector<float>>*> prior_ranges;
+    for (const auto& p : priors) prior_ranges.push_back(&p->ranges);
     prior = StackRangeImages(prior_ranges, net.height, net.width);
   }
   LIDARCAST_ASSIGN_OR_RETURN(EnginePrediction y, engine_->Predict(x, options_, prior));

@@ -201,20 +201,13 @@ absl::StatusOr<WindowCandidates> RenderFusionCandidates(const PredictorInput& in
   std::vector<std::vector<float>> renders(static_cast<size_t>(future) * p);
   internal::ParallelFor(
       static_cast<int64_t>(renders.size()), 0, 1, [&](int64_t begin, int64_t end, int) {
-        RangeImage image;
-        PointCloud moved;
         for (int64_t n = begin; n < end; ++n) {
           const int step = static_cast<int>(n / p);
           const size_t j = static_cast<size_t>(n % p);
           const Eigen::Isometry3f t =
               (motion.LastInFuture(step + 1) * motion.past_in_last[j]).cast<float>();
-          const PointCloud& cloud = clouds[j];
-          moved.points.resize(cloud.size());
-          for (size_t k = 0; k < cloud.size(); ++k) {
-            moved.points[k] = t * cloud.points[k];
-          }
-          projector.ProjectInto(moved, &image, po);
-          renders[n].swap(image.range);
+          const PointCloud* cloud = &clouds[j];
+          renders[n] = projector.ProjectMovedRanges({&cloud, 1}, {&t, 1}, po);
         }
       });
   out.steps.resize(future);

@@ -47,14 +47,6 @@ Pose PosePower(const Pose& motion, int k) {
   return out;
 }
 
-PointCloud Transformed(const PointCloud& cloud, const Pose& pose) {
-  PointCloud out;
-  out.points.reserve(cloud.size());
-  const Eigen::Isometry3f t = pose.cast<float>();
-  for (const Eigen::Vector3f& p : cloud.points) out.points.push_back(t * p);
-  return out;
-}
-
 Pose WindowMotion::LastInFuture(int k) const { return PosePower(last_motion, k).inverse(); }
 
 WindowMotion StillWindow(size_t past_frames) {

@@ -39,6 +39,5 @@ absl::StatusOr<WindowMotion> EstimateWindowMotion(const PredictorInput& input,
 WindowMotion StillWindow(size_t past_frames);
 
 Pose PosePower(const Pose& motion, int k);
-PointCloud Transformed(const PointCloud& cloud, const Pose& pose);
 
 }  // namespace lidarcast

@@ -148,8 +148,8 @@ absl::StatusOr<std::unique_ptr<ServedModel>> ServiceState::NewModel(const std::s
                                                                     std::string queue_suffix) {
   LIDARCAST_RETURN_IF_ERROR(CheckServable(metadata));
   LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(metadata.sensor));
-  auto model = std::unique_ptr<ServedModel>(
-      new ServedModel{name, std::move(metadata), std::move(projector), std::move(queue_suffix)});
+  auto model = std::unique_ptr<ServedModel>(new ServedModel{
+      name, std::move(metadata), std::move(projector), std::move(queue_suffix), {}, {}});
   for (BaselineKind kind :
        {BaselineKind::kIdentity, BaselineKind::kConstantVelocity, BaselineKind::kRayTracing}) {
     auto p = std::make_unique<BaselinePredictor>(kind, model->projector, model->future_frames());
