@@ -113,11 +113,13 @@ LIDARCAST_CLONES_AVX2 int64_t DecodeKeys(const uint64_t* __restrict keys, size_t
   return filled;
 }
 
-// The ranges of ProjectMovedRanges' keys.
-LIDARCAST_CLONES_AVX2 void DecodeRangeKeys(const uint32_t* __restrict keys, size_t n,
+// The ranges of ProjectMovedRanges' keys, which are left empty again for the next call (one
+// pass instead of a fill before each projection).
+LIDARCAST_CLONES_AVX2 void DecodeRangeKeys(uint32_t* __restrict keys, size_t n,
                                            float* __restrict range) {
   for (size_t px = 0; px < n; ++px) {
     range[px] = BitsToFloat(keys[px] == kEmptyRangeKey ? kInvalidRangeBits : keys[px]);
+    keys[px] = kEmptyRangeKey;
   }
 }
 
@@ -293,9 +295,12 @@ std::vector<float> RangeProjector::ProjectMovedRanges(
     const ProjectionOptions& options) const {
   // Positive floats order as their bits, so each pixel keeps the smallest range's bits; no point
   // index is needed, since equal ranges give the same answer whichever point wins.
+  // Every key is empty between calls (DecodeRangeKeys empties what it reads; the padding at the
+  // end of each row is never written).
   thread_local std::vector<uint32_t> keys;
   const int stride = KeyStride(config_.width);
-  keys.assign(static_cast<size_t>(config_.height) * stride, kEmptyRangeKey);
+  const size_t key_count = static_cast<size_t>(config_.height) * stride;
+  if (keys.size() < key_count) keys.assign(key_count, kEmptyRangeKey);
   ProjectionStats unused;
   float xs[kChunk];
   float ys[kChunk];

@@ -12,3 +12,6 @@ lidarcast_library(lidarcast_io ${CMAKE_CURRENT_SOURCE_DIR} lidarcast/io
 )
 target_link_libraries(lidarcast_io PUBLIC lidarcast_geometry lidarcast_base
                       PRIVATE liblzf::liblzf lidarcast_warnings)
+# QuantizeRanges' loops vectorise only without FP-trap semantics (the compares become selects).
+set_source_files_properties(wire_format.cc PROPERTIES
+                            COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
