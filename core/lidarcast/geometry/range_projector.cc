@@ -113,6 +113,23 @@ LIDARCAST_CLONES_AVX2 int64_t DecodeKeys(const uint64_t* __restrict keys, size_t
   return filled;
 }
 
+// q = t * p for count points (AoS, 3 floats each), as Eigen computes an Isometry3f times a
+// Vector3f: ((r_i0 x + r_i1 y) + r_i2 z) + t_i, in float without contraction (the file's
+// -ffp-contract=off), written out so that the AVX2 clone moves 8 points at a time. m holds the
+// rotation row-major, then the translation.
+LIDARCAST_CLONES_AVX2 void MovePoints(const float* __restrict m, const float* __restrict points,
+                                      int count, float* __restrict xs, float* __restrict ys,
+                                      float* __restrict zs) {
+  for (int j = 0; j < count; ++j) {
+    const float x = points[3 * j];
+    const float y = points[3 * j + 1];
+    const float z = points[3 * j + 2];
+    xs[j] = ((m[0] * x + m[1] * y) + m[2] * z) + m[9];
+    ys[j] = ((m[3] * x + m[4] * y) + m[5] * z) + m[10];
+    zs[j] = ((m[6] * x + m[7] * y) + m[8] * z) + m[11];
+  }
+}
+
 // The ranges of ProjectMovedRanges' keys, which are left empty again for the next call (one
 // pass instead of a fill before each projection).
 LIDARCAST_CLONES_AVX2 void DecodeRangeKeys(uint32_t* __restrict keys, size_t n,
@@ -310,16 +327,16 @@ std::vector<float> RangeProjector::ProjectMovedRanges(
   for (size_t c = 0; c < clouds.size(); ++c) {
     const std::vector<Eigen::Vector3f>& points = clouds[c]->points;
     const Eigen::Isometry3f& t = transforms[c];
+    float m[12];
+    for (int i = 0; i < 3; ++i) {
+      for (int k = 0; k < 3; ++k) m[3 * i + k] = t.linear()(i, k);
+      m[9 + i] = t.translation()(i);
+    }
+    static_assert(sizeof(Eigen::Vector3f) == 3 * sizeof(float), "points are packed floats");
     const auto n = static_cast<int64_t>(points.size());
     for (int64_t begin = 0; begin < n; begin += kChunk) {
       const int count = static_cast<int>(std::min<int64_t>(n - begin, kChunk));
-      const Eigen::Vector3f* pts = points.data() + begin;
-      for (int j = 0; j < count; ++j) {
-        const Eigen::Vector3f q = t * pts[j];
-        xs[j] = q.x();
-        ys[j] = q.y();
-        zs[j] = q.z();
-      }
+      MovePoints(m, points[begin].data(), count, xs, ys, zs);
       ChunkPixels(xs, ys, zs, count, options, depth, pixel, &unused);
       for (int j = 0; j < count; ++j) {
         const int32_t px = pixel[j];

@@ -85,7 +85,7 @@ absl::StatusOr<std::vector<PredictorOutput>> EnginePredictor::PredictBatch(
   std::vector<absl::StatusOr<PredictorOutput>> priors;
   if (*prior_ != nullptr) {
     priors.assign(batch, absl::UnknownError("not run"));
-    internal::ParallelFor(batch, 0, 1, [&](int64_t begin, int64_t end, int) {
+    internal::ParallelFor(batch, static_cast<int>(batch), 1, [&](int64_t begin, int64_t end, int) {
       for (int64_t b = begin; b < end; ++b) priors[b] = PredictPrior(**prior_, *inputs[b]);
     });
     for (const auto& p : priors) {

@@ -123,6 +123,17 @@ class BlockSelector {
   Lanes* scratch_ = nullptr;
 };
 
+// The range a choice gives pixel i (-1: nothing), without branches.
+inline float ChosenRange(const WindowCandidates& c, const StepCandidates& s, size_t i,
+                         uint8_t choice) {
+  const float cv = s.constant_velocity[i];
+  const float rt = s.ray_tracing[i];
+  const float newest = (*c.newest)[i];
+  const float moved = choice == kChooseConstantVelocity ? cv : rt;
+  const float any = choice == kChooseNewest ? newest : moved;
+  return choice >= kChooseNothing ? -1.0f : any;
+}
+
 }  // namespace
 
 std::vector<uint8_t> SelectFusionChoices(const FusionSelector& selector,
@@ -164,19 +175,6 @@ std::vector<uint8_t> SelectFusionChoices(const FusionSelector& selector,
   return choices;
 }
 
-float ChosenRange(const WindowCandidates& c, const StepCandidates& s, size_t i, uint8_t choice) {
-  switch (choice) {
-    case kChooseConstantVelocity:
-      return s.constant_velocity[i];
-    case kChooseRayTracing:
-      return s.ray_tracing[i];
-    case kChooseNewest:
-      return (*c.newest)[i];
-    default:
-      return -1.0f;
-  }
-}
-
 std::vector<float> ApplyFusionChoices(const WindowCandidates& c, int step,
                                       const std::vector<uint8_t>& choices) {
   const StepCandidates& s = c.steps[step];
@@ -200,7 +198,7 @@ PredictorOutput FusedPredictor::Choose(const WindowCandidates& candidates) const
   out.ranges.resize(future_);
   out.mask_prob.resize(future_);
   std::vector<std::optional<StepFeatures>> steps(future_);
-  internal::ParallelFor(future_, 0, 1, [&](int64_t begin, int64_t end, int) {
+  internal::ParallelFor(future_, future_, 1, [&](int64_t begin, int64_t end, int) {
     for (int64_t k = begin; k < end; ++k) {
       steps[k].emplace(candidates, static_cast<int>(k), projector_);
       out.ranges[k].assign(steps[k]->pixels(), -1.0f);
@@ -211,7 +209,9 @@ PredictorOutput FusedPredictor::Choose(const WindowCandidates& candidates) const
   const int64_t pixels = static_cast<int64_t>(projector_.height()) * projector_.width();
   constexpr int64_t kChunk = 1024 * kBlock;
   const int64_t chunks_per_step = (pixels + kChunk - 1) / kChunk;
-  internal::ParallelFor(future_ * chunks_per_step, 0, 1, [&](int64_t begin, int64_t end, int) {
+  // A block per chunk, handed out as threads free up.
+  const int64_t chunks = future_ * chunks_per_step;
+  internal::ParallelFor(chunks, static_cast<int>(chunks), 1, [&](int64_t begin, int64_t end, int) {
     BlockSelector selector(selector_);
     int64_t firsts[kPair];
     int slots = 0;

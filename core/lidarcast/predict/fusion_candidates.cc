@@ -199,8 +199,11 @@ absl::StatusOr<WindowCandidates> RenderFusionCandidates(const PredictorInput& in
   po.drop_outside_fov = true;
   // Every past scan moved to every step and projected, the future x P renders side by side.
   std::vector<std::vector<float>> renders(static_cast<size_t>(future) * p);
+  // One block per render (and per step below): blocks are handed out as threads free up, so a
+  // thread slowed by other work on its core does not hold up the rest.
+  const auto render_count = static_cast<int64_t>(renders.size());
   internal::ParallelFor(
-      static_cast<int64_t>(renders.size()), 0, 1, [&](int64_t begin, int64_t end, int) {
+      render_count, static_cast<int>(render_count), 1, [&](int64_t begin, int64_t end, int) {
         for (int64_t n = begin; n < end; ++n) {
           const int step = static_cast<int>(n / p);
           const size_t j = static_cast<size_t>(n % p);
@@ -211,7 +214,7 @@ absl::StatusOr<WindowCandidates> RenderFusionCandidates(const PredictorInput& in
         }
       });
   out.steps.resize(future);
-  internal::ParallelFor(future, 0, 1, [&](int64_t begin, int64_t end, int) {
+  internal::ParallelFor(future, future, 1, [&](int64_t begin, int64_t end, int) {
     for (int64_t step = begin; step < end; ++step) {
       const std::vector<float>* scans = renders.data() + step * p;
       StepCandidates& s = out.steps[step];
@@ -285,8 +288,10 @@ void StepFeatures::Block(size_t first, float* out) const {
                    inv_past_, step_feature_, speed_, yaw_},
                   0, out);
   }
+  const size_t first_row = first / width_;
+  const size_t last_row = (std::min(first + kFeatureBlock, n) - 1) / width_;
   for (int l = 0; l < kFeatureBlock; ++l) {
-    const size_t row = std::min(first + l, n - 1) / width_;
+    const size_t row = first_row == last_row ? first_row : std::min(first + l, n - 1) / width_;
     out[12 * kFeatureBlock + l] = static_cast<float>(row) / static_cast<float>(height_);
   }
 }
