@@ -115,6 +115,7 @@ absl::StatusOr<std::vector<PredictorOutput>> EnginePredictor::PredictBatch(
   torch::Tensor prior;
   if (*prior_ != nullptr) {
     std::vector<const std::vector<std::vector<float>>*> prior_ranges;
+    prior_ranges.reserve(priors.size());
     for (const auto& p : priors) prior_ranges.push_back(&p->ranges);
     prior = StackRangeImages(prior_ranges, net.height, net.width);
   }
