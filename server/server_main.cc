@@ -7,7 +7,6 @@
 #include <grpcpp/security/tls_certificate_provider.h>
 #include <grpcpp/security/tls_credentials_options.h>
 #include <prometheus/exposer.h>
-#include <malloc.h>
 #include <signal.h>
 
 #include <cstdio>
@@ -387,12 +386,5 @@ int main(int argc, char** argv) {
       "Flags can come from a file with --flagfile (one --name=value per line). SIGTERM drains;\n"
       "SIGHUP re-reads --auth_tokens and scans --model_repository.");
   absl::ParseCommandLine(argc, argv);
-  // A window's prior allocates and frees dozens of half-megabyte images (64 x 2048 floats).
-  // glibc, left to itself, hands freed heap tops above twice its adaptive mmap threshold back to
-  // the kernel, so the next window page-faulted them in again and the kernel zeroed them: about 4%
-  // of the server's CPU under load. Blocks up to 32 MB come from the heap, and up to 128 MB of
-  // freed heap stays for the next windows.
-  mallopt(M_MMAP_THRESHOLD, 32 << 20);
-  mallopt(M_TRIM_THRESHOLD, 128 << 20);
   return lidarcast::server::Run();
 }
