@@ -369,12 +369,14 @@ absl::Status Run() {
       ro.mask_threshold = static_cast<float>(absl::GetFlag(FLAGS_mask_threshold));
     // The identity's prediction is the newest scan at every step: one cloud and tree a window.
     PointCloud identity_cloud;
+    std::vector<int32_t> identity_pixels;
     std::shared_ptr<const ChamferTarget> identity_tree;
     for (int f = 0; f < future; ++f) {
       // One KD-tree of the truth per step, shared by every method; the trees of the truth and of
       // every method's prediction are built side by side (each build is single-threaded).
       const std::vector<float>& truth_range = fr.truth_ranges[t + past + f];
       std::vector<PointCloud> preds(methods.size());
+      std::vector<std::vector<int32_t>> pixels(methods.size());
       std::vector<std::shared_ptr<const ChamferTarget>> trees(methods.size() + 1);
       const std::pair<size_t, int> truth_key(q, t + past + f);
       for (auto it = truth_trees.begin(); it != truth_trees.end();) {
@@ -393,20 +395,43 @@ absl::Status Run() {
         const RangeProjector& own = methods[i] == "tcnet" ? projector : truth_projector;
         if (methods[i] == baselines[0] && identity_tree) {
           preds[i] = identity_cloud;
+          pixels[i] = identity_pixels;
           trees[i] = identity_tree;
           return;
         }
-        preds[i] = own.Reproject(o.ranges[f], o.mask_prob[f], ro);
+        preds[i] = own.Reproject(o.ranges[f], o.mask_prob[f], ro, &pixels[i]);
         trees[i] = std::make_shared<ChamferTarget>(preds[i].points);
       });
       for (size_t i = 0; i < methods.size(); ++i) {
         if (methods[i] == baselines[0] && !identity_tree) {
           identity_cloud = preds[i];
+          identity_pixels = pixels[i];
           identity_tree = trees[i];
         }
       }
       truth_trees[truth_key] = trees.back();
       const ChamferTarget& truth = *trees.back();
+      // Every method's Chamfer distance, exact, sharing the distances of points that methods
+      // share (the fusion model's points are the baselines'; ray tracing keeps many of constant
+      // velocity's): the model last, cells are pixels of the truth's grid (none for a model at
+      // another size).
+      std::vector<size_t> order;
+      for (size_t mi = 0; mi < methods.size(); ++mi) {
+        if (methods[mi] != "tcnet") order.push_back(mi);
+      }
+      for (size_t mi = 0; mi < methods.size(); ++mi) {
+        if (methods[mi] == "tcnet") order.push_back(mi);
+      }
+      std::vector<PredictionWithCells> shared;
+      for (size_t mi : order) {
+        const bool own_grid = methods[mi] != "tcnet" || same_size;
+        shared.push_back({trees[mi].get(), own_grid ? &pixels[mi] : nullptr});
+      }
+      std::vector<absl::StatusOr<ChamferResult>> chamfer(methods.size(), ChamferResult{});
+      {
+        std::vector<absl::StatusOr<ChamferResult>> ordered = ChamferDistances(shared, truth);
+        for (size_t j = 0; j < order.size(); ++j) chamfer[order[j]] = std::move(ordered[j]);
+      }
       for (size_t mi = 0; mi < methods.size(); ++mi) {
         const std::string& m = methods[mi];
         const PredictorOutput& o = outputs[m];
@@ -441,7 +466,7 @@ absl::Status Run() {
                        RenderRangeImage(strip, 5 * own.height(), own.width(), rr)));
         }
         if (pred.points.empty()) continue;
-        absl::StatusOr<ChamferResult> c = ChamferDistance(*trees[mi], truth);
+        const absl::StatusOr<ChamferResult>& c = chamfer[mi];
         if (!c.ok()) continue;
         stats[m].full[f].push_back(c->distance);
         record.chamfer[m][f] = c->distance;

@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
 #include <random>
 
+#include "lidarcast/geometry/nearest_point_tree.h"
 #include "lidarcast/geometry/point_kd_tree.h"
 #include "lidarcast/io/kitti_io.h"
 #include "test_paths.h"
@@ -134,6 +137,121 @@ TEST(ChamferTarget, ReusedTreeGivesTheSameDistance) {
   ChamferTarget moved = ChamferTarget(a);
   EXPECT_NEAR(ChamferDistance(a, moved)->distance, 0.0, 1e-12);
   EXPECT_FALSE(ChamferDistance({}, target).ok());
+}
+
+double BruteNearest(const Points& cloud, const Eigen::Vector3f& q) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& p : cloud)
+    best = std::min(best, (p.cast<double>() - q.cast<double>()).squaredNorm());
+  return best;
+}
+
+// Clouds of every size around the leaf size, with duplicates, a plane, far points and one on top
+// of another: every answer is the exact nearest distance.
+TEST(NearestPointTree, NearestAndNearestAllAreExact) {
+  for (int n : {1, 2, 7, 31, 32, 33, 65, 500, 3000}) {
+    Points cloud = RandomCloud(n, 20 + n, 5.0f);
+    for (int i = 0; i < n / 5; ++i) cloud.push_back(cloud[i]);                  // duplicates
+    for (int i = 0; i < n / 7; ++i) cloud.emplace_back(i * 0.01f, 0.0f, 0.0f);  // a line
+    if (n > 3) cloud.emplace_back(1e6f, -1e6f, 3.0f);
+    const NearestPointTree tree(cloud);
+    ASSERT_EQ(tree.size(), cloud.size());
+    Points queries = RandomCloud(400, 30 + n, 7.0f);
+    queries.insert(queries.end(), cloud.begin(), cloud.begin() + std::min<size_t>(50, n));
+    queries.emplace_back(-1e7f, 5.0f, 5.0f);
+    for (const Eigen::Vector3f& q : queries) {
+      const Neighbor nn = tree.Nearest(q);
+      ASSERT_GE(nn.index, 0);
+      ASSERT_LT(nn.index, static_cast<int>(cloud.size()));
+      const double exact = BruteNearest(cloud, q);
+      EXPECT_EQ((cloud[nn.index].cast<double>() - q.cast<double>()).squaredNorm(), exact);
+      EXPECT_EQ(nn.squared_distance, exact);
+    }
+    const NearestPointTree query_tree(queries);
+    for (int threads : {1, 2, 3}) {
+      const std::vector<int32_t> all = tree.NearestAll(query_tree, threads);
+      ASSERT_EQ(all.size(), queries.size());
+      for (size_t i = 0; i < queries.size(); ++i) {
+        EXPECT_EQ((cloud[all[i]].cast<double>() - queries[i].cast<double>()).squaredNorm(),
+                  BruteNearest(cloud, queries[i]))
+            << "n " << n << " query " << i;
+      }
+    }
+  }
+}
+
+TEST(NearestPointTree, EmptyAndNonFinite) {
+  const NearestPointTree empty(Points{});
+  EXPECT_EQ(empty.Nearest({0, 0, 0}).index, -1);
+  EXPECT_TRUE(empty.NearestAll(NearestPointTree(RandomCloud(10, 1, 1.0f))).empty());
+  EXPECT_EQ(NearestPointTree(RandomCloud(10, 1, 1.0f)).NearestAll(empty).size(), 0u);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
+  // Points that are not finite are never nearer than finite ones; a query that is not finite
+  // still gets an index.
+  const Points cloud = {{nan, 0, 0}, {1, 2, 3}, {inf, -inf, 0}, {4, 5, 6}};
+  const NearestPointTree tree(cloud);
+  EXPECT_EQ(tree.Nearest({1.1f, 2, 3}).index, 1);
+  EXPECT_EQ(tree.Nearest({3.9f, 5, 6}).index, 3);
+  const int32_t any = tree.Nearest({nan, 0, 0}).index;
+  EXPECT_GE(any, 0);
+  EXPECT_LT(any, 4);
+}
+
+// The evaluation's shared path: clouds on one pixel grid that share points give, each, exactly
+// what ChamferDistance gives.
+TEST(ChamferDistances, EqualsChamferDistanceBitForBit) {
+  const int pixels = 4000;
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<float> u(-20.0f, 20.0f);
+  std::bernoulli_distribution keep(0.8), share(0.6);
+  // Three "methods": per pixel a point or none; the second and third often take the first's.
+  std::vector<Points> clouds(3);
+  std::vector<std::vector<int32_t>> cells(3);
+  for (int px = 0; px < pixels; ++px) {
+    const Eigen::Vector3f own(u(rng), u(rng), u(rng) * 0.1f);
+    for (int m = 0; m < 3; ++m) {
+      if (!keep(rng)) continue;
+      const bool shared = m > 0 && share(rng) && !cells[0].empty() && cells[0].back() == px;
+      clouds[m].push_back(shared ? clouds[0].back() : Eigen::Vector3f(u(rng), u(rng), 0.5f));
+      if (m == 0) clouds[m].back() = own;
+      cells[m].push_back(px);
+    }
+  }
+  const ChamferTarget truth(RandomCloud(3500, 8, 20.0f));
+  std::vector<ChamferTarget> targets;
+  for (const Points& c : clouds) targets.emplace_back(c);
+  const ChamferTarget empty(Points{});
+  const std::vector<int32_t> wrong_size(3, 0);
+  std::vector<int32_t> descending = cells[1];
+  std::reverse(descending.begin(), descending.end());
+  std::vector<PredictionWithCells> in = {{&targets[0], &cells[0]},   {&targets[1], &cells[1]},
+                                         {&empty, nullptr},          {&targets[2], &cells[2]},
+                                         {&targets[2], nullptr},     {&targets[1], &wrong_size},
+                                         {&targets[1], &descending}, {nullptr, nullptr}};
+  for (int threads : {1, 2}) {
+    const std::vector<absl::StatusOr<ChamferResult>> out = ChamferDistances(in, truth, {threads});
+    ASSERT_EQ(out.size(), in.size());
+    for (size_t k : {0, 1, 3, 4}) {
+      ASSERT_TRUE(out[k].ok()) << k << ": " << out[k].status();
+      const ChamferResult alone = *ChamferDistance(*in[k].target, truth, {threads});
+      EXPECT_EQ(out[k]->distance, alone.distance) << k;
+      EXPECT_EQ(out[k]->pred_to_gt, alone.pred_to_gt) << k;
+      EXPECT_EQ(out[k]->gt_to_pred, alone.gt_to_pred) << k;
+      EXPECT_EQ(out[k]->pred_points, alone.pred_points);
+      EXPECT_EQ(out[k]->gt_points, 3500);
+      EXPECT_NEAR(out[k]->distance,
+                  BruteForceChamferDistance(in[k].target->points(), truth.points())->distance,
+                  1e-9 * alone.distance);
+    }
+    for (size_t k : {2, 5, 6, 7}) {
+      EXPECT_EQ(out[k].status().code(), absl::StatusCode::kInvalidArgument) << k;
+    }
+  }
+  EXPECT_TRUE(ChamferDistances({}, truth).empty());
+  const std::vector<absl::StatusOr<ChamferResult>> none =
+      ChamferDistances({{&targets[0], &cells[0]}}, empty);
+  EXPECT_FALSE(none[0].ok());
 }
 
 }  // namespace

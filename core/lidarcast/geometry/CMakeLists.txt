@@ -3,6 +3,7 @@
 lidarcast_library(lidarcast_geometry ${CMAKE_CURRENT_SOURCE_DIR} lidarcast/geometry
   chamfer.cc
   ego_motion.cc
+  nearest_point_tree.cc
   point_kd_tree.cc
   range_image.cc
   range_projector.cc
@@ -15,5 +16,5 @@ target_link_libraries(lidarcast_geometry
   PRIVATE nlohmann_json::nlohmann_json lidarcast_warnings Threads::Threads)
 # The projection's hot loop vectorises only without errno and FP-trap semantics; it reads
 # neither. No FMA contraction, so that ranges stay the reference's float32 values.
-set_source_files_properties(range_projector.cc PROPERTIES
+set_source_files_properties(range_projector.cc nearest_point_tree.cc PROPERTIES
                             COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")

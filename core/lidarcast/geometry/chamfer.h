@@ -28,7 +28,8 @@ absl::StatusOr<ChamferResult> ChamferDistance(const std::vector<Eigen::Vector3f>
                                               const std::vector<Eigen::Vector3f>& gt,
                                               const ChamferOptions& options = {});
 
-class PointKdTree;
+class NearestPointTree;
+struct PredictionWithCells;
 
 // A ground-truth cloud with its KD-tree, built once, so that many predictions can be measured
 // against it (an evaluation compares every method with the same truth).
@@ -44,8 +45,11 @@ class ChamferTarget {
   friend absl::StatusOr<ChamferResult> ChamferDistance(const ChamferTarget& pred,
                                                        const ChamferTarget& gt,
                                                        const ChamferOptions& options);
-  std::unique_ptr<std::vector<Eigen::Vector3f>> points_;  // stable: the tree refers to it
-  std::unique_ptr<PointKdTree> tree_;
+  friend std::vector<absl::StatusOr<ChamferResult>> ChamferDistances(
+      const std::vector<PredictionWithCells>& predictions, const ChamferTarget& gt,
+      const ChamferOptions& options);
+  std::unique_ptr<std::vector<Eigen::Vector3f>> points_;
+  std::unique_ptr<NearestPointTree> tree_;
 };
 
 // The same as above, with the truth's tree reused.
@@ -56,6 +60,22 @@ absl::StatusOr<ChamferResult> ChamferDistance(const std::vector<Eigen::Vector3f>
 // The same with both trees built beforehand (an evaluation builds them side by side).
 absl::StatusOr<ChamferResult> ChamferDistance(const ChamferTarget& pred, const ChamferTarget& gt,
                                               const ChamferOptions& options = {});
+
+// A prediction for ChamferDistances: its tree and, for each of its points, a cell id, ascending
+// (a reprojected range image's pixels), or no cells.
+struct PredictionWithCells {
+  const ChamferTarget* target = nullptr;
+  const std::vector<int32_t>* cells = nullptr;
+};
+
+// Several predictions against one truth, each result bit for bit ChamferDistance(*target, gt,
+// options), with the work shared where predictions share points (methods choosing among the
+// same candidates, as the fusion model does): a point equal to one of an earlier prediction in
+// the same cell reuses its distance to the truth. An invalid prediction (empty, cells of the
+// wrong size or not ascending) gets InvalidArgument and leaves the others alone.
+std::vector<absl::StatusOr<ChamferResult>> ChamferDistances(
+    const std::vector<PredictionWithCells>& predictions, const ChamferTarget& gt,
+    const ChamferOptions& options = {});
 
 // The same by comparing every pair: O(N M), for tests and benchmarks.
 absl::StatusOr<ChamferResult> BruteForceChamferDistance(const std::vector<Eigen::Vector3f>& pred,
