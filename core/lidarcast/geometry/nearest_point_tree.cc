@@ -111,13 +111,15 @@ NearestPointTree::NearestPointTree(const std::vector<Eigen::Vector3f>& points) {
   // A coordinate that is not finite becomes the largest float: such a point is never nearer
   // than a finite one, and the splits keep a strict order.
   auto finite = [](float v) { return std::isfinite(v) ? v : FLT_MAX; };
-  std::vector<BuildPoint> build(n);
+  // Reused by the thread's next build: a fresh buffer of this size costs page faults each time.
+  thread_local std::vector<BuildPoint> build;
+  build.resize(n);
   for (uint32_t i = 0; i < n; ++i) {
     build[i] = {{finite(points[i].x()), finite(points[i].y()), finite(points[i].z())},
                 static_cast<int32_t>(i)};
   }
-  nodes_.reserve(n / (kLeaf / 4) + 1);
-  leaves_.reserve(n / (kLeaf / 4) + 1);
+  nodes_.reserve(2 * n / kLeaf + 1);
+  leaves_.reserve(2 * n / kLeaf + 1);
   root_ = Build(build, 0, n, BoundingBox<Box>(build.data(), build.data() + n), 0);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   x_.assign(n + kLeaf, nan);
