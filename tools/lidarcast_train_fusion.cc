@@ -48,6 +48,10 @@ ABSL_FLAG(int, lodo_windows, 0,
 ABSL_FLAG(double, max_distance, 4.0, "A candidate's distance to the truth is capped here (m)");
 ABSL_FLAG(int, max_windows, 8, "Training windows per drive and motion source, spread evenly");
 ABSL_FLAG(int, pixels_per_step, 8192, "Training pixels sampled per window and predicted frame");
+ABSL_FLAG(int, constant_velocity_steps, 0,
+          "The first this many predicted frames keep every constant-velocity point; the selector "
+          "chooses only where there is none (0: everywhere). Applied in the leave-one-drive-out "
+          "measurement and stored in the model");
 ABSL_FLAG(int, seed, 1, "Seed of the pixel sampling and of the network's initialisation");
 ABSL_FLAG(std::string, data_note, "", "What the drives are (the model's provenance)");
 
@@ -222,6 +226,11 @@ absl::Status Run() {
   so.batch = absl::GetFlag(FLAGS_batch);
   so.learning_rate = absl::GetFlag(FLAGS_lr);
   so.seed = eo.seed;
+  const int cv_steps = absl::GetFlag(FLAGS_constant_velocity_steps);
+  if (cv_steps < 0 || cv_steps > kMaxConstantVelocitySteps) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--constant_velocity_steps must lie in [0, ", kMaxConstantVelocitySteps, "]"));
+  }
   if (so.iterations < 1 || so.batch < 1 || !(so.learning_rate > 0) || !(eo.empty_cost_m2 > 0)) {
     return absl::InvalidArgumentError(
         "--iterations, --batch, --lr and --empty_cost must be positive");
@@ -266,7 +275,8 @@ absl::Status Run() {
       for (size_t i = 0; i < drives.size(); ++i) {
         if (i != held) train.push_back(&examples[i]);
       }
-      LIDARCAST_ASSIGN_OR_RETURN(const FusionSelector selector, TrainFusionSelector(train, so));
+      LIDARCAST_ASSIGN_OR_RETURN(FusionSelector selector, TrainFusionSelector(train, so));
+      selector.constant_velocity_steps = cv_steps;
       for (bool posed : {true, false}) {
         if (posed && drives[held].poses.empty()) continue;
         LIDARCAST_ASSIGN_OR_RETURN(
@@ -305,6 +315,7 @@ absl::Status Run() {
   for (const FusionExamples& e : examples) all.push_back(&e), rows += e.rows;
   LIDARCAST_ASSIGN_OR_RETURN(FusionSelector selector, TrainFusionSelector(all, so));
   selector.empty_cost_m2 = eo.empty_cost_m2;
+  selector.constant_velocity_steps = cv_steps;
   ModelMetadata m;
   m.network = RefinerConfig(sensor);
   m.sensor = sensor;
@@ -320,10 +331,11 @@ absl::Status Run() {
                       eo.empty_cost_m2, eo.empty_cost_relative);
   m.provenance.code_version = "lidarcast-train-fusion";
   m.provenance.notes = absl::StrFormat(
-      "selector %s, %d Adam steps of %d pixels, lr %g, seed %d; the TCNet stage's output layer is "
-      "zero (the answer is the selector's choice)",
+      "selector %s, %d Adam steps of %d pixels, lr %g, seed %d; constant-velocity points kept "
+      "in the first %d frames; the TCNet stage's output layer is zero (the answer is the "
+      "selector's choice)",
       absl::GetFlag(FLAGS_hidden), so.iterations, so.batch, so.learning_rate,
-      absl::GetFlag(FLAGS_seed));
+      absl::GetFlag(FLAGS_seed), cv_steps);
   try {
     torch::manual_seed(static_cast<uint64_t>(absl::GetFlag(FLAGS_seed)));
     TCNet net(m.network);

@@ -58,6 +58,7 @@ TEST(ModelMetadata, AFusionSelectorTravelsInTheMetadata) {
   m.network.prior = PriorKind::kFusion;
   m.fusion = OneLayerSelector();
   m.fusion->empty_cost_m2 = 0.7f;
+  m.fusion->constant_velocity_steps = 3;
   absl::StatusOr<ModelMetadata> back = ModelMetadataFromJson(ModelMetadataToJson(m), "m");
   ASSERT_TRUE(back.ok()) << back.status();
   ASSERT_TRUE(back->fusion.has_value());
@@ -65,6 +66,7 @@ TEST(ModelMetadata, AFusionSelectorTravelsInTheMetadata) {
   EXPECT_EQ(back->fusion->layers[0].bias, m.fusion->layers[0].bias);
   EXPECT_EQ(back->fusion->layers[0].weight, m.fusion->layers[0].weight);
   EXPECT_FLOAT_EQ(back->fusion->empty_cost_m2, 0.7f);
+  EXPECT_EQ(back->fusion->constant_velocity_steps, 3);
   EXPECT_EQ(back->fusion->ParameterCount(), kFusionFeatures * kFusionChoices + kFusionChoices);
   EXPECT_TRUE(CheckConsistent(*back).ok());
 }
@@ -81,7 +83,11 @@ TEST(ModelMetadata, AFusionPriorNeedsItsSelectorAndOnlyItHasOne) {
 TEST(ModelMetadata, MalformedSelectorsAreRefusedWithTheReason) {
   const nlohmann::json good = nlohmann::json::parse(FusionSelectorToJson(OneLayerSelector()));
   ASSERT_TRUE(FusionSelectorFromJson(good.dump()).ok());
-  std::vector<nlohmann::json> bad(8, good);
+  // A selector written before constant_velocity_steps existed chooses everywhere.
+  nlohmann::json old = good;
+  old.erase("constant_velocity_steps");
+  EXPECT_EQ(FusionSelectorFromJson(old.dump())->constant_velocity_steps, 0);
+  std::vector<nlohmann::json> bad(11, good);
   bad[0]["features"] = 19;
   bad[1]["mean"] = {1, 2};
   bad[2]["std"][3] = 0;
@@ -90,6 +96,9 @@ TEST(ModelMetadata, MalformedSelectorsAreRefusedWithTheReason) {
   bad[5]["layers"][0]["bias"] = "x";
   bad[6]["layers"] = nlohmann::json::array();
   bad[7]["layers"][0]["weight"][0] = nullptr;
+  bad[8]["constant_velocity_steps"] = -1;
+  bad[9]["constant_velocity_steps"] = 65;
+  bad[10]["constant_velocity_steps"] = "two";
   for (size_t i = 0; i < bad.size(); ++i) {
     absl::StatusOr<FusionSelector> s = FusionSelectorFromJson(bad[i].dump());
     EXPECT_EQ(s.status().code(), absl::StatusCode::kInvalidArgument) << i;

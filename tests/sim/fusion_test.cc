@@ -121,6 +121,41 @@ TEST_F(FusionTest, ASelectorChoosesOnlyWhatAPixelHas) {
   }
 }
 
+// A selector that keeps constant velocity's points in the first steps: there every pixel with
+// one takes it, the rest (and later steps) the selector's choice; the predictor and the per-image
+// functions agree.
+TEST_F(FusionTest, TheFirstStepsKeepConstantVelocitysPoints) {
+  const PredictorInput in = Window(true);
+  const WindowCandidates c = *RenderFusionCandidates(in, *projector_, 5);
+  FusionSelector s = testing::ConstantSelector({5.0f, 1.0f, 10.0f, -20.0f});  // newest first
+  s.constant_velocity_steps = 2;
+  const PredictorOutput predicted = FusedPredictor(s, *projector_, 5).Choose(c);
+  for (int step = 0; step < 5; ++step) {
+    std::vector<float> features;
+    FusionFeatures(c, step, *projector_, &features);
+    const std::vector<uint8_t> choices = SelectFusionChoices(s, features);
+    const std::vector<float> applied = ApplyFusionChoices(c, step, choices, 2);
+    ASSERT_EQ(predicted.ranges[step], applied) << step;
+    const StepCandidates& k = c.steps[step];
+    int kept = 0, chosen = 0;
+    for (size_t i = 0; i < choices.size(); ++i) {
+      const float cv = k.constant_velocity[i];
+      const float selected = (*c.newest)[i] > 0 ? (*c.newest)[i] : cv > 0 ? cv : k.ray_tracing[i];
+      const float want = step < 2 && cv > 0 ? cv : selected;
+      ASSERT_EQ(applied[i], want) << step << " " << i;
+      ASSERT_EQ(predicted.mask_prob[step][i], want > 0 ? 1.0f : 0.0f);
+      kept += step < 2 && cv > 0 && cv != selected;
+      chosen += step >= 2 && cv > 0 && selected != cv;
+    }
+    // The rule changes pixels in the first steps, and the selector's choice differs later.
+    if (step < 2) {
+      EXPECT_GT(kept, 100) << step;
+    } else {
+      EXPECT_GT(chosen, 100) << step;
+    }
+  }
+}
+
 // A selector with hidden layers of odd widths (the vector code's tails) chooses what a plain
 // forward pass in double chooses wherever the two best logits are apart, and the predictor, which
 // computes features and choices block by block, answers what the per-image functions give.

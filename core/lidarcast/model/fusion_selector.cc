@@ -52,6 +52,10 @@ absl::Status FusionSelector::Validate() const {
     return Bad(absl::StrCat("the last layer must give ", kFusionChoices));
   if (!(empty_cost_m2 > 0) || !std::isfinite(empty_cost_m2))
     return Bad("empty_cost_m2 must be > 0");
+  if (constant_velocity_steps < 0 || constant_velocity_steps > kMaxConstantVelocitySteps) {
+    return Bad(
+        absl::StrCat("constant_velocity_steps must lie in [0, ", kMaxConstantVelocitySteps, "]"));
+  }
   return absl::OkStatus();
 }
 
@@ -71,7 +75,8 @@ std::string FusionSelectorToJson(const FusionSelector& s) {
                         {"mean", s.mean},
                         {"std", s.std},
                         {"layers", layers},
-                        {"empty_cost_m2", s.empty_cost_m2}}
+                        {"empty_cost_m2", s.empty_cost_m2},
+                        {"constant_velocity_steps", s.constant_velocity_steps}}
       .dump();
 }
 
@@ -86,6 +91,7 @@ absl::StatusOr<FusionSelector> FusionSelectorFromJson(absl::string_view text) {
     s.mean = j.at("mean").get<std::vector<float>>();
     s.std = j.at("std").get<std::vector<float>>();
     s.empty_cost_m2 = j.value("empty_cost_m2", 1.0f);
+    s.constant_velocity_steps = j.value("constant_velocity_steps", 0);
     for (const nlohmann::json& l : j.at("layers")) {
       DenseLayer d;
       d.inputs = l.at("inputs").get<int>();

@@ -31,6 +31,8 @@ struct DenseLayer {
   std::vector<float> bias;    // outputs
 };
 
+inline constexpr int kMaxConstantVelocitySteps = 64;
+
 struct FusionSelector {
   std::vector<float> mean;  // feature standardisation, kFusionFeatures each
   std::vector<float> std;
@@ -38,6 +40,11 @@ struct FusionSelector {
   // The squared distance (m^2) training charged for an empty pixel: a pixel is filled only where
   // the chosen candidate is expected to lie closer than this to the truth.
   float empty_cost_m2 = 1.0f;
+  // The first this many predicted frames keep every constant-velocity point as it is; the
+  // selector chooses only for the pixels without one (a few frames ahead, constant velocity's
+  // points are hardly off, and leave-one-drive-out measured the rule better than the selector's
+  // choice there: docs/TRAINING.md). 0: the selector chooses everywhere.
+  int constant_velocity_steps = 0;
 
   absl::Status Validate() const;
   int64_t ParameterCount() const;

@@ -176,10 +176,15 @@ std::vector<uint8_t> SelectFusionChoices(const FusionSelector& selector,
 }
 
 std::vector<float> ApplyFusionChoices(const WindowCandidates& c, int step,
-                                      const std::vector<uint8_t>& choices) {
+                                      const std::vector<uint8_t>& choices,
+                                      int constant_velocity_steps) {
   const StepCandidates& s = c.steps[step];
+  const bool keep = step < constant_velocity_steps;
   std::vector<float> out(choices.size(), -1.0f);
-  for (size_t i = 0; i < choices.size(); ++i) out[i] = ChosenRange(c, s, i, choices[i]);
+  for (size_t i = 0; i < choices.size(); ++i) {
+    const float cv = s.constant_velocity[i];
+    out[i] = keep && cv > 0 ? cv : ChosenRange(c, s, i, choices[i]);
+  }
   return out;
 }
 
@@ -219,9 +224,12 @@ PredictorOutput FusedPredictor::Choose(const WindowCandidates& candidates) const
       uint8_t choices[kPair][kBlock];
       selector.Choose(choices);
       const StepCandidates& s = candidates.steps[k];
+      const bool keep = k < selector_.constant_velocity_steps;
       for (int b = 0; b < slots; ++b) {
         for (int64_t i = firsts[b]; i < std::min(pixels, firsts[b] + kBlock); ++i) {
-          const float r = ChosenRange(candidates, s, i, choices[b][i - firsts[b]]);
+          const float cv = s.constant_velocity[i];
+          const float r =
+              keep && cv > 0 ? cv : ChosenRange(candidates, s, i, choices[b][i - firsts[b]]);
           out.ranges[k][i] = r;
           out.mask_prob[k][i] = r > 0 ? 1.0f : 0.0f;
         }
@@ -235,6 +243,20 @@ PredictorOutput FusedPredictor::Choose(const WindowCandidates& candidates) const
       for (int64_t first = chunk_first; first < std::min(pixels, chunk_first + kChunk);
            first += kBlock) {
         if (!features.AnyCandidate(first)) continue;
+        if (k < selector_.constant_velocity_steps) {
+          // A block whose every pixel keeps its constant-velocity point needs no selector.
+          const std::vector<float>& cv = candidates.steps[k].constant_velocity;
+          const int64_t last = std::min(pixels, first + kBlock);
+          bool all = true;
+          for (int64_t i = first; i < last; ++i) all = all && cv[i] > 0;
+          if (all) {
+            for (int64_t i = first; i < last; ++i) {
+              out.ranges[k][i] = cv[i];
+              out.mask_prob[k][i] = 1.0f;
+            }
+            continue;
+          }
+        }
         features.Block(first, selector.features(slots));
         firsts[slots] = first;
         if (++slots == kPair) run(k);

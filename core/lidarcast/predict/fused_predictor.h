@@ -19,9 +19,11 @@ namespace lidarcast {
 std::vector<uint8_t> SelectFusionChoices(const FusionSelector& selector,
                                          const std::vector<float>& features);
 
-// The ranges the choices give for step `step`.
+// The ranges the choices give for step `step`; a step below constant_velocity_steps keeps every
+// constant-velocity point (FusionSelector::constant_velocity_steps), whatever the choice.
 std::vector<float> ApplyFusionChoices(const WindowCandidates& candidates, int step,
-                                      const std::vector<uint8_t>& choices);
+                                      const std::vector<uint8_t>& choices,
+                                      int constant_velocity_steps = 0);
 
 class FusedPredictor : public Predictor {
  public:

@@ -223,8 +223,8 @@ absl::StatusOr<std::vector<FusionWindowResult>> EvaluateFusion(
     for (int k = 0; k < future; ++k) {
       const ChamferTarget truth(projector.Reproject(drive.ranges[t + past + k]).points);
       FusionFeatures(c, k, projector, &features);
-      const std::vector<float> fused =
-          ApplyFusionChoices(c, k, SelectFusionChoices(selector, features));
+      const std::vector<float> fused = ApplyFusionChoices(
+          c, k, SelectFusionChoices(selector, features), selector.constant_velocity_steps);
       const std::vector<float>* images[kFusionMethods] = {&fused, &c.steps[k].constant_velocity,
                                                           &c.steps[k].ray_tracing};
       for (int m = 0; m < kFusionMethods; ++m) {
