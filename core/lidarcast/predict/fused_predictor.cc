@@ -123,15 +123,17 @@ class BlockSelector {
   Lanes* scratch_ = nullptr;
 };
 
-// The range a choice gives pixel i (-1: nothing), without branches.
+// The range a choice gives pixel i (-1: nothing), without branches; with keep_cv (a step below
+// FusionSelector::constant_velocity_steps) a pixel with a constant-velocity point keeps it.
 inline float ChosenRange(const WindowCandidates& c, const StepCandidates& s, size_t i,
-                         uint8_t choice) {
+                         uint8_t choice, bool keep_cv) {
   const float cv = s.constant_velocity[i];
   const float rt = s.ray_tracing[i];
   const float newest = (*c.newest)[i];
   const float moved = choice == kChooseConstantVelocity ? cv : rt;
   const float any = choice == kChooseNewest ? newest : moved;
-  return choice >= kChooseNothing ? -1.0f : any;
+  const float chosen = choice >= kChooseNothing ? -1.0f : any;
+  return keep_cv && cv > 0 ? cv : chosen;
 }
 
 }  // namespace
@@ -181,10 +183,7 @@ std::vector<float> ApplyFusionChoices(const WindowCandidates& c, int step,
   const StepCandidates& s = c.steps[step];
   const bool keep = step < constant_velocity_steps;
   std::vector<float> out(choices.size(), -1.0f);
-  for (size_t i = 0; i < choices.size(); ++i) {
-    const float cv = s.constant_velocity[i];
-    out[i] = keep && cv > 0 ? cv : ChosenRange(c, s, i, choices[i]);
-  }
+  for (size_t i = 0; i < choices.size(); ++i) out[i] = ChosenRange(c, s, i, choices[i], keep);
   return out;
 }
 
@@ -227,9 +226,7 @@ PredictorOutput FusedPredictor::Choose(const WindowCandidates& candidates) const
       const bool keep = k < selector_.constant_velocity_steps;
       for (int b = 0; b < slots; ++b) {
         for (int64_t i = firsts[b]; i < std::min(pixels, firsts[b] + kBlock); ++i) {
-          const float cv = s.constant_velocity[i];
-          const float r =
-              keep && cv > 0 ? cv : ChosenRange(candidates, s, i, choices[b][i - firsts[b]]);
+          const float r = ChosenRange(candidates, s, i, choices[b][i - firsts[b]], keep);
           out.ranges[k][i] = r;
           out.mask_prob[k][i] = r > 0 ? 1.0f : 0.0f;
         }
