@@ -62,6 +62,9 @@ ABSL_FLAG(bool, cuda_graphs, true,
           "batch size up to --max_batch_size");
 ABSL_FLAG(int, max_queue_size, 64, "Windows queued at most; more are refused (RESOURCE_EXHAUSTED)");
 ABSL_FLAG(int, max_sessions, 1024, "Sensor sessions held at most");
+ABSL_FLAG(bool, session_odometry, true,
+          "Each session registers its scans as they arrive (its sensor's own odometry) and places "
+          "windows without the client's poses by it; false: each such window is registered alone");
 ABSL_FLAG(int, session_idle_timeout_s, 300, "PredictNext sessions idle this long are closed");
 ABSL_FLAG(int, stream_scan_timeout_ms, 1000,
           "A stream scan not computed within this time gets DEADLINE_EXCEEDED (0: never)");
@@ -171,6 +174,7 @@ absl::StatusOr<ServiceOptions> OptionsFromFlags() {
   o.max_points_per_scan =
       static_cast<size_t>(std::max(1, absl::GetFlag(FLAGS_max_points_per_scan)));
   o.max_sessions = std::max(1, absl::GetFlag(FLAGS_max_sessions));
+  o.session_odometry = absl::GetFlag(FLAGS_session_odometry);
   o.session_idle_timeout_s = std::max(1, absl::GetFlag(FLAGS_session_idle_timeout_s));
   o.stream_scan_timeout_ms = std::max(0, absl::GetFlag(FLAGS_stream_scan_timeout_ms));
   // GPUs batch for throughput: a millisecond of waiting is 1% of a 10 Hz sensor's period and

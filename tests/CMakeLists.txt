@@ -4,12 +4,14 @@ include(GoogleTest)
 add_executable(lidarcast_core_tests
   core/chamfer_test.cc
   core/cuda_engine_test.cc
+  core/driving_regime_test.cc
   core/engine_test.cc
   core/kitti_io_test.cc
   core/losses_test.cc
   core/model_file_test.cc
   core/model_metadata_test.cc
   core/npy_test.cc
+  core/odometry_error_test.cc
   core/onednn_tcnet_test.cc
   core/parallel_for_test.cc
   core/ply_test.cc
@@ -27,7 +29,8 @@ target_compile_definitions(lidarcast_core_tests PRIVATE LIDARCAST_SOURCE_DIR="${
 target_precompile_headers(lidarcast_core_tests PRIVATE <torch/torch.h>)
 gtest_discover_tests(lidarcast_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
-add_executable(lidarcast_sim_tests sim/baselines_test.cc sim/fusion_test.cc sim/precision_test.cc
+add_executable(lidarcast_sim_tests sim/baselines_test.cc sim/fusion_test.cc sim/odometry_test.cc
+                                   sim/precision_test.cc
                                    sim/simulator_test.cc
                                    sim/trainer_test.cc)
 target_link_libraries(lidarcast_sim_tests PRIVATE lidarcast_sim lidarcast_train lidarcast_test_support

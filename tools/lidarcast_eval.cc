@@ -19,6 +19,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "lidarcast/base/status_macros.h"
+#include "lidarcast/cli/dataset_list.h"
 #include "lidarcast/cli/drive_flags.h"
 #include "lidarcast/cli/json_output.h"
 #include "lidarcast/cli/progress_bar.h"
@@ -26,6 +27,9 @@
 #include "lidarcast/cli/tool_main.h"
 #include "lidarcast/drive/recorded_drive.h"
 #include "lidarcast/geometry/chamfer.h"
+#include "lidarcast/geometry/driving_regime.h"
+#include "lidarcast/geometry/ego_motion.h"
+#include "lidarcast/geometry/scan_odometry.h"
 #include "lidarcast/io/kitti_sequence.h"
 #include "lidarcast/predict/baselines.h"
 #include "lidarcast/predict/engine.h"
@@ -50,7 +54,14 @@ ABSL_FLAG(double, mask_threshold, -1,
 ABSL_FLAG(std::string, truth_resolution, "model",
           "model: truth and baselines at the model's range-image size; full: at the sensor "
           "preset's full size (64 x 2048 for hdl64e), the model's answer as it is");
-ABSL_FLAG(bool, icp, false, "Baselines estimate the motion by ICP even where poses exist");
+ABSL_FLAG(bool, icp, false,
+          "Place every drive's scans by their own registration (--odometry), even where poses "
+          "exist (the windows' regimes still come from the poses)");
+ABSL_FLAG(std::string, odometry, "session",
+          "Where a drive without poses (or any, with --icp) places its scans: session (every scan "
+          "registered once, in order, against the map of the ones before, as a server session "
+          "does), window (each window's scans registered alone, as a unary Predict does), or "
+          "pair (ICP of each window's newest two scans, chained backwards: the older method)");
 ABSL_FLAG(std::string, out_dir, "eval-out", "Table (Markdown), JSON and pictures");
 
 namespace lidarcast {
@@ -66,7 +77,46 @@ struct Frames {
   std::vector<std::vector<float>> ranges;        // at the model's size: its input
   std::vector<std::vector<float>> truth_ranges;  // at the evaluation's size: truth, baselines
   std::vector<Pose> poses;                       // LiDAR poses, or empty
+  // Frame f + 1 in frame f's coordinates: from the drive's poses where it has them (even with
+  // --icp), else from the session odometry of its scans. What the windows' regimes are read from.
+  std::vector<Pose> frame_motions;
+  double period_s = 0.1;
 };
+
+// The drive's scan period: the median gap between its timestamps, else 10 Hz.
+double DrivePeriod(const RecordedDrive& drive) {
+  const std::vector<int64_t>& t = drive.timestamps_us();
+  std::vector<int64_t> gaps;
+  for (size_t i = 1; i < t.size(); ++i) {
+    if (t[i] > t[i - 1]) gaps.push_back(t[i] - t[i - 1]);
+  }
+  if (gaps.empty()) return 0.1;
+  std::nth_element(gaps.begin(), gaps.begin() + gaps.size() / 2, gaps.end());
+  return static_cast<double>(gaps[gaps.size() / 2]) * 1e-6;
+}
+
+// The drive's scans registered in order (ScanOdometry), as a server session registers a sensor's.
+std::vector<Pose> SessionOdometry(const Frames& fr, const RangeProjector& projector) {
+  ScanOdometry odometry;
+  std::vector<Pose> poses;
+  for (const std::vector<float>& ranges : fr.truth_ranges)
+    poses.push_back(odometry.Register(projector.Reproject(ranges)).pose);
+  return poses;
+}
+
+std::vector<Pose> ConsecutiveMotions(const std::vector<Pose>& poses) {
+  std::vector<Pose> motions;
+  for (size_t f = 0; f + 1 < poses.size(); ++f)
+    motions.push_back(RelativeMotion(poses[f], poses[f + 1]));
+  return motions;
+}
+
+// The regime of the window of `frames` frames from `first` on.
+DrivingRegime WindowRegime(const Frames& fr, int first, int frames) {
+  const std::vector<Pose> motions(fr.frame_motions.begin() + first,
+                                  fr.frame_motions.begin() + first + frames - 1);
+  return ClassifyDrivingRegime(motions, fr.period_s);
+}
 
 // The sensor the truth and the baselines are evaluated at.
 absl::StatusOr<SensorConfig> TruthSensor(const SensorConfig& model_sensor) {
@@ -171,43 +221,92 @@ RgbImage BoxPlot(const std::vector<std::string>& methods, const std::map<std::st
   return img;
 }
 
-// The last component of a root ("a/b/" -> "b").
-std::string RootName(const fs::path& root) {
-  fs::path p = root.lexically_normal();
-  if (p.filename().empty()) p = p.parent_path();
-  return p.filename().string();
-}
-
-struct DatasetSpec {
-  fs::path root;
-  std::vector<std::string> sequences;  // for a root with sequences/
-  bool named = false;                  // the sequences were given with the root
+struct WindowRecord {
+  size_t drive = 0;
+  int first_frame = 0;
+  DrivingRegime regime;
+  std::map<std::string, std::vector<double>> chamfer;  // [method][step], NaN where none
 };
 
-// "ROOT[:SEQUENCES],ROOT[:SEQUENCES],..." (a colon followed by a sequence list ends a root).
-absl::StatusOr<std::vector<DatasetSpec>> ParseDatasets(const std::string& spec,
-                                                       const std::string& default_sequences) {
-  std::vector<DatasetSpec> out;
-  for (absl::string_view item : absl::StrSplit(spec, ',', absl::SkipEmpty())) {
-    std::string root(item), sequences = default_sequences;
-    const size_t colon = root.rfind(':');
-    const bool named = colon != std::string::npos && colon + 1 < root.size();
-    if (named) {
-      sequences = root.substr(colon + 1);
-      root = root.substr(0, colon);
+// Each method's mean over the windows' steps (NaN steps left out).
+std::map<std::string, double> MeansOver(const std::vector<const WindowRecord*>& windows) {
+  std::map<std::string, std::vector<double>> values;
+  for (const WindowRecord* r : windows) {
+    for (const auto& [m, steps] : r->chamfer) {
+      for (double v : steps) {
+        if (std::isfinite(v)) values[m].push_back(v);
+      }
     }
-    if (root.empty()) return absl::InvalidArgumentError(absl::StrCat("--dataset: '", item, "'"));
-    LIDARCAST_ASSIGN_OR_RETURN(std::vector<std::string> ids, ParseSequenceList(sequences));
-    out.push_back({root, std::move(ids), named});
   }
-  if (out.empty()) return absl::InvalidArgumentError("--dataset is required (see --help)");
-  return out;
+  std::map<std::string, double> means;
+  for (const auto& [m, v] : values) means[m] = Mean(v);
+  return means;
+}
+
+// The header of a table with a row per group: its name, its windows, each method's mean.
+std::string GroupTableHeader(const std::string& group, const std::vector<std::string>& methods,
+                             bool against_better) {
+  std::string md = absl::StrCat("| ", group, " | windows |");
+  for (const auto& m : methods) absl::StrAppend(&md, " ", m, " |");
+  if (against_better) md += " model vs the better baseline |";
+  md += "\n|---|---|";
+  for (size_t i = 0; i < methods.size() + (against_better ? 1 : 0); ++i) md += "---|";
+  return md + "\n";
+}
+
+// The model against the better of constant velocity and ray tracing, in percent (+: worse).
+double AgainstBetterBaseline(const std::map<std::string, double>& means, const std::string& model) {
+  const auto cv = means.find(BaselineName(BaselineKind::kConstantVelocity));
+  const auto rt = means.find(BaselineName(BaselineKind::kRayTracing));
+  const auto mo = means.find(model);
+  if (cv == means.end() || rt == means.end() || mo == means.end()) return std::nan("");
+  const double better = std::min(cv->second, rt->second);
+  return better > 0 ? 100.0 * (mo->second / better - 1.0) : std::nan("");
+}
+
+// Per driving regime (driving_regime.h): each label's windows (a window has three labels) and
+// each method's mean over their steps; JSON: one object per label with its window count.
+nlohmann::json AppendRegimeTable(const std::vector<WindowRecord>& records,
+                                 const std::vector<std::string>& methods, const std::string& model,
+                                 int future, std::string* md) {
+  const RegimeThresholds th;
+  absl::StrAppendFormat(md,
+                        "\nPer driving regime, mean over steps 1-%d (standing < %.1f m/s, slow "
+                        "< %.1f m/s, braking / accelerating beyond %.1f m/s^2, turning above "
+                        "%.2f rad/s):\n\n",
+                        future, th.standing_mps, th.slow_mps, th.acceleration_mps2,
+                        th.yaw_rate_rad_s);
+  const bool against = !model.empty();
+  *md += GroupTableHeader("regime", methods, against);
+  nlohmann::json regimes = nlohmann::json::array();
+  for (const std::string& label : DrivingRegimeLabels()) {
+    std::vector<const WindowRecord*> in;
+    for (const WindowRecord& r : records) {
+      const std::vector<std::string> labels = r.regime.Labels();
+      if (std::find(labels.begin(), labels.end(), label) != labels.end()) in.push_back(&r);
+    }
+    const std::map<std::string, double> means = MeansOver(in);
+    absl::StrAppendFormat(md, "| %s | %d |", label, in.size());
+    nlohmann::json row_means = nlohmann::json::object();
+    for (const auto& m : methods) {
+      const auto it = means.find(m);
+      const double v = it == means.end() ? std::nan("") : it->second;
+      absl::StrAppendFormat(md, in.empty() ? " - |" : " %.3f |", v);
+      if (!in.empty()) row_means[m] = v;
+    }
+    nlohmann::json row = {{"regime", label}, {"windows", in.size()}, {"mean", row_means}};
+    if (against) {
+      const double pct = AgainstBetterBaseline(means, model);
+      absl::StrAppendFormat(md, std::isfinite(pct) ? " %+.1f%% |" : " - |", pct);
+      if (std::isfinite(pct)) row["model_vs_better_baseline_percent"] = pct;
+    }
+    *md += "\n";
+    regimes.push_back(row);
+  }
+  return regimes;
 }
 
 absl::Status Run() {
-  LIDARCAST_ASSIGN_OR_RETURN(
-      const std::vector<DatasetSpec> datasets,
-      ParseDatasets(absl::GetFlag(FLAGS_dataset), absl::GetFlag(FLAGS_sequences)));
   std::unique_ptr<Engine> engine;
   SensorConfig sensor;
   int past = 5, future = absl::GetFlag(FLAGS_future);
@@ -226,38 +325,54 @@ absl::Status Run() {
   std::vector<Frames> data;
   std::vector<std::pair<size_t, int>> windows;
   std::string split_name;
-  const DriveOptions drive_options = tools::DriveOptionsFromFlags();
-  for (const DatasetSpec& ds : datasets) {
-    // A root with sequences/ gives its sequences; any other path is one drive.
-    const bool has_sequences = fs::is_directory(ds.root / "sequences");
-    LIDARCAST_ASSIGN_OR_RETURN(
-        std::vector<NamedDrive> drives,
-        OpenDrives(ds.root, has_sequences || ds.named ? ds.sequences : std::vector<std::string>{},
-                   drive_options));
-    for (NamedDrive& named : drives) {
-      const std::string& id = named.id;
-      const std::string drive =
-          datasets.size() == 1 || !has_sequences ? id : absl::StrCat(RootName(ds.root), "/", id);
-      Frames fr{drive, ds.root.string(), id, std::move(named.drive), {}, {}, {}};
-      fr.truth_ranges.resize(fr.seq.num_frames());
-      if (engine) fr.ranges.resize(fr.seq.num_frames());
-      std::vector<absl::Status> read(fr.seq.num_frames());
-      RunSideBySide(fr.seq.num_frames(), [&](size_t f) {
-        absl::StatusOr<PointCloud> c = fr.seq.Scan(static_cast<int>(f));
-        if (!c.ok()) {
-          read[f] = c.status();
-          return;
-        }
-        if (engine) fr.ranges[f] = projector.Project(*c, {false}).range;
-        fr.truth_ranges[f] = truth_projector.Project(*c, {false}).range;
-      });
-      for (const absl::Status& st : read) LIDARCAST_RETURN_IF_ERROR(st);
-      if (fr.seq.has_poses() && !absl::GetFlag(FLAGS_icp)) fr.poses = fr.seq.poses();
-      for (int t = 0; t + past + future <= fr.seq.num_frames(); ++t)
-        windows.emplace_back(data.size(), t);
-      absl::StrAppend(&split_name, split_name.empty() ? "" : ", ", drive);
-      data.push_back(std::move(fr));
+  const std::string odometry_mode = absl::GetFlag(FLAGS_odometry);
+  if (odometry_mode != "session" && odometry_mode != "window" && odometry_mode != "pair") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--odometry must be session, window or pair, got '", odometry_mode, "'"));
+  }
+  IcpOptions icp;
+  icp.newest_pair_only = odometry_mode == "pair";
+  double odometry_seconds = 0;
+  int64_t odometry_scans = 0;
+  LIDARCAST_ASSIGN_OR_RETURN(
+      std::vector<ListedDrive> drives_listed,
+      OpenDatasetList(absl::GetFlag(FLAGS_dataset), absl::GetFlag(FLAGS_sequences),
+                      tools::DriveOptionsFromFlags()));
+  for (ListedDrive& listed : drives_listed) {
+    Frames fr{listed.name, listed.root, listed.id, std::move(listed.drive), {}, {}, {}};
+    fr.truth_ranges.resize(fr.seq.num_frames());
+    if (engine) fr.ranges.resize(fr.seq.num_frames());
+    std::vector<absl::Status> read(fr.seq.num_frames());
+    RunSideBySide(fr.seq.num_frames(), [&](size_t f) {
+      absl::StatusOr<PointCloud> c = fr.seq.Scan(static_cast<int>(f));
+      if (!c.ok()) {
+        read[f] = c.status();
+        return;
+      }
+      if (engine) fr.ranges[f] = projector.Project(*c, {false}).range;
+      fr.truth_ranges[f] = truth_projector.Project(*c, {false}).range;
+    });
+    for (const absl::Status& st : read) LIDARCAST_RETURN_IF_ERROR(st);
+    fr.period_s = DrivePeriod(fr.seq);
+    const bool from_scans = !fr.seq.has_poses() || absl::GetFlag(FLAGS_icp);
+    std::vector<Pose> odometry;
+    if (!fr.seq.has_poses() || (from_scans && odometry_mode == "session")) {
+      const auto odometry_start = std::chrono::steady_clock::now();
+      odometry = SessionOdometry(fr, truth_projector);
+      odometry_seconds +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - odometry_start).count();
+      odometry_scans += fr.seq.num_frames();
     }
+    fr.frame_motions = ConsecutiveMotions(fr.seq.has_poses() ? fr.seq.poses() : odometry);
+    if (!from_scans) {
+      fr.poses = fr.seq.poses();
+    } else if (odometry_mode == "session") {
+      fr.poses = odometry;
+    }
+    for (int t = 0; t + past + future <= fr.seq.num_frames(); ++t)
+      windows.emplace_back(data.size(), t);
+    absl::StrAppend(&split_name, split_name.empty() ? "" : ", ", fr.drive);
+    data.push_back(std::move(fr));
   }
   if (windows.empty()) return absl::InvalidArgumentError("the split has no complete window");
   const int64_t n = std::min<int64_t>(windows.size(), std::max(1, absl::GetFlag(FLAGS_samples)));
@@ -287,11 +402,6 @@ absl::Status Run() {
   std::error_code ec;
   fs::create_directories(out, ec);
   const int64_t pixels = static_cast<int64_t>(sensor.height) * sensor.width;
-  struct WindowRecord {
-    size_t drive = 0;
-    int first_frame = 0;
-    std::map<std::string, std::vector<double>> chamfer;  // [method][step], NaN where none
-  };
   std::vector<WindowRecord> records;
   // Consecutive windows share their future frames: each true frame's KD-tree is built once.
   std::map<std::pair<size_t, int>, std::shared_ptr<const ChamferTarget>> truth_trees;
@@ -303,13 +413,14 @@ absl::Status Run() {
     WindowRecord& record = records.emplace_back();
     record.drive = q;
     record.first_frame = t;
+    record.regime = WindowRegime(fr, t, past + future);
     for (const auto& m : methods) record.chamfer[m].assign(future, std::nan(""));
     PredictorInput in;
     in.past_ranges.assign(fr.truth_ranges.begin() + t, fr.truth_ranges.begin() + t + past);
     if (!fr.poses.empty()) in.past_poses.assign(fr.poses.begin() + t, fr.poses.begin() + t + past);
     std::map<std::string, PredictorOutput> outputs;
     LIDARCAST_ASSIGN_OR_RETURN(const WindowCandidates candidates,
-                               RenderFusionCandidates(in, truth_projector, future));
+                               RenderFusionCandidates(in, truth_projector, future, icp));
     {
       auto with_mask = [](std::vector<std::vector<float>> ranges) {
         PredictorOutput o;
@@ -530,39 +641,34 @@ absl::Status Run() {
     rows.push_back(row);
   }
   // Per drive: the mean over its windows and steps.
-  absl::StrAppend(&md, "\nPer drive, mean over steps 1-", future, ":\n\n| drive | windows |");
-  for (const auto& m : methods) absl::StrAppend(&md, " ", m, " |");
-  md += "\n|---|---|";
-  for (size_t i = 0; i < methods.size(); ++i) md += "---|";
-  md += "\n";
+  const std::string model_name = engine ? "tcnet" : "";
+  absl::StrAppend(&md, "\nPer drive, mean over steps 1-", future, ":\n\n",
+                  GroupTableHeader("drive", methods, false));
   nlohmann::json drives = nlohmann::json::array();
   for (size_t q = 0; q < data.size(); ++q) {
-    int count = 0;
-    std::map<std::string, std::vector<double>> values;
+    std::vector<const WindowRecord*> in;
     for (const WindowRecord& r : records) {
-      if (r.drive != q) continue;
-      ++count;
-      for (const auto& [m, steps] : r.chamfer) {
-        for (double v : steps) {
-          if (std::isfinite(v)) values[m].push_back(v);
-        }
-      }
+      if (r.drive == q) in.push_back(&r);
     }
-    if (count == 0) continue;
-    absl::StrAppendFormat(&md, "| %s | %d |", data[q].drive, count);
+    if (in.empty()) continue;
+    const std::map<std::string, double> values = MeansOver(in);
+    absl::StrAppendFormat(&md, "| %s | %d |", data[q].drive, in.size());
     nlohmann::json means = nlohmann::json::object();
     for (const auto& m : methods) {
-      absl::StrAppendFormat(&md, " %.3f |", Mean(values[m]));
-      means[m] = Mean(values[m]);
+      const auto it = values.find(m);
+      const double v = it == values.end() ? 0.0 : it->second;
+      absl::StrAppendFormat(&md, " %.3f |", v);
+      means[m] = v;
     }
     md += "\n";
     drives.push_back({{"drive", data[q].drive},
                       {"dataset", data[q].root},
                       {"sequence", data[q].id},
-                      {"windows", count},
+                      {"windows", in.size()},
                       {"with_poses", !data[q].poses.empty()},
                       {"mean", means}});
   }
+  const nlohmann::json regimes = AppendRegimeTable(records, methods, model_name, future, &md);
   nlohmann::json per_window = nlohmann::json::array();
   for (const WindowRecord& r : records) {
     nlohmann::json chamfer = nlohmann::json::object();
@@ -576,6 +682,11 @@ absl::Status Run() {
                           {"sequence", data[r.drive].id},
                           {"first_frame", r.first_frame},
                           {"with_poses", !data[r.drive].poses.empty()},
+                          {"regime",
+                           {{"labels", r.regime.Labels()},
+                            {"speed_mps", r.regime.speed_mps},
+                            {"acceleration_mps2", r.regime.acceleration_mps2},
+                            {"yaw_rate_rad_s", r.regime.yaw_rate_rad_s}}},
                           {"chamfer", chamfer}});
   }
   LIDARCAST_RETURN_IF_ERROR(tools::WriteJsonFile(out / "windows.json", per_window));
@@ -586,14 +697,19 @@ absl::Status Run() {
   std::printf("%s", md.c_str());
   std::FILE* f = std::fopen((out / "table.md").c_str(), "w");
   if (f != nullptr) std::fputs(md.c_str(), f), std::fclose(f);
-  return tools::WriteJsonFile(out / "eval.json", {{"model", absl::GetFlag(FLAGS_model)},
-                                                  {"sequences", split_name},
-                                                  {"drives", drives},
-                                                  {"windows", n},
-                                                  {"truth_height", truth_sensor.height},
-                                                  {"truth_width", truth_sensor.width},
-                                                  {"seconds_per_window", seconds / n},
-                                                  {"methods", rows}});
+  return tools::WriteJsonFile(
+      out / "eval.json",
+      {{"model", absl::GetFlag(FLAGS_model)},
+       {"sequences", split_name},
+       {"drives", drives},
+       {"regimes", regimes},
+       {"windows", n},
+       {"truth_height", truth_sensor.height},
+       {"truth_width", truth_sensor.width},
+       {"seconds_per_window", seconds / n},
+       {"odometry", odometry_mode},
+       {"odometry_seconds_per_scan", odometry_scans > 0 ? odometry_seconds / odometry_scans : 0.0},
+       {"methods", rows}});
 }
 
 }  // namespace
@@ -607,7 +723,8 @@ int main(int argc, char** argv) {
       "  lidarcast-eval --model M --dataset D[:SEQS][,D2[:SEQS]...] [--sequences 08-10]\n"
       "                 [--samples 200] [--out_dir DIR]\n"
       "Each D is a dataset root with sequences/NN (SEQS or --sequences picks them) or one drive.\n"
-      "Writes table.md (Table 1 layout and a per-drive table), eval.json, windows.json (each\n"
+      "Writes table.md (Table 1 layout, a per-drive and a per-regime table), eval.json, "
+      "windows.json (each\n"
       "window's Chamfer distance per method and step), boxplot_chamfer.png, bev_*.png, "
       "strip_*.png.\n" +
           std::string(lidarcast::tools::DriveInputsHelp()));

@@ -52,6 +52,10 @@ ABSL_FLAG(int, constant_velocity_steps, 0,
           "The first this many predicted frames keep every constant-velocity point; the selector "
           "chooses only where there is none (0: everywhere). Applied in the leave-one-drive-out "
           "measurement and stored in the model");
+ABSL_FLAG(double, constant_velocity_below, 0,
+          "A window whose newest frame-to-frame motion is shorter than this (m; 0.3 is 3 m/s at "
+          "10 Hz) is answered with constant velocity's points alone (0: never). Applied in the "
+          "leave-one-drive-out measurement and stored in the model");
 ABSL_FLAG(int, seed, 1, "Seed of the pixel sampling and of the network's initialisation");
 ABSL_FLAG(std::string, data_note, "", "What the drives are (the model's provenance)");
 
@@ -231,6 +235,11 @@ absl::Status Run() {
     return absl::InvalidArgumentError(
         absl::StrCat("--constant_velocity_steps must lie in [0, ", kMaxConstantVelocitySteps, "]"));
   }
+  const float cv_below = static_cast<float>(absl::GetFlag(FLAGS_constant_velocity_below));
+  if (!(cv_below >= 0.0f && cv_below <= kMaxConstantVelocityBelowM)) {
+    return absl::InvalidArgumentError(absl::StrCat("--constant_velocity_below must lie in [0, ",
+                                                   kMaxConstantVelocityBelowM, "]"));
+  }
   if (so.iterations < 1 || so.batch < 1 || !(so.learning_rate > 0) || !(eo.empty_cost_m2 > 0)) {
     return absl::InvalidArgumentError(
         "--iterations, --batch, --lr and --empty_cost must be positive");
@@ -277,6 +286,7 @@ absl::Status Run() {
       }
       LIDARCAST_ASSIGN_OR_RETURN(FusionSelector selector, TrainFusionSelector(train, so));
       selector.constant_velocity_steps = cv_steps;
+      selector.constant_velocity_below_m = cv_below;
       for (bool posed : {true, false}) {
         if (posed && drives[held].poses.empty()) continue;
         LIDARCAST_ASSIGN_OR_RETURN(
@@ -316,6 +326,7 @@ absl::Status Run() {
   LIDARCAST_ASSIGN_OR_RETURN(FusionSelector selector, TrainFusionSelector(all, so));
   selector.empty_cost_m2 = eo.empty_cost_m2;
   selector.constant_velocity_steps = cv_steps;
+  selector.constant_velocity_below_m = cv_below;
   ModelMetadata m;
   m.network = RefinerConfig(sensor);
   m.sensor = sensor;
@@ -332,10 +343,11 @@ absl::Status Run() {
   m.provenance.code_version = "lidarcast-train-fusion";
   m.provenance.notes = absl::StrFormat(
       "selector %s, %d Adam steps of %d pixels, lr %g, seed %d; constant-velocity points kept "
-      "in the first %d frames; the TCNet stage's output layer is zero (the answer is the "
+      "in the first %d frames, and alone where the newest motion is under %.2f m; the TCNet "
+      "stage's output layer is zero (the answer is the "
       "selector's choice)",
       absl::GetFlag(FLAGS_hidden), so.iterations, so.batch, so.learning_rate,
-      absl::GetFlag(FLAGS_seed), cv_steps);
+      absl::GetFlag(FLAGS_seed), cv_steps, cv_below);
   try {
     torch::manual_seed(static_cast<uint64_t>(absl::GetFlag(FLAGS_seed)));
     TCNet net(m.network);

@@ -59,6 +59,7 @@ TEST(ModelMetadata, AFusionSelectorTravelsInTheMetadata) {
   m.fusion = OneLayerSelector();
   m.fusion->empty_cost_m2 = 0.7f;
   m.fusion->constant_velocity_steps = 3;
+  m.fusion->constant_velocity_below_m = 0.3f;
   absl::StatusOr<ModelMetadata> back = ModelMetadataFromJson(ModelMetadataToJson(m), "m");
   ASSERT_TRUE(back.ok()) << back.status();
   ASSERT_TRUE(back->fusion.has_value());
@@ -67,6 +68,7 @@ TEST(ModelMetadata, AFusionSelectorTravelsInTheMetadata) {
   EXPECT_EQ(back->fusion->layers[0].weight, m.fusion->layers[0].weight);
   EXPECT_FLOAT_EQ(back->fusion->empty_cost_m2, 0.7f);
   EXPECT_EQ(back->fusion->constant_velocity_steps, 3);
+  EXPECT_FLOAT_EQ(back->fusion->constant_velocity_below_m, 0.3f);
   EXPECT_EQ(back->fusion->ParameterCount(), kFusionFeatures * kFusionChoices + kFusionChoices);
   EXPECT_TRUE(CheckConsistent(*back).ok());
 }
@@ -87,7 +89,9 @@ TEST(ModelMetadata, MalformedSelectorsAreRefusedWithTheReason) {
   nlohmann::json old = good;
   old.erase("constant_velocity_steps");
   EXPECT_EQ(FusionSelectorFromJson(old.dump())->constant_velocity_steps, 0);
-  std::vector<nlohmann::json> bad(11, good);
+  old.erase("constant_velocity_below_m");
+  EXPECT_EQ(FusionSelectorFromJson(old.dump())->constant_velocity_below_m, 0.0f);
+  std::vector<nlohmann::json> bad(14, good);
   bad[0]["features"] = 19;
   bad[1]["mean"] = {1, 2};
   bad[2]["std"][3] = 0;
@@ -99,6 +103,9 @@ TEST(ModelMetadata, MalformedSelectorsAreRefusedWithTheReason) {
   bad[8]["constant_velocity_steps"] = -1;
   bad[9]["constant_velocity_steps"] = 65;
   bad[10]["constant_velocity_steps"] = "two";
+  bad[11]["constant_velocity_below_m"] = -0.1;
+  bad[12]["constant_velocity_below_m"] = 10.5;
+  bad[13]["constant_velocity_below_m"] = "slow";
   for (size_t i = 0; i < bad.size(); ++i) {
     absl::StatusOr<FusionSelector> s = FusionSelectorFromJson(bad[i].dump());
     EXPECT_EQ(s.status().code(), absl::StatusCode::kInvalidArgument) << i;

@@ -86,6 +86,29 @@ grep -Eq '"first_frame": ?0' "$T/fusion/lodo.json"
   --out_dir "$T/evalfusion" >/dev/null 2>&1
 grep -q "| sim/01 |" "$T/evalfusion/table.md" && grep -q "| sim2/00 |" "$T/evalfusion/table.md"
 grep -Eq '"drive": ?"sim2/00"' "$T/evalfusion/windows.json"
+# Per driving regime: a table row and a JSON entry per label, each window labelled.
+grep -q "| cruising |" "$T/evalfusion/table.md" && grep -q "| standing |" "$T/evalfusion/table.md"
+grep -Eq '"regime": ?"turning"' "$T/evalfusion/eval.json"
+grep -Eq '"labels": ?\[' "$T/evalfusion/windows.json"
+# Scans placed by their own registration: the session odometry, each window alone, the newest pair.
+for mode in session window pair; do
+  "$BIN/lidarcast-eval" --model "$T/fusion.lcm" --dataset "$T/sim2:00" --samples 2 --icp \
+    --odometry $mode --out_dir "$T/eval_$mode" >/dev/null 2>&1
+  grep -Eq "\"odometry\": ?\"$mode\"" "$T/eval_$mode/eval.json"
+done
+set +e
+"$BIN/lidarcast-eval" --model "$T/fusion.lcm" --dataset "$T/sim2:00" --odometry gps 2>"$T/err"; rc=$?
+set -e
+test $rc -eq 1 && grep -q "odometry must be session, window or pair" "$T/err"
+# lidarcast-odometry: both methods against the simulated drive's true poses.
+"$BIN/lidarcast-odometry" --dataset "$T/sim2:00" --sensor hdl64e --sensor_height 16 \
+  --sensor_width 128 --lengths 2,4 --out_dir "$T/odometry" >/dev/null 2>&1
+grep -q "| session odometry |" "$T/odometry/odometry.md"
+grep -Eq '"method": ?"newest-pair ICP"' "$T/odometry/odometry.json"
+set +e
+"$BIN/lidarcast-odometry" --dataset "$T/sim2:00" --lengths -3 2>"$T/err"; rc=$?
+set -e
+test $rc -eq 1 && grep -q "is not a length" "$T/err"
 set +e
 "$BIN/lidarcast-train-fusion" --drives "a=$T/sim/sequences/01" 2>"$T/err"; rc=$?
 set -e

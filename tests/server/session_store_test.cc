@@ -4,7 +4,9 @@
 
 #include <thread>
 
+#include "lidarcast/geometry/range_projector.h"
 #include "manual_time.h"
+#include "synthetic_scan.h"
 
 namespace lidarcast::server {
 namespace {
@@ -23,6 +25,88 @@ TEST(SensorSession, WarmsUpThenGivesTheLastPScansOldestFirst) {
   EXPECT_EQ(s.Accept(13, 0, Image(4, 4.5f), std::nullopt, &window)->scans_needed, 0);
   EXPECT_FLOAT_EQ(window.past_ranges[0][0], 2.0f);
   EXPECT_FLOAT_EQ(window.past_ranges[2][3], 4.5f);
+  EXPECT_TRUE(window.past_poses.empty());
+}
+
+// A sensor driving 0.5 m forward per scan past a static scene, as range images.
+class DrivingSensor {
+ public:
+  DrivingSensor() : sensor_(Sensor()), projector_(*RangeProjector::Create(sensor_)) {
+    base_ = testing::SyntheticScan(sensor_);
+  }
+  static SensorConfig Sensor() {
+    SensorConfig s = *SensorPreset("hdl64e");
+    s.width = 512;
+    return s;
+  }
+  std::vector<float> ScanAt(int k) const {
+    PointCloud moved = base_;
+    for (Eigen::Vector3f& p : moved.points) p.x() -= 0.5f * k;
+    return projector_.Project(moved, {false}).range;
+  }
+  const RangeProjector& projector() const { return projector_; }
+  int pixels() const { return sensor_.height * sensor_.width; }
+
+ private:
+  SensorConfig sensor_;
+  RangeProjector projector_;
+  PointCloud base_;
+};
+
+TEST(SensorSession, PlacesWindowsWithoutPosesByItsOwnOdometry) {
+  const DrivingSensor drive;
+  SensorSession s("car-1", 3, drive.pixels(), {}, &drive.projector());
+  PredictorInput window;
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_TRUE(s.Accept(10 + k, 100000 * (k + 1), drive.ScanAt(k), std::nullopt, &window).ok());
+  }
+  ASSERT_EQ(window.past_poses.size(), 3u);
+  for (int j = 0; j < 3; ++j) {
+    EXPECT_NEAR(window.past_poses[j].translation().x(), 0.5 * j, 0.05) << j;
+    EXPECT_NEAR(window.past_poses[j].translation().y(), 0.0, 0.05) << j;
+  }
+  // A scan taken back and sent again is placed where it was, not registered a second time.
+  ASSERT_TRUE(s.Accept(13, 400000, drive.ScanAt(3), std::nullopt, &window).ok());
+  const std::vector<Pose> before = window.past_poses;
+  ASSERT_TRUE(s.Revert(13));
+  ASSERT_TRUE(s.Accept(13, 400000, drive.ScanAt(3), std::nullopt, &window).ok());
+  ASSERT_EQ(window.past_poses.size(), 3u);
+  for (int j = 0; j < 3; ++j) EXPECT_TRUE(window.past_poses[j].isApprox(before[j])) << j;
+  // One lost scan is bridged: the window's poses go on in one run.
+  ASSERT_TRUE(s.Accept(15, 600000, drive.ScanAt(5), std::nullopt, &window).ok());
+  ASSERT_TRUE(s.Accept(16, 700000, drive.ScanAt(6), std::nullopt, &window).ok());
+  ASSERT_TRUE(s.Accept(17, 800000, drive.ScanAt(7), std::nullopt, &window).ok());
+  ASSERT_EQ(window.past_poses.size(), 3u);
+  EXPECT_NEAR(window.past_poses[2].translation().x() - window.past_poses[0].translation().x(), 1.0,
+              0.05);
+  // Time going back starts the odometry over: no poses until the window is full again.
+  absl::StatusOr<AcceptedScan> back = s.Accept(18, 100000, drive.ScanAt(8), std::nullopt, &window);
+  ASSERT_TRUE(back.ok());
+  EXPECT_TRUE(back->window_restarted);
+  window = {};
+  ASSERT_TRUE(s.Accept(19, 200000, drive.ScanAt(9), std::nullopt, &window).ok());
+  ASSERT_TRUE(s.Accept(20, 300000, drive.ScanAt(10), std::nullopt, &window).ok());
+  ASSERT_EQ(window.past_poses.size(), 3u);
+  EXPECT_TRUE(window.past_poses[0].isApprox(Pose::Identity()));
+  EXPECT_NEAR(window.past_poses[2].translation().x(), 1.0, 0.05);
+}
+
+TEST(SensorSession, TheClientsPosesWinOverTheOdometry) {
+  const DrivingSensor drive;
+  SensorSession s("car-1", 2, drive.pixels(), {}, &drive.projector());
+  PredictorInput window;
+  Pose given = Pose::Identity();
+  given.translation() = Eigen::Vector3d(7, 8, 9);
+  for (int k = 0; k < 2; ++k) {
+    ASSERT_TRUE(s.Accept(k + 1, 100000 * (k + 1), drive.ScanAt(k), given, &window).ok());
+  }
+  ASSERT_EQ(window.past_poses.size(), 2u);
+  EXPECT_TRUE(window.past_poses[1].isApprox(given));
+  // Without a projector there is no odometry.
+  SensorSession plain("car-2", 2, drive.pixels(), {});
+  for (int k = 0; k < 2; ++k) {
+    ASSERT_TRUE(plain.Accept(k + 1, 0, drive.ScanAt(k), std::nullopt, &window).ok());
+  }
   EXPECT_TRUE(window.past_poses.empty());
 }
 

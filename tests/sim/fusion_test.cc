@@ -156,6 +156,38 @@ TEST_F(FusionTest, TheFirstStepsKeepConstantVelocitysPoints) {
   }
 }
 
+// Below the selector's constant_velocity_below_m the window is answered with constant velocity's
+// points alone, every step, nothing filled; at or above it the selector chooses as before.
+TEST_F(FusionTest, ASlowWindowIsAnsweredWithConstantVelocityAlone) {
+  const PredictorInput in = Window(true);
+  const WindowCandidates c = *RenderFusionCandidates(in, *projector_, 5);
+  const float moved = static_cast<float>(c.motion.translation().norm());
+  ASSERT_GT(moved, 0.05f);
+  FusionSelector s = testing::ConstantSelector({5.0f, 1.0f, 10.0f, -20.0f});  // newest first
+  s.constant_velocity_steps = 2;
+  const PredictorOutput chosen = FusedPredictor(s, *projector_, 5).Choose(c);
+  s.constant_velocity_below_m = moved * 1.01f;
+  ASSERT_TRUE(AnswersConstantVelocity(s, c));
+  const PredictorOutput slow = FusedPredictor(s, *projector_, 5).Choose(c);
+  for (int step = 0; step < 5; ++step) {
+    ASSERT_EQ(slow.ranges[step], c.steps[step].constant_velocity) << step;
+    ASSERT_EQ(FusedRanges(s, c, step, {}), c.steps[step].constant_velocity) << step;
+    for (size_t i = 0; i < slow.ranges[step].size(); ++i)
+      ASSERT_EQ(slow.mask_prob[step][i], slow.ranges[step][i] > 0 ? 1.0f : 0.0f);
+    // The selector would have filled pixels constant velocity leaves empty.
+    EXPECT_NE(chosen.ranges[step], slow.ranges[step]) << step;
+  }
+  s.constant_velocity_below_m = moved * 0.99f;
+  ASSERT_FALSE(AnswersConstantVelocity(s, c));
+  const PredictorOutput fast = FusedPredictor(s, *projector_, 5).Choose(c);
+  for (int step = 0; step < 5; ++step) {
+    ASSERT_EQ(fast.ranges[step], chosen.ranges[step]) << step;
+    std::vector<float> features;
+    FusionFeatures(c, step, *projector_, &features);
+    ASSERT_EQ(FusedRanges(s, c, step, SelectFusionChoices(s, features)), chosen.ranges[step]);
+  }
+}
+
 // A selector with hidden layers of odd widths (the vector code's tails) chooses what a plain
 // forward pass in double chooses wherever the two best logits are apart, and the predictor, which
 // computes features and choices block by block, answers what the per-image functions give.

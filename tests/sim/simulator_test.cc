@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -7,6 +8,7 @@
 #include <set>
 
 #include "lidarcast/geometry/chamfer.h"
+#include "lidarcast/geometry/driving_regime.h"
 #include "lidarcast/geometry/range_projector.h"
 #include "lidarcast/geometry/scan_statistics.h"
 #include "lidarcast/io/kitti_sequence.h"
@@ -318,6 +320,41 @@ TEST(Traffic, EgoDrivesOnRoadsWithinItsSpeedRange) {
   }
   EXPECT_GT(distance, 150.0);
   EXPECT_GT(top, 5.0f);
+}
+
+// The share of 1-second windows (10 frames at 10 Hz) over two minutes of a preset's ego drive
+// that carry `label` (lidarcast/geometry/driving_regime.h).
+double RegimeShare(const std::string& preset, uint64_t seed, const std::string& label) {
+  const Town town = GenerateTown(*TownPreset(preset), seed);
+  Traffic traffic(town, seed);
+  std::vector<Pose> poses;
+  for (int i = 0; i < 1200; ++i) {
+    traffic.Step(0.1f);
+    poses.push_back(traffic.EgoPose());
+  }
+  int with = 0, windows = 0;
+  for (size_t first = 0; first + 10 <= poses.size(); first += 5, ++windows) {
+    std::vector<Pose> motions;
+    for (size_t j = first; j + 1 < first + 10; ++j)
+      motions.push_back(poses[j].inverse() * poses[j + 1]);
+    const std::vector<std::string> labels = ClassifyDrivingRegime(motions, 0.1).Labels();
+    with += std::find(labels.begin(), labels.end(), label) != labels.end();
+  }
+  return static_cast<double>(with) / windows;
+}
+
+TEST(Traffic, StopAndGoAndTurnsPresetsGiveTheirRegimes) {
+  for (uint64_t seed : {1, 2}) {
+    const double town_standing = RegimeShare("town", seed, "standing");
+    const double standing = RegimeShare("stop-and-go", seed, "standing");
+    EXPECT_GT(standing, 0.2) << seed;
+    EXPECT_GT(standing, town_standing) << seed;
+    EXPECT_GT(RegimeShare("stop-and-go", seed, "braking"), 0.05) << seed;
+    const double town_turning = RegimeShare("town", seed, "turning");
+    const double turning = RegimeShare("turns", seed, "turning");
+    EXPECT_GT(turning, 0.3) << seed;
+    EXPECT_GT(turning, town_turning) << seed;
+  }
 }
 
 TEST(Polyline, ArcLengthOffsetAndSlice) {

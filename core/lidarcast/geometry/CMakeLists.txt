@@ -2,17 +2,22 @@
 # distance and scan registration, without LibTorch (the client library uses it too).
 lidarcast_library(lidarcast_geometry ${CMAKE_CURRENT_SOURCE_DIR} lidarcast/geometry
   chamfer.cc
+  driving_regime.cc
   ego_motion.cc
   nearest_point_tree.cc
+  odometry_error.cc
   point_kd_tree.cc
   range_image.cc
   range_projector.cc
+  scan_odometry.cc
   scan_statistics.cc
   sensor_config.cc
+  voxel_map.cc
 )
 target_include_directories(lidarcast_geometry PRIVATE ${NANOFLANN_INCLUDE_DIR})
 target_link_libraries(lidarcast_geometry
   PUBLIC lidarcast_base Eigen3::Eigen absl::status absl::statusor absl::strings absl::span
+         absl::flat_hash_map absl::flat_hash_set
   PRIVATE nlohmann_json::nlohmann_json lidarcast_warnings Threads::Threads)
 # The projection's hot loop vectorises only without errno and FP-trap semantics; it reads
 # neither. No FMA contraction, so that ranges stay the reference's float32 values.

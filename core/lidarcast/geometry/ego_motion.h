@@ -19,6 +19,11 @@ struct IcpOptions {
   double huber_m = 0.2;
   int normal_neighbors = 10;
   double converged_step = 1e-5;  // stop when the update is smaller (rad and m)
+  // How a window of scans without poses is placed (predict/window_motion.h): false: its scans
+  // registered in order by ScanOdometry (scan_odometry.h), as a session's are; true: ICP of the
+  // newest pair alone with these options, its motion chained backwards (the older method, kept
+  // for comparison).
+  bool newest_pair_only = false;
 };
 
 struct IcpResult {

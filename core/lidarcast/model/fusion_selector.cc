@@ -56,6 +56,10 @@ absl::Status FusionSelector::Validate() const {
     return Bad(
         absl::StrCat("constant_velocity_steps must lie in [0, ", kMaxConstantVelocitySteps, "]"));
   }
+  if (!(constant_velocity_below_m >= 0.0f &&
+        constant_velocity_below_m <= kMaxConstantVelocityBelowM))
+    return Bad(absl::StrCat("constant_velocity_below_m must lie in [0, ",
+                            kMaxConstantVelocityBelowM, "]"));
   return absl::OkStatus();
 }
 
@@ -76,7 +80,8 @@ std::string FusionSelectorToJson(const FusionSelector& s) {
                         {"std", s.std},
                         {"layers", layers},
                         {"empty_cost_m2", s.empty_cost_m2},
-                        {"constant_velocity_steps", s.constant_velocity_steps}}
+                        {"constant_velocity_steps", s.constant_velocity_steps},
+                        {"constant_velocity_below_m", s.constant_velocity_below_m}}
       .dump();
 }
 
@@ -92,6 +97,7 @@ absl::StatusOr<FusionSelector> FusionSelectorFromJson(absl::string_view text) {
     s.std = j.at("std").get<std::vector<float>>();
     s.empty_cost_m2 = j.value("empty_cost_m2", 1.0f);
     s.constant_velocity_steps = j.value("constant_velocity_steps", 0);
+    s.constant_velocity_below_m = j.value("constant_velocity_below_m", 0.0f);
     for (const nlohmann::json& l : j.at("layers")) {
       DenseLayer d;
       d.inputs = l.at("inputs").get<int>();

@@ -32,6 +32,7 @@ struct DenseLayer {
 };
 
 inline constexpr int kMaxConstantVelocitySteps = 64;
+inline constexpr float kMaxConstantVelocityBelowM = 10.0f;
 
 struct FusionSelector {
   std::vector<float> mean;  // feature standardisation, kFusionFeatures each
@@ -45,6 +46,11 @@ struct FusionSelector {
   // points are hardly off, and leave-one-drive-out measured the rule better than the selector's
   // choice there: docs/TRAINING.md). 0: the selector chooses everywhere.
   int constant_velocity_steps = 0;
+  // A window whose newest frame-to-frame motion is shorter than this (metres; 0.3 is 3 m/s at
+  // 10 Hz) is answered with constant velocity's points alone, in every frame and with nothing
+  // filled: standing or creeping, a pixel the newest scan leaves empty is mostly a true
+  // no-return, and what the older scans saw there is stale (docs/TRAINING.md). 0: never.
+  float constant_velocity_below_m = 0.0f;
 
   absl::Status Validate() const;
   int64_t ParameterCount() const;

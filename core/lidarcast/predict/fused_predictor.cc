@@ -187,6 +187,16 @@ std::vector<float> ApplyFusionChoices(const WindowCandidates& c, int step,
   return out;
 }
 
+bool AnswersConstantVelocity(const FusionSelector& selector, const WindowCandidates& c) {
+  return c.motion.translation().norm() < selector.constant_velocity_below_m;
+}
+
+std::vector<float> FusedRanges(const FusionSelector& selector, const WindowCandidates& c, int step,
+                               const std::vector<uint8_t>& choices) {
+  if (AnswersConstantVelocity(selector, c)) return c.steps[step].constant_velocity;
+  return ApplyFusionChoices(c, step, choices, selector.constant_velocity_steps);
+}
+
 FusedPredictor::FusedPredictor(FusionSelector selector, const RangeProjector& projector,
                                int future_frames, IcpOptions icp)
     : selector_(std::move(selector)), projector_(projector), future_(future_frames), icp_(icp) {}
@@ -201,6 +211,15 @@ PredictorOutput FusedPredictor::Choose(const WindowCandidates& candidates) const
   PredictorOutput out;
   out.ranges.resize(future_);
   out.mask_prob.resize(future_);
+  if (AnswersConstantVelocity(selector_, candidates)) {
+    for (int k = 0; k < future_; ++k) {
+      out.ranges[k] = candidates.steps[k].constant_velocity;
+      out.mask_prob[k].resize(out.ranges[k].size());
+      for (size_t i = 0; i < out.ranges[k].size(); ++i)
+        out.mask_prob[k][i] = out.ranges[k][i] > 0 ? 1.0f : 0.0f;
+    }
+    return out;
+  }
   std::vector<std::optional<StepFeatures>> steps(future_);
   internal::ParallelFor(future_, future_, 1, [&](int64_t begin, int64_t end, int) {
     for (int64_t k = begin; k < end; ++k) {

@@ -25,6 +25,15 @@ std::vector<float> ApplyFusionChoices(const WindowCandidates& candidates, int st
                                       const std::vector<uint8_t>& choices,
                                       int constant_velocity_steps = 0);
 
+// Whether the selector answers this window with constant velocity's points alone
+// (FusionSelector::constant_velocity_below_m).
+bool AnswersConstantVelocity(const FusionSelector& selector, const WindowCandidates& candidates);
+
+// What the served path answers for step `step`: constant velocity's image where
+// AnswersConstantVelocity, else ApplyFusionChoices with the selector's constant_velocity_steps.
+std::vector<float> FusedRanges(const FusionSelector& selector, const WindowCandidates& candidates,
+                               int step, const std::vector<uint8_t>& choices);
+
 class FusedPredictor : public Predictor {
  public:
   // selector must be valid (FusionSelector::Validate).

@@ -2,6 +2,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "lidarcast/base/status_macros.h"
+#include "lidarcast/geometry/scan_odometry.h"
 
 namespace lidarcast {
 
@@ -59,22 +60,27 @@ absl::StatusOr<WindowMotion> EstimateWindowMotion(const PredictorInput& in,
                                                   const std::vector<PointCloud>& clouds,
                                                   const IcpOptions& icp) {
   const size_t p = clouds.size();
-  const bool posed = in.past_poses.size() == p;
+  if (p < 2) return absl::InvalidArgumentError("a window needs at least 2 past frames");
   WindowMotion m;
-  if (posed) {
-    m.last_motion = RelativeMotion(in.past_poses[p - 2], in.past_poses[p - 1]);
-  } else {
+  m.past_in_last.resize(p);
+  if (in.past_poses.size() != p && icp.newest_pair_only) {
     size_t previous = p - 2;
     while (previous > 0 && clouds[previous].size() == 0) --previous;
     LIDARCAST_ASSIGN_OR_RETURN(
         IcpResult r, EstimateMotionIcp(clouds[p - 1], clouds[previous], Pose::Identity(), icp));
     m.last_motion = EvenRoot(r.motion, static_cast<int>(p - 1 - previous));
+    for (size_t j = 0; j < p; ++j)
+      m.past_in_last[j] = PosePower(m.last_motion.inverse(), static_cast<int>(p - 1 - j));
+    return m;
   }
-  m.past_in_last.resize(p);
-  for (size_t j = 0; j < p; ++j) {
-    m.past_in_last[j] = posed ? RelativeMotion(in.past_poses[p - 1], in.past_poses[j])
-                              : PosePower(m.last_motion.inverse(), static_cast<int>(p - 1 - j));
+  std::vector<Pose> poses = in.past_poses;
+  if (poses.size() != p) {
+    OdometryOptions odometry;
+    odometry.threads = icp.threads;
+    poses = OdometryPoses(clouds, odometry);
   }
+  m.last_motion = RelativeMotion(poses[p - 2], poses[p - 1]);
+  for (size_t j = 0; j < p; ++j) m.past_in_last[j] = RelativeMotion(poses[p - 1], poses[j]);
   return m;
 }
 

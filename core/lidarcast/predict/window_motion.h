@@ -1,7 +1,7 @@
 // What the baselines and a fusion model's candidates share about a window of P past scans: its
 // checks, its clouds, and its ego-motion (the last frame-to-frame motion and where each past frame
-// lies in the newest one's coordinates), from the poses when every scan has one, else from ICP
-// between the last two scans with the constant motion chained backwards.
+// lies in the newest one's coordinates), from the poses when every scan has one, else from the
+// scans' own odometry.
 #pragma once
 
 #include <vector>
@@ -27,10 +27,11 @@ struct WindowMotion {
   Pose LastInFuture(int k) const;
 };
 
-// clouds: the window's re-projected scans, oldest first. Without poses the motion is ICP's
-// between the newest scan and the one before it, or, where that one is empty (a server fills a
-// lost scan with an empty one when it has no prediction for it), the newest earlier scan with
-// points, the motion then shared evenly over the frames between. Fails only where ICP fails.
+// clouds: the window's re-projected scans, oldest first. Without poses the scans are registered
+// in order by a fresh ScanOdometry (an empty scan, as a server fills a lost one with when it has
+// no prediction for it, takes the constant-motion guess), or, with icp.newest_pair_only, by ICP
+// between the newest scan and the newest earlier one with points, that motion shared evenly over
+// the frames between and chained backwards (fails only where that ICP fails).
 absl::StatusOr<WindowMotion> EstimateWindowMotion(const PredictorInput& input,
                                                   const std::vector<PointCloud>& clouds,
                                                   const IcpOptions& icp);

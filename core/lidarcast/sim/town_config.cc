@@ -52,10 +52,34 @@ absl::StatusOr<TownConfig> TownPreset(absl::string_view name) {
     c.ego_stop_probability = 0.0f;
     return c;
   }
+  if (name == "stop-and-go") {
+    c.block_m = 70.0f;
+    c.cars = 48;
+    c.pedestrians = 40;
+    c.cyclists = 6;
+    c.car_speed_min_mps = 4.0f;
+    c.car_speed_max_mps = 9.0f;
+    c.ego_speed_max_mps = 9.0f;
+    c.ego_stop_probability = 0.9f;
+    c.car_stop_probability = 0.5f;
+    c.stop_min_s = 3.0f;
+    c.stop_max_s = 8.0f;
+    return c;
+  }
+  if (name == "turns") {
+    c.block_m = 60.0f;
+    c.curve_fraction = 0.6f;
+    c.ego_speed_max_mps = 10.0f;
+    c.ego_stop_probability = 0.1f;
+    c.ego_turn_probability = 0.9f;
+    return c;
+  }
   return absl::NotFoundError(absl::StrCat("unknown town preset '", name,
                                           "'; known: ", absl::StrJoin(TownPresetNames(), ", ")));
 }
 
-std::vector<std::string> TownPresetNames() { return {"town", "highway", "suburb", "static"}; }
+std::vector<std::string> TownPresetNames() {
+  return {"town", "highway", "suburb", "static", "stop-and-go", "turns"};
+}
 
 }  // namespace lidarcast::sim

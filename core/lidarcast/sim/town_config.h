@@ -40,10 +40,18 @@ struct TownConfig {
   float car_speed_min_mps = 5.0f;
   float car_speed_max_mps = 13.0f;
   float ego_speed_max_mps = 15.0f;
-  float ego_stop_probability = 0.3f;  // chance to stop at a junction for 1-4 s
+  float ego_stop_probability = 0.3f;  // chance to stop at a junction
+  float stop_min_s = 1.0f;            // how long a vehicle that stops at a junction waits
+  float stop_max_s = 4.0f;
+  // Chance that another car or van stops at a junction (a queue forms behind it).
+  float car_stop_probability = 0.0f;
+  // Chance that the ego vehicle turns at a junction where it can (else it picks any way on).
+  float ego_turn_probability = -1.0f;  // < 0: every way alike
 };
 
-// "town" (default), "highway", "suburb", "static" (a town with no moving agents).
+// "town" (default), "highway", "suburb", "static" (a town with no moving agents), "stop-and-go"
+// (short blocks, dense slow traffic; the ego vehicle and others stop at most junctions and wait,
+// queues form), "turns" (short, curved blocks; the ego vehicle turns wherever it can).
 absl::StatusOr<TownConfig> TownPreset(absl::string_view name);
 std::vector<std::string> TownPresetNames();
 

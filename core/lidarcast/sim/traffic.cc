@@ -76,17 +76,43 @@ void Traffic::ExtendRoute(Mover& m) {
       if (e != m.last_edge) choices.push_back(e);
     }
     if (choices.empty()) choices.push_back(m.last_edge);
-    const int next = choices[rng_.Int(static_cast<int>(choices.size()))];
-    const Polyline lane = town_->LanePath(next, m.end_node, m.lateral);
     const float end = m.route.length();
     const Eigen::Vector2f d0 = m.route.Direction(end);
+    const auto turn_of = [&](int edge) {
+      return TurnAngle(d0, town_->LanePath(edge, m.end_node, m.lateral).Direction(0.0f));
+    };
+    const float turn_probability = town_->config().ego_turn_probability;
+    if (m.ego && turn_probability >= 0.0f && choices.size() > 1) {
+      std::vector<int> turns;
+      for (int e : choices) {
+        if (turn_of(e) > 0.5f) turns.push_back(e);
+      }
+      if (!turns.empty() && turns.size() < choices.size()) {
+        if (rng_.Bernoulli(turn_probability)) {
+          choices = turns;
+        } else {
+          std::vector<int> straight;
+          for (int e : choices) {
+            if (turn_of(e) <= 0.5f) straight.push_back(e);
+          }
+          choices = straight;
+        }
+      }
+    }
+    const int next = choices[rng_.Int(static_cast<int>(choices.size()))];
+    const Polyline lane = town_->LanePath(next, m.end_node, m.lateral);
     const Eigen::Vector2f d1 = lane.Direction(0.0f);
     m.route.Extend(Connector(m.route.At(end), d0, lane.At(0.0f), d1, 1.0f));
     const float angle = TurnAngle(d0, d1);
     const float turn_speed =
         angle > 0.5f ? 4.5f + 2.0f * (1.0f - angle / static_cast<float>(M_PI)) : 1e9f;
-    m.junctions.push_back(
-        {end, turn_speed, m.ego && rng_.Bernoulli(town_->config().ego_stop_probability)});
+    // The ego vehicle draws at every junction (the draws of presets without car stops stay as
+    // they were); other cars and vans only where they may stop.
+    const TownConfig& c = town_->config();
+    const bool may_stop = m.ego || (c.car_stop_probability > 0.0f && m.kind != AgentKind::kCyclist);
+    const bool stop =
+        may_stop && rng_.Bernoulli(m.ego ? c.ego_stop_probability : c.car_stop_probability);
+    m.junctions.push_back({end, turn_speed, stop});
     m.route.Extend(lane);
     m.last_edge = next;
     m.end_node = town_->OtherEnd(next, m.end_node);
@@ -165,7 +191,8 @@ void Traffic::Step(float dt) {
       Mover::Junction& next = m.junctions.front();
       if (next.stop && next.s - m.s < 3.0f && m.speed < 0.3f) {
         m.speed = 0.0f;
-        m.stop_timer = static_cast<float>(rng_.Uniform(1.0, 4.0));
+        m.stop_timer = static_cast<float>(
+            rng_.Uniform(town_->config().stop_min_s, town_->config().stop_max_s));
       }
       if (m.s > next.s + 5.0f) m.junctions.pop_front();
     }

@@ -12,6 +12,7 @@
 #include "lidarcast/base/status_macros.h"
 #include "lidarcast/geometry/chamfer.h"
 #include "lidarcast/geometry/point_kd_tree.h"
+#include "lidarcast/geometry/scan_odometry.h"
 #include "lidarcast/io/kitti_sequence.h"
 #include "lidarcast/predict/fused_predictor.h"
 #include "lidarcast/predict/fusion_candidates.h"
@@ -32,9 +33,8 @@ std::vector<int> WindowStarts(int frames, int span, int max) {
 PredictorInput WindowInput(const FusionDrive& drive, int t, int past, bool with_poses) {
   PredictorInput in;
   in.past_ranges.assign(drive.ranges.begin() + t, drive.ranges.begin() + t + past);
-  if (with_poses && !drive.poses.empty()) {
-    in.past_poses.assign(drive.poses.begin() + t, drive.poses.begin() + t + past);
-  }
+  const std::vector<Pose>& poses = with_poses ? drive.poses : drive.odometry_poses;
+  if (!poses.empty()) in.past_poses.assign(poses.begin() + t, poses.begin() + t + past);
   return in;
 }
 
@@ -62,6 +62,9 @@ absl::StatusOr<FusionDrive> LoadFusionDrive(const std::string& name,
   });
   for (const absl::Status& s : errors) LIDARCAST_RETURN_IF_ERROR(s);
   if (seq.has_poses()) drive.poses = seq.lidar_poses();
+  ScanOdometry odometry;
+  for (const std::vector<float>& ranges : drive.ranges)
+    drive.odometry_poses.push_back(odometry.Register(projector.Reproject(ranges)).pose);
   return drive;
 }
 
@@ -219,12 +222,12 @@ absl::StatusOr<std::vector<FusionWindowResult>> EvaluateFusion(
                                RenderFusionCandidates(in, projector, future));
     FusionWindowResult r;
     r.first_frame = t;
-    r.with_poses = !in.past_poses.empty();
+    r.with_poses = with_poses && !drive.poses.empty();
     for (int k = 0; k < future; ++k) {
       const ChamferTarget truth(projector.Reproject(drive.ranges[t + past + k]).points);
       FusionFeatures(c, k, projector, &features);
-      const std::vector<float> fused = ApplyFusionChoices(
-          c, k, SelectFusionChoices(selector, features), selector.constant_velocity_steps);
+      const std::vector<float> fused =
+          FusedRanges(selector, c, k, SelectFusionChoices(selector, features));
       const std::vector<float>* images[kFusionMethods] = {&fused, &c.steps[k].constant_velocity,
                                                           &c.steps[k].ray_tracing};
       for (int m = 0; m < kFusionMethods; ++m) {

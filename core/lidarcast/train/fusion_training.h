@@ -24,6 +24,9 @@ struct FusionDrive {
   std::string name;
   std::vector<std::vector<float>> ranges;
   std::vector<Pose> poses;  // LiDAR poses, or empty
+  // The scans' own odometry (ScanOdometry over the whole drive, in order, as a server session
+  // registers a sensor's scans): where the windows "without poses" place their frames.
+  std::vector<Pose> odometry_poses;
 };
 
 absl::StatusOr<FusionDrive> LoadFusionDrive(const std::string& name,

@@ -102,7 +102,8 @@ absl::StatusOr<DecodedScan> DecodeScan(const v1::Scan& scan, const RangeProjecto
   }
   LIDARCAST_ASSIGN_OR_RETURN(out.ranges, std::move(ranges));
   // Every path (stream, PredictNext, Predict) sees ranges in the sessions' 2 mm steps, so the
-  // same scans give the same prediction whichever RPC carries them.
+  // same scans give the same prediction whichever RPC carries them (windows with poses; without,
+  // a session places its scans by its own odometry, a unary Predict by registering the window).
   for (float& r : out.ranges) r = DequantizeRange(QuantizeRange(r));
   if (scan.has_pose()) {
     LIDARCAST_ASSIGN_OR_RETURN(out.pose, DecodePose(scan.pose()));

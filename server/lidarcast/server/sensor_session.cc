@@ -22,19 +22,18 @@ Pose Interpolate(const Pose& a, const Pose& b, double t) {
 }  // namespace
 
 SensorSession::SensorSession(std::string sensor_id, int past_frames, int pixels,
-                             SessionSettings settings)
+                             SessionSettings settings, const RangeProjector* odometry_projector)
     : sensor_id_(std::move(sensor_id)),
       past_frames_(past_frames),
       pixels_(pixels),
       settings_(std::move(settings)),
+      odometry_projector_(odometry_projector),
       ring_(past_frames),
-      last_active_(settings_.time->Now()) {}
+      last_active_(settings_.time->Now()) {
+  if (odometry_projector_ != nullptr) odometry_ = std::make_unique<ScanOdometry>();
+}
 
-absl::StatusOr<AcceptedScan> SensorSession::Accept(uint64_t sequence, int64_t timestamp_us,
-                                                   const std::vector<float>& ranges,
-                                                   const std::optional<Pose>& pose,
-                                                   PredictorInput* window) {
-  std::lock_guard<std::mutex> lock(mutex_);
+absl::Status SensorSession::CheckLocked(uint64_t sequence, const std::vector<float>& ranges) const {
   if (closed_) {
     return absl::FailedPreconditionError(
         absl::StrCat("the session of sensor '", sensor_id_, "' is closed"));
@@ -58,25 +57,86 @@ absl::StatusOr<AcceptedScan> SensorSession::Accept(uint64_t sequence, int64_t ti
                      settings_.max_sequence_jump, " sequence numbers past the last accepted scan ",
                      last_sequence_));
   }
+  return absl::OkStatus();
+}
+
+ScanGap SensorSession::GapLocked(uint64_t sequence, int64_t timestamp_us) const {
+  if (accepted_ == 0) return {};
+  return FindGap(last_sequence_, last_timestamp_us_, sequence, timestamp_us, settings_.period_us,
+                 settings_.gap_tolerance);
+}
+
+std::optional<SensorSession::Placement> SensorSession::Place(uint64_t sequence,
+                                                             const std::vector<float>& ranges,
+                                                             const ScanGap& gap, bool first,
+                                                             uint64_t last_sequence) {
+  if (odometry_ == nullptr) return std::nullopt;
+  if (placed_sequence_ != 0 && sequence == placed_sequence_) return placed_;  // after a Revert
+  // The odometry bridges lost scans with its constant-motion guess as long as the window could
+  // be filled; past that, where time went back, or where it holds a reverted scan that the client
+  // did not send again, it starts over.
+  const bool ahead = !first && placed_sequence_ > last_sequence;
+  const bool restart =
+      first || ahead || (gap.found && (!gap.fillable || gap.missing >= past_frames_));
+  if (restart && odometry_->frames() > 0) {
+    odometry_->Reset();
+    ++odometry_run_;
+  }
+  Placement placed;
+  placed.run = odometry_run_;
+  if (gap.found && !restart) {
+    for (int64_t k = 0; k < gap.missing; ++k) placed.filled.push_back(odometry_->Register({}).pose);
+  }
+  placed.pose = odometry_->Register(odometry_projector_->Reproject(ranges)).pose;
+  placed_sequence_ = sequence;
+  placed_ = placed;
+  return placed;
+}
+
+absl::StatusOr<AcceptedScan> SensorSession::Accept(uint64_t sequence, int64_t timestamp_us,
+                                                   const std::vector<float>& ranges,
+                                                   const std::optional<Pose>& pose,
+                                                   PredictorInput* window) {
+  absl::MutexLock accepting(&accept_mutex_);
+  ScanGap gap;
+  bool first = false;
+  uint64_t last_sequence = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (absl::Status checked = CheckLocked(sequence, ranges); !checked.ok()) return checked;
+    gap = GapLocked(sequence, timestamp_us);
+    first = accepted_ == 0;
+    last_sequence = last_sequence_;
+  }
+  // Registered without mutex_; accept_mutex_ keeps every other Accept and Revert out meanwhile.
+  const std::optional<Placement> placed = Place(sequence, ranges, gap, first, last_sequence);
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (absl::Status checked = CheckLocked(sequence, ranges); !checked.ok()) return checked;
   Undo undo{{}, written_, run_, accepted_, last_sequence_, last_timestamp_us_, last_pose_};
   AcceptedScan result;
-  if (accepted_ > 0) {
-    const ScanGap gap = FindGap(last_sequence_, last_timestamp_us_, sequence, timestamp_us,
-                                settings_.period_us, settings_.gap_tolerance);
-    if (gap.found) {
-      result.missing_scans = gap.missing;
-      result.gap = gap.why;
-      if (settings_.gap_policy == GapPolicy::kFill && gap.fillable && gap.missing < past_frames_) {
-        for (int64_t k = 1; k <= gap.missing; ++k) {
-          WriteLocked(FilledLocked(last_sequence_ + k, k, gap.missing, pose), &undo);
+  if (gap.found) {
+    result.missing_scans = gap.missing;
+    result.gap = gap.why;
+    if (settings_.gap_policy == GapPolicy::kFill && gap.fillable && gap.missing < past_frames_) {
+      for (int64_t k = 1; k <= gap.missing; ++k) {
+        Frame filled = FilledLocked(last_sequence_ + k, k, gap.missing, pose);
+        if (placed && static_cast<size_t>(k) <= placed->filled.size()) {
+          filled.odometry_pose = placed->filled[k - 1];
+          filled.odometry_run = placed->run;
         }
-      } else {
-        run_ = 0;
-        result.window_restarted = true;
+        WriteLocked(std::move(filled), &undo);
       }
+    } else {
+      run_ = 0;
+      result.window_restarted = true;
     }
   }
-  WriteLocked({QuantizeRanges(ranges), pose, false}, &undo);
+  Frame frame{QuantizeRanges(ranges), pose, false, std::nullopt, 0};
+  if (placed) {
+    frame.odometry_pose = placed->pose;
+    frame.odometry_run = placed->run;
+  }
+  WriteLocked(std::move(frame), &undo);
   ++accepted_;
   last_sequence_ = sequence;
   last_timestamp_us_ = timestamp_us;
@@ -132,6 +192,17 @@ PredictorInput SensorSession::WindowLocked(int* filled) const {
     for (int i = 0; i < past_frames_; ++i) {
       in.past_poses.push_back(*ring_[(written_ + i) % past_frames_].pose);
     }
+    return in;
+  }
+  // The session odometry's poses, when it placed every frame in one run.
+  const uint64_t run = ring_[written_ % past_frames_].odometry_run;
+  for (int i = 0; i < past_frames_; ++i) {
+    const Frame& frame = ring_[(written_ + i) % past_frames_];
+    if (!frame.odometry_pose || frame.odometry_run != run) {
+      in.past_poses.clear();
+      return in;
+    }
+    in.past_poses.push_back(*frame.odometry_pose);
   }
   return in;
 }
@@ -156,6 +227,8 @@ bool SensorSession::TryReserveWindow(int max) {
 }
 
 bool SensorSession::Revert(uint64_t sequence) {
+  // The odometry keeps the scan: a retry of it is placed where it was (Place).
+  absl::MutexLock accepting(&accept_mutex_);
   std::lock_guard<std::mutex> lock(mutex_);
   if (!undo_ || accepted_ == 0 || last_sequence_ != sequence) return false;
   for (auto it = undo_->overwritten.rbegin(); it != undo_->overwritten.rend(); ++it) {

@@ -1,5 +1,8 @@
 // One sensor's recent past: a ring buffer of its last P range images, stored as uint16 codes of
 // the wire format (2 bytes a pixel: 1.3 MB at 64 x 2048 x 5), and the options it is served with.
+// With an odometry projector, the session also keeps the sensor's own odometry (ScanOdometry):
+// every scan is registered once, as it is accepted, against a local map of the scans before it,
+// and a window whose scans lack the client's poses is placed by those.
 #pragma once
 
 #include <atomic>
@@ -12,11 +15,16 @@
 #include <utility>
 #include <vector>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "lidarcast/geometry/pose.h"
+#include "lidarcast/geometry/range_projector.h"
+#include "lidarcast/geometry/scan_odometry.h"
 #include "lidarcast/predict/predictor.h"
 #include "lidarcast/server/clock.h"
+#include "lidarcast/server/scan_gap.h"
 
 namespace lidarcast::server {
 
@@ -58,7 +66,10 @@ struct AcceptedScan {
 
 class SensorSession {
  public:
-  SensorSession(std::string sensor_id, int past_frames, int pixels, SessionSettings settings);
+  // odometry_projector (which must outlive the session): re-projects the scans for the session's
+  // odometry; nullptr: no odometry (windows without the client's poses carry none).
+  SensorSession(std::string sensor_id, int past_frames, int pixels, SessionSettings settings,
+                const RangeProjector* odometry_projector = nullptr);
 
   const std::string& sensor_id() const { return sensor_id_; }
   const SessionSettings& settings() const { return settings_; }
@@ -67,7 +78,9 @@ class SensorSession {
   // otherwise the session is left unchanged and the status says why. A gap before the scan
   // (scan_gap.h) restarts the window or, with GapPolicy::kFill, fills it. When P consecutive
   // scans are in, *window receives them, oldest first, and their poses when every one of them had
-  // a pose (in one step, so that concurrent callers each get the window of their own scan).
+  // a pose (in one step, so that concurrent callers each get the window of their own scan), else
+  // the session odometry's poses when it placed every one of them since its last restart (a gap
+  // it cannot bridge, a timestamp going back).
   absl::StatusOr<AcceptedScan> Accept(uint64_t sequence, int64_t timestamp_us,
                                       const std::vector<float>& ranges,
                                       const std::optional<Pose>& pose, PredictorInput* window);
@@ -100,7 +113,23 @@ class SensorSession {
     std::vector<uint16_t> codes;  // wire codes, empty for a filled scan with no prediction
     std::optional<Pose> pose;
     bool filled = false;
+    std::optional<Pose> odometry_pose;  // where the session odometry placed the scan
+    uint64_t odometry_run = 0;          // which run of the odometry (restarts begin a new one)
   };
+  // Where the odometry placed a scan and the lost ones before it (the filled frames).
+  struct Placement {
+    std::vector<Pose> filled;
+    Pose pose = Pose::Identity();
+    uint64_t run = 0;
+  };
+  // The scan's placement; `gap` is the gap Accept will find before it, after `last_sequence`
+  // (`first`: the session's first scan). Remembers the last scan's
+  // placement, so that the same scan accepted again after a Revert is not registered twice.
+  std::optional<Placement> Place(uint64_t sequence, const std::vector<float>& ranges,
+                                 const ScanGap& gap, bool first, uint64_t last_sequence)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(accept_mutex_);
+  absl::Status CheckLocked(uint64_t sequence, const std::vector<float>& ranges) const;
+  ScanGap GapLocked(uint64_t sequence, int64_t timestamp_us) const;
   // What one Accept changed, for Revert.
   struct Undo {
     std::vector<std::pair<int, Frame>> overwritten;  // ring slot, its frame before
@@ -120,6 +149,15 @@ class SensorSession {
   const int pixels_;
   const SessionSettings settings_;
   std::atomic<int> queued_windows_{0};
+  const RangeProjector* const odometry_projector_;
+  // Held by Accept and Revert (before mutex_), so that one scan at a time is placed and accepted;
+  // the registration runs under it alone, never blocking what needs only mutex_ (the batcher's
+  // callbacks, the housekeeping's idle check).
+  absl::Mutex accept_mutex_;
+  std::unique_ptr<ScanOdometry> odometry_ ABSL_GUARDED_BY(accept_mutex_);
+  uint64_t odometry_run_ ABSL_GUARDED_BY(accept_mutex_) = 1;
+  uint64_t placed_sequence_ ABSL_GUARDED_BY(accept_mutex_) = 0;  // 0: none yet
+  Placement placed_ ABSL_GUARDED_BY(accept_mutex_);
   mutable std::mutex mutex_;
   std::vector<Frame> ring_;  // past_frames_ slots, the newest at (written_ - 1) % past_frames_
   uint64_t written_ = 0;     // frames written to the ring, filled ones included

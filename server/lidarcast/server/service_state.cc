@@ -335,7 +335,8 @@ std::shared_ptr<SensorSession> ServiceState::NewSession(const std::string& senso
                                                         const SessionSettings& settings) const {
   const ServedModel& model = *served_[settings.model_index];
   return std::make_shared<SensorSession>(
-      sensor_id, model.past_frames(), model.projector.height() * model.projector.width(), settings);
+      sensor_id, model.past_frames(), model.projector.height() * model.projector.width(), settings,
+      options_.session_odometry ? &model.projector : nullptr);
 }
 
 absl::StatusOr<std::shared_ptr<WorkItem>> ServiceState::SubmitWindow(

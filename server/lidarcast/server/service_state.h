@@ -38,6 +38,9 @@ struct ServiceOptions {
   std::string precision = "fp32";  // as the engine was loaded
   size_t max_points_per_scan = 500000;
   int max_sessions = 1024;
+  // Sessions keep their sensor's odometry (sensor_session.h): windows without the client's poses
+  // are placed by it instead of registering each window's scans again.
+  bool session_odometry = true;
   int session_idle_timeout_s = 300;  // PredictNext sessions
   // A stream scan whose window has not reached an engine within this time is answered with
   // DEADLINE_EXCEEDED (0: only the stream's own deadline).

@@ -1,0 +1,76 @@
+// A sensor's odometry from its scans alone, the method of KISS-ICP (Vizzo et al., RA-L 2023):
+// each scan, as it arrives, is registered once against a local voxel map of the scans before
+// it (VoxelMap), starting from the constant-velocity guess, by point-to-point ICP with a robust
+// kernel whose scale follows an adaptive threshold (how far the guesses have been off so far);
+// then it joins the map. Poses are in the first scan's frame.
+#pragma once
+
+#include <vector>
+
+#include "absl/status/status.h"
+#include "lidarcast/geometry/point_cloud.h"
+#include "lidarcast/geometry/pose.h"
+#include "lidarcast/geometry/voxel_map.h"
+
+namespace lidarcast {
+
+struct OdometryOptions {
+  double max_range_m = 100.0;  // points beyond are left out, and map voxels beyond dropped
+  double min_range_m = 0.0;
+  double voxel_m = 1.0;  // the map's voxels (KISS-ICP: max range / 100)
+  int max_points_per_voxel = 20;
+  // The adaptive threshold: its value before any motion was seen, and the smallest deviation
+  // from the guess that counts as one.
+  double initial_threshold_m = 2.0;
+  double min_motion_m = 0.1;
+  int max_iterations = 500;
+  double converged_step = 1e-4;  // stop when the update is smaller (rad and m together)
+  int threads = 1;               // for the correspondences (0: all cores)
+  // Residuals along the map's local plane normal where the nearest point's voxel is planar (else
+  // point to point); false: point to point everywhere, as KISS-ICP.
+  bool point_to_plane = true;
+
+  absl::Status Validate() const;
+};
+
+struct OdometryStep {
+  Pose pose = Pose::Identity();  // the scan's sensor in the first scan's frame
+  bool registered = false;       // false: too few points, the pose is the constant-motion guess
+  int iterations = 0;
+  int correspondences = 0;
+};
+
+class ScanOdometry {
+ public:
+  explicit ScanOdometry(OdometryOptions options = {});
+
+  // The next scan (sensor frame). An empty scan, or one with too few points to register (a
+  // lost scan filled with nothing), takes the constant-motion guess and leaves the map as it is.
+  OdometryStep Register(const PointCloud& scan);
+
+  int frames() const { return frames_; }
+  const Pose& pose() const { return pose_; }
+  const Pose& last_motion() const { return last_motion_; }  // newest in the one before's frame
+  double threshold_m() const;
+  const VoxelMap& map() const { return map_; }
+  void Reset();
+
+ private:
+  Pose Align(const std::vector<Eigen::Vector3f>& source, const Pose& guess, double threshold,
+             OdometryStep* step) const;
+
+  OdometryOptions options_;
+  VoxelMap map_;
+  int frames_ = 0;
+  Pose pose_ = Pose::Identity();
+  Pose last_motion_ = Pose::Identity();
+  double deviation_sse_ = 0.0;  // the adaptive threshold's sum of squared deviations
+  int deviation_samples_ = 0;
+};
+
+// The poses of a sequence of scans by a fresh ScanOdometry, oldest first, in the first one's
+// frame.
+std::vector<Pose> OdometryPoses(const std::vector<PointCloud>& scans,
+                                const OdometryOptions& options = {});
+
+}  // namespace lidarcast
