@@ -4,8 +4,10 @@
 # 01-10, the 22-scan KITTI raw city drive), after measuring it leave-one-drive-out against both
 # baselines with the poses and with ICP. About 5-10 minutes on 2 cores. The selector is
 # 20-24-16-4 (the widths that serve two sensors at 10 Hz here: docs/TRAINING.md) and keeps constant
-# velocity's points in the first 4 predicted frames (chosen leave-one-drive-out); a --hidden or
-# --constant_velocity_steps among the extra flags overrides them.
+# velocity's points in the first 4 predicted frames (chosen leave-one-drive-out) and answers
+# windows slower than 0.3 m per frame (3 m/s at 10 Hz, the slow regime) with constant velocity's
+# points alone; a --hidden, --constant_velocity_steps or --constant_velocity_below among the extra
+# flags overrides them.
 #   bash scripts/train_fusion.sh [OUT_MODEL] [OUT_DIR] [extra lidarcast-train-fusion flags]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -23,4 +25,4 @@ drives="$drives,raw=$REAL/kitti_raw_drive_22_frames/sequences/00"
 B=${BUILD_DIR:-build}/tools
 "$B/lidarcast-train-fusion" --drives "$drives" --sensor hdl64e --out "$MODEL" --out_dir "$OUT" \
   --data_note "12 real KITTI HDL-64E development drives (Odometry 00 frames 0-50, 01-10 frames 0-9, raw city drive 22 scans)" \
-  --hidden 24,16 --constant_velocity_steps 4 "$@"
+  --hidden 24,16 --constant_velocity_steps 4 --constant_velocity_below 0.3 "$@"

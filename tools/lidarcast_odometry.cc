@@ -31,6 +31,9 @@ ABSL_FLAG(std::string, sequences, "00-10", "Sequences of each root without its o
 ABSL_FLAG(std::string, lengths, "5,10,20,40",
           "Path lengths of KITTI's relative-error segments, metres (KITTI's own: 100-800 m, "
           "longer than short drives)");
+ABSL_FLAG(int, threads, 1,
+          "Threads of each registration (0: all cores); 1 compares the methods' cost per core, "
+          "which is what a server serving many sensors pays");
 ABSL_FLAG(std::string, out_dir, "odometry-out", "Table (Markdown) and JSON");
 
 namespace lidarcast {
@@ -44,10 +47,12 @@ struct MethodResult {
   double seconds = 0;
 };
 
-MethodResult SessionOdometry(const std::vector<PointCloud>& clouds) {
+MethodResult SessionOdometry(const std::vector<PointCloud>& clouds, int threads) {
   MethodResult r{"session odometry", {}, 0};
   const auto start = std::chrono::steady_clock::now();
-  ScanOdometry odometry;
+  OdometryOptions options;
+  options.threads = threads;
+  ScanOdometry odometry(options);
   for (const PointCloud& c : clouds) r.poses.push_back(odometry.Register(c).pose);
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return r;
@@ -55,11 +60,14 @@ MethodResult SessionOdometry(const std::vector<PointCloud>& clouds) {
 
 // Each newest pair by point-to-plane ICP from the identity, as windows were placed before the
 // session odometry; a failed pair stands still.
-MethodResult NewestPairIcp(const std::vector<PointCloud>& clouds) {
+MethodResult NewestPairIcp(const std::vector<PointCloud>& clouds, int threads) {
   MethodResult r{"newest-pair ICP", {Pose::Identity()}, 0};
   const auto start = std::chrono::steady_clock::now();
+  IcpOptions options;
+  options.threads = threads;
   for (size_t f = 1; f < clouds.size(); ++f) {
-    absl::StatusOr<IcpResult> m = EstimateMotionIcp(clouds[f], clouds[f - 1]);
+    absl::StatusOr<IcpResult> m =
+        EstimateMotionIcp(clouds[f], clouds[f - 1], Pose::Identity(), options);
     r.poses.push_back(r.poses.back() * (m.ok() ? m->motion : Pose::Identity()));
   }
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -133,7 +141,10 @@ absl::Status Run() {
       LIDARCAST_ASSIGN_OR_RETURN(const PointCloud scan, d.drive.Scan(f));
       clouds.push_back(projector.Reproject(projector.Project(scan, {false}).range));
     }
-    for (const MethodResult& r : {SessionOdometry(clouds), NewestPairIcp(clouds)}) {
+    const int threads = absl::GetFlag(FLAGS_threads);
+    if (threads < 0) return absl::InvalidArgumentError("--threads must be >= 0");
+    for (const MethodResult& r :
+         {SessionOdometry(clouds, threads), NewestPairIcp(clouds, threads)}) {
       const OdometryError e = CompareOdometry(d.drive.poses(), r.poses, lengths);
       const double ms = 1e3 * r.seconds / std::max<size_t>(1, clouds.size());
       md += Row(d.name, r.method, e, ms);

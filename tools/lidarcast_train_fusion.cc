@@ -5,6 +5,7 @@
 // with ICP), then trains on every drive and writes the model file.
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -24,6 +25,7 @@
 #include "lidarcast/cli/progress_bar.h"
 #include "lidarcast/cli/sensor_flags.h"
 #include "lidarcast/cli/tool_main.h"
+#include "lidarcast/geometry/driving_regime.h"
 #include "lidarcast/network/model_file.h"
 #include "lidarcast/train/fusion_training.h"
 
@@ -199,6 +201,43 @@ std::string Table(const std::vector<DriveSummary>& rows, bool posed,
   return md;
 }
 
+// Per driving regime (driving_regime.h): each label's windows and each method's mean over their
+// steps; a window has three labels.
+std::string RegimeTable(const std::vector<FusionWindowResult>& pooled, bool posed,
+                        nlohmann::json* json) {
+  const RegimeThresholds th;
+  std::string md = absl::StrFormat(
+      "\nPer driving regime (%s; standing < %.1f m/s, slow < %.1f m/s, braking / accelerating "
+      "beyond %.1f m/s^2, turning above %.2f rad/s):\n\n| regime | windows | fusion | constant "
+      "velocity | ray tracing | fusion vs better |\n|---|---|---|---|---|---|\n",
+      posed ? "with poses" : "by ICP", th.standing_mps, th.slow_mps, th.acceleration_mps2,
+      th.yaw_rate_rad_s);
+  nlohmann::json rows = nlohmann::json::array();
+  for (const std::string& label : DrivingRegimeLabels()) {
+    std::vector<FusionWindowResult> in;
+    for (const FusionWindowResult& w : pooled) {
+      const std::vector<std::string> labels = w.regime.Labels();
+      if (std::find(labels.begin(), labels.end(), label) != labels.end()) in.push_back(w);
+    }
+    if (in.empty()) {
+      absl::StrAppendFormat(&md, "| %s | 0 | - | - | - | - |\n", label);
+      rows.push_back({{"regime", label}, {"windows", 0}});
+      continue;
+    }
+    const DriveSummary s = Summarize(label, posed, in);
+    const double better = std::min(s.mean[1], s.mean[2]);
+    const double against = 100.0 * (s.mean[0] / better - 1);
+    absl::StrAppendFormat(&md, "| %s | %d | %.3f | %.3f | %.3f | %+.1f%% |\n", label, s.windows,
+                          s.mean[0], s.mean[1], s.mean[2], against);
+    nlohmann::json row = {
+        {"regime", label}, {"windows", s.windows}, {"fusion_vs_better_percent", against}};
+    for (int m = 0; m < kFusionMethods; ++m) row[FusionMethodName(m)] = s.mean[m];
+    rows.push_back(row);
+  }
+  (*json)[posed ? "regimes_with_poses" : "regimes_icp"] = rows;
+  return md;
+}
+
 absl::Status Run() {
   // Debian's LibTorch counts one core on some CPUs: all of them, unless OMP_NUM_THREADS says.
   if (std::getenv("OMP_NUM_THREADS") == nullptr) {
@@ -294,8 +333,11 @@ absl::Status Run() {
             EvaluateFusion(drives[held], projector, selector, posed, kPast, kFuture, lodo_windows,
                            [&] { bar.Update(++done, drives[held].name); }));
         for (const FusionWindowResult& w : r) {
-          nlohmann::json row = {
-              {"drive", drives[held].name}, {"first_frame", w.first_frame}, {"with_poses", posed}};
+          nlohmann::json row = {{"drive", drives[held].name},
+                                {"first_frame", w.first_frame},
+                                {"with_poses", posed},
+                                {"regime", w.regime.Labels()},
+                                {"speed_mps", w.regime.speed_mps}};
           for (int m = 0; m < kFusionMethods; ++m) row[FusionMethodName(m)] = w.chamfer[m];
           windows.push_back(row);
         }
@@ -309,7 +351,9 @@ absl::Status Run() {
         "drive measured with the selector trained on all the others.\n",
         kFuture, sensor.height, sensor.width);
     md += Table(rows, true, pooled[1], &report);
+    md += RegimeTable(pooled[1], true, &report);
     md += Table(rows, false, pooled[0], &report);
+    md += RegimeTable(pooled[0], false, &report);
     for (const DriveSummary& r : rows) {
       nlohmann::json j = {{"drive", r.drive}, {"with_poses", r.with_poses}, {"windows", r.windows}};
       for (int m = 0; m < kFusionMethods; ++m) {

@@ -7,42 +7,23 @@
 #include "absl/strings/str_cat.h"
 #include "lidarcast/base/parallel_for.h"
 #include "lidarcast/geometry/point_kd_tree.h"
+#include "lidarcast/geometry/rigid_update.h"
+#include "lidarcast/geometry/voxel_map.h"
 
 namespace lidarcast {
 namespace {
 
-struct VoxelHash {
-  size_t operator()(const Eigen::Vector3i& v) const {
-    return (static_cast<size_t>(v.x()) * 73856093u) ^ (static_cast<size_t>(v.y()) * 19349663u) ^
-           (static_cast<size_t>(v.z()) * 83492791u);
-  }
-};
 struct VoxelEq {
   bool operator()(const Eigen::Vector3i& a, const Eigen::Vector3i& b) const { return a == b; }
 };
-
-Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return m;
-}
-
-Pose Exp(const Eigen::Matrix<double, 6, 1>& delta) {  // (translation, rotation vector)
-  Pose p = Pose::Identity();
-  const Eigen::Vector3d w = delta.tail<3>();
-  const double angle = w.norm();
-  p.linear() = angle > 1e-12 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix()
-                             : Eigen::Matrix3d(Eigen::Matrix3d::Identity() + Skew(w));
-  p.translation() = delta.head<3>();
-  return p;
-}
 
 }  // namespace
 
 Pose RelativeMotion(const Pose& older, const Pose& newer) { return older.inverse() * newer; }
 
 PointCloud VoxelDownsample(const PointCloud& cloud, double voxel_m) {
-  std::unordered_map<Eigen::Vector3i, std::pair<Eigen::Vector3d, int>, VoxelHash, VoxelEq> voxels;
+  std::unordered_map<Eigen::Vector3i, std::pair<Eigen::Vector3d, int>, VoxelKeyHash, VoxelEq>
+      voxels;
   std::vector<Eigen::Vector3i> order;
   for (const Eigen::Vector3f& p : cloud.points) {
     if (!p.allFinite()) continue;
@@ -143,7 +124,7 @@ absl::StatusOr<IcpResult> EstimateMotionIcp(const PointCloud& newer, const Point
     }
     if (used < 6) return absl::FailedPreconditionError("ICP: too few correspondences");
     const Eigen::Matrix<double, 6, 1> delta = H.ldlt().solve(-g);
-    T = Exp(delta) * T;
+    T = RigidUpdate(delta) * T;
     result.iterations = it + 1;
     result.correspondences = used;
     result.rms_residual_m = std::sqrt(sq / used);

@@ -8,24 +8,10 @@
 #include "absl/container/flat_hash_set.h"
 #include "absl/strings/str_cat.h"
 #include "lidarcast/base/parallel_for.h"
+#include "lidarcast/geometry/rigid_update.h"
 
 namespace lidarcast {
 namespace {
-
-Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return m;
-}
-
-Pose Exp(const Eigen::Matrix<double, 6, 1>& delta) {  // (translation, rotation vector)
-  Pose p = Pose::Identity();
-  const Eigen::Vector3d w = delta.tail<3>();
-  const double angle = w.norm();
-  if (angle > 1e-12) p.linear() = Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
-  p.translation() = delta.head<3>();
-  return p;
-}
 
 // Rounding leaves a product of rotations a little off orthonormal, and Isometry3d::inverse (the
 // transpose) turns that into a scale that the constant-motion guess compounds frame by frame.
@@ -76,6 +62,8 @@ absl::Status OdometryOptions::Validate() const {
     return bad("initial_threshold_m must be > 0 and min_motion_m >= 0");
   if (max_iterations < 1 || !(converged_step > 0))
     return bad("max_iterations and converged_step must be positive");
+  if (!(min_inlier_share >= 0 && min_inlier_share <= 1))
+    return bad("min_inlier_share must lie in [0, 1]");
   if (threads < 0) return bad("threads must be >= 0");
   return absl::OkStatus();
 }
@@ -152,7 +140,7 @@ Pose ScanOdometry::Align(const std::vector<Eigen::Vector3f>& source, const Pose&
     if (total.used < 6) break;
     const Eigen::Matrix<double, 6, 1> delta = total.H.ldlt().solve(-total.g);
     if (!delta.allFinite()) break;
-    T = Exp(delta) * T;
+    T = RigidUpdate(delta) * T;
     if (delta.norm() < options_.converged_step) break;
   }
   step->registered = step->correspondences >= 6;
@@ -183,8 +171,14 @@ OdometryStep ScanOdometry::Register(const PointCloud& scan) {
     step.registered = true;
   } else {
     step.pose = Orthonormalized(Align(source, guess, threshold_m(), &step));
-    if (!step.registered) {
-      pose_ = guess;
+    const bool lost =
+        step.correspondences < options_.min_inlier_share * static_cast<double>(source.size());
+    if (lost) {
+      Reset();
+      frames_ = 1;
+      step = OdometryStep{};
+      step.registered = step.restarted = true;
+      map_.Update(frame, Pose::Identity());
       return step;
     }
     const double deviation = DeviationOf(guess.inverse() * step.pose, options_.max_range_m);

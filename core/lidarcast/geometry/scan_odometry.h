@@ -23,7 +23,13 @@ struct OdometryOptions {
   // from the guess that counts as one.
   double initial_threshold_m = 2.0;
   double min_motion_m = 0.1;
-  int max_iterations = 500;
+  // A bound on one scan's work: registration converges in 5-35 iterations on the development
+  // drives (KISS-ICP allows 500; a few scans oscillate and never meet converged_step).
+  int max_iterations = 50;
+  // A registration in which fewer than this share of the scan's points found a correspondence
+  // lost track (the sensor jumped: a replayed drive starting over, a scan of somewhere else); the
+  // odometry starts over there. Tracking, 85-100% find one.
+  double min_inlier_share = 0.5;
   double converged_step = 1e-4;  // stop when the update is smaller (rad and m together)
   int threads = 1;               // for the correspondences (0: all cores)
   // Residuals along the map's local plane normal where the nearest point's voxel is planar (else
@@ -36,6 +42,7 @@ struct OdometryOptions {
 struct OdometryStep {
   Pose pose = Pose::Identity();  // the scan's sensor in the first scan's frame
   bool registered = false;       // false: too few points, the pose is the constant-motion guess
+  bool restarted = false;        // it lost track and started over here: the pose is the identity
   int iterations = 0;
   int correspondences = 0;
 };
@@ -46,6 +53,7 @@ class ScanOdometry {
 
   // The next scan (sensor frame). An empty scan, or one with too few points to register (a
   // lost scan filled with nothing), takes the constant-motion guess and leaves the map as it is.
+  // Where it loses track (OdometryStep::restarted) the poses start over from this scan.
   OdometryStep Register(const PointCloud& scan);
 
   int frames() const { return frames_; }

@@ -11,6 +11,7 @@
 #include "lidarcast/base/random.h"
 #include "lidarcast/base/status_macros.h"
 #include "lidarcast/geometry/chamfer.h"
+#include "lidarcast/geometry/ego_motion.h"
 #include "lidarcast/geometry/point_kd_tree.h"
 #include "lidarcast/geometry/scan_odometry.h"
 #include "lidarcast/io/kitti_sequence.h"
@@ -62,6 +63,14 @@ absl::StatusOr<FusionDrive> LoadFusionDrive(const std::string& name,
   });
   for (const absl::Status& s : errors) LIDARCAST_RETURN_IF_ERROR(s);
   if (seq.has_poses()) drive.poses = seq.lidar_poses();
+  std::vector<double> steps;
+  for (size_t f = 1; f < seq.times().size(); ++f) {
+    if (seq.times()[f] > seq.times()[f - 1]) steps.push_back(seq.times()[f] - seq.times()[f - 1]);
+  }
+  if (!steps.empty()) {
+    std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
+    drive.period_s = steps[steps.size() / 2];
+  }
   ScanOdometry odometry;
   for (const std::vector<float>& ranges : drive.ranges)
     drive.odometry_poses.push_back(odometry.Register(projector.Reproject(ranges)).pose);
@@ -223,6 +232,13 @@ absl::StatusOr<std::vector<FusionWindowResult>> EvaluateFusion(
     FusionWindowResult r;
     r.first_frame = t;
     r.with_poses = with_poses && !drive.poses.empty();
+    const std::vector<Pose>& poses = drive.poses.empty() ? drive.odometry_poses : drive.poses;
+    if (static_cast<int>(poses.size()) >= t + past + future) {
+      std::vector<Pose> motions;
+      for (int f = t; f + 1 < t + past + future; ++f)
+        motions.push_back(RelativeMotion(poses[f], poses[f + 1]));
+      r.regime = ClassifyDrivingRegime(motions, drive.period_s);
+    }
     for (int k = 0; k < future; ++k) {
       const ChamferTarget truth(projector.Reproject(drive.ranges[t + past + k]).points);
       FusionFeatures(c, k, projector, &features);

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "lidarcast/geometry/driving_regime.h"
 #include "lidarcast/geometry/pose.h"
 #include "lidarcast/geometry/range_projector.h"
 #include "lidarcast/model/fusion_selector.h"
@@ -27,6 +28,7 @@ struct FusionDrive {
   // The scans' own odometry (ScanOdometry over the whole drive, in order, as a server session
   // registers a sensor's scans): where the windows "without poses" place their frames.
   std::vector<Pose> odometry_poses;
+  double period_s = 0.1;  // the median step of times.txt, else 10 Hz
 };
 
 absl::StatusOr<FusionDrive> LoadFusionDrive(const std::string& name,
@@ -77,6 +79,9 @@ const char* FusionMethodName(int method);
 struct FusionWindowResult {
   int first_frame = 0;
   bool with_poses = false;
+  // What the ego vehicle does over the window's past and future frames, from the drive's poses
+  // (else its odometry), whichever motion the window was placed by.
+  DrivingRegime regime;
   // [method][step], m^2; NaN where a method predicted no point at all
   std::array<std::vector<double>, kFusionMethods> chamfer;
 };

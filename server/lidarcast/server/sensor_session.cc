@@ -30,7 +30,11 @@ SensorSession::SensorSession(std::string sensor_id, int past_frames, int pixels,
       odometry_projector_(odometry_projector),
       ring_(past_frames),
       last_active_(settings_.time->Now()) {
-  if (odometry_projector_ != nullptr) odometry_ = std::make_unique<ScanOdometry>();
+  if (odometry_projector_ != nullptr) {
+    OdometryOptions options;
+    options.threads = 0;  // the cores the batch leaves free (ParallelFor shares them out)
+    odometry_ = std::make_unique<ScanOdometry>(options);
+  }
 }
 
 absl::Status SensorSession::CheckLocked(uint64_t sequence, const std::vector<float>& ranges) const {
@@ -83,14 +87,26 @@ std::optional<SensorSession::Placement> SensorSession::Place(uint64_t sequence,
     ++odometry_run_;
   }
   Placement placed;
-  placed.run = odometry_run_;
+  placed.filled_run = odometry_run_;
   if (gap.found && !restart) {
     for (int64_t k = 0; k < gap.missing; ++k) placed.filled.push_back(odometry_->Register({}).pose);
   }
-  placed.pose = odometry_->Register(odometry_projector_->Reproject(ranges)).pose;
+  const OdometryStep step = odometry_->Register(odometry_projector_->Reproject(ranges));
+  if (step.restarted) ++odometry_run_;  // the filled frames belong to the run before
+  placed.pose = step.pose;
+  placed.run = odometry_run_;
   placed_sequence_ = sequence;
   placed_ = placed;
   return placed;
+}
+
+std::optional<SensorSession::Placement> SensorSession::NoPlacement() {
+  if (odometry_ != nullptr && odometry_->frames() > 0) {
+    odometry_->Reset();
+    ++odometry_run_;
+  }
+  placed_sequence_ = 0;
+  return std::nullopt;
 }
 
 absl::StatusOr<AcceptedScan> SensorSession::Accept(uint64_t sequence, int64_t timestamp_us,
@@ -109,7 +125,10 @@ absl::StatusOr<AcceptedScan> SensorSession::Accept(uint64_t sequence, int64_t ti
     last_sequence = last_sequence_;
   }
   // Registered without mutex_; accept_mutex_ keeps every other Accept and Revert out meanwhile.
-  const std::optional<Placement> placed = Place(sequence, ranges, gap, first, last_sequence);
+  // A scan with the client's pose needs no odometry; the odometry starts over at the next one
+  // without.
+  const std::optional<Placement> placed =
+      pose ? NoPlacement() : Place(sequence, ranges, gap, first, last_sequence);
   std::lock_guard<std::mutex> lock(mutex_);
   if (absl::Status checked = CheckLocked(sequence, ranges); !checked.ok()) return checked;
   Undo undo{{}, written_, run_, accepted_, last_sequence_, last_timestamp_us_, last_pose_};
@@ -122,7 +141,7 @@ absl::StatusOr<AcceptedScan> SensorSession::Accept(uint64_t sequence, int64_t ti
         Frame filled = FilledLocked(last_sequence_ + k, k, gap.missing, pose);
         if (placed && static_cast<size_t>(k) <= placed->filled.size()) {
           filled.odometry_pose = placed->filled[k - 1];
-          filled.odometry_run = placed->run;
+          filled.odometry_run = placed->filled_run;
         }
         WriteLocked(std::move(filled), &undo);
       }

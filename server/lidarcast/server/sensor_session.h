@@ -119,6 +119,7 @@ class SensorSession {
   // Where the odometry placed a scan and the lost ones before it (the filled frames).
   struct Placement {
     std::vector<Pose> filled;
+    uint64_t filled_run = 0;  // the filled frames' run: the one before, where the scan restarted it
     Pose pose = Pose::Identity();
     uint64_t run = 0;
   };
@@ -128,6 +129,8 @@ class SensorSession {
   std::optional<Placement> Place(uint64_t sequence, const std::vector<float>& ranges,
                                  const ScanGap& gap, bool first, uint64_t last_sequence)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(accept_mutex_);
+  // A scan with the client's pose: not registered, and the odometry starts over at the next scan.
+  std::optional<Placement> NoPlacement() ABSL_EXCLUSIVE_LOCKS_REQUIRED(accept_mutex_);
   absl::Status CheckLocked(uint64_t sequence, const std::vector<float>& ranges) const;
   ScanGap GapLocked(uint64_t sequence, int64_t timestamp_us) const;
   // What one Accept changed, for Revert.
