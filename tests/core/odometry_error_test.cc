@@ -67,17 +67,19 @@ TEST(OdometryError, ADriveShorterThanEveryLengthHasNoSegments) {
 }
 
 TEST(VoxelMap, NearestSearchesTheNeighbouringVoxelsOnly) {
+  // 1 m voxels of at most 2 points, kept at least sqrt(1 / 2) m apart.
   VoxelMap map(1.0, 50.0, 2);
-  map.Update({Eigen::Vector3f(0.5f, 0.5f, 0.5f), Eigen::Vector3f(0.6f, 0.5f, 0.5f),
-              Eigen::Vector3f(0.7f, 0.5f, 0.5f), Eigen::Vector3f(3.5f, 0.5f, 0.5f)},
+  map.Update({Eigen::Vector3f(0.1f, 0.5f, 0.5f), Eigen::Vector3f(0.3f, 0.5f, 0.5f),
+              Eigen::Vector3f(0.9f, 0.5f, 0.5f), Eigen::Vector3f(0.95f, 0.1f, 0.1f),
+              Eigen::Vector3f(3.5f, 0.5f, 0.5f)},
              Pose::Identity());
-  EXPECT_EQ(map.points(), 3u);  // at most 2 per voxel
+  EXPECT_EQ(map.points(), 3u);  // 0.3 too close to 0.1; 0.95 finds the voxel full
   EXPECT_EQ(map.voxels(), 2u);
   Eigen::Vector3d nearest;
   double sq = 0;
   ASSERT_TRUE(map.Nearest(Eigen::Vector3d(1.4, 0.5, 0.5), &nearest, &sq));
-  EXPECT_NEAR(nearest.x(), 0.6, 1e-6);
-  EXPECT_NEAR(sq, 0.8 * 0.8, 1e-6);
+  EXPECT_NEAR(nearest.x(), 0.9, 1e-6);
+  EXPECT_NEAR(sq, 0.5 * 0.5, 1e-6);
   // Two voxels away from both: nothing.
   EXPECT_FALSE(map.Nearest(Eigen::Vector3d(-1.5, 0.5, 0.5), &nearest, &sq));
   // Points seen from a moved sensor are placed in the world.
