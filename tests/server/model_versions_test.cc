@@ -128,7 +128,11 @@ std::vector<Answer> StreamScans(TestServer& s, const std::string& sensor, int n,
 
 TEST_F(ModelVersionsTest, ANewVersionIsSwappedInUnderLoadWithoutALostOrRewarmedAnswer) {
   WriteVersion(1, 1);
-  TestServer s(Options());
+  // The sensors' scans carry no poses; the session odometry, whose registrations four sensors pay
+  // per scan (slow under a sanitizer), is not what this test measures.
+  server::ServiceOptions options = Options();
+  options.session_odometry = false;
+  TestServer s(options);
   EXPECT_EQ(Versions(s), "1:MODEL_VERSION_READY* ");
   constexpr int kSensors = 4;
   // Each sensor streams until 10 of its scans went after the swap (however long loading takes,

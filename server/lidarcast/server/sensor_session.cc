@@ -30,11 +30,8 @@ SensorSession::SensorSession(std::string sensor_id, int past_frames, int pixels,
       odometry_projector_(odometry_projector),
       ring_(past_frames),
       last_active_(settings_.time->Now()) {
-  if (odometry_projector_ != nullptr) {
-    OdometryOptions options;
-    options.threads = 0;  // the cores the batch leaves free (ParallelFor shares them out)
-    odometry_ = std::make_unique<ScanOdometry>(options);
-  }
+  // One thread: the accepting one (a registration's iterations would each start helper threads).
+  if (odometry_projector_ != nullptr) odometry_ = std::make_unique<ScanOdometry>();
 }
 
 absl::Status SensorSession::CheckLocked(uint64_t sequence, const std::vector<float>& ranges) const {
