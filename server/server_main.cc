@@ -17,6 +17,7 @@
 #include "absl/flags/usage.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "lidarcast/base/allocator_tuning.h"
 #include "lidarcast/base/file_util.h"
 #include "lidarcast/base/status_macros.h"
 #include "lidarcast/network/model_file.h"
@@ -382,6 +383,7 @@ int Run() {
 }  // namespace lidarcast::server
 
 int main(int argc, char** argv) {
+  lidarcast::KeepLargeBuffersInTheHeap();
   absl::SetProgramUsageMessage(
       "lidarcast-server: streams predicted LiDAR scans over gRPC.\n"
       "  lidarcast-server [--model models/fusion-hdl64e-64x2048.lcm] [--address 0.0.0.0:50051]\n"

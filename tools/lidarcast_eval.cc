@@ -18,6 +18,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
+#include "lidarcast/base/allocator_tuning.h"
 #include "lidarcast/base/status_macros.h"
 #include "lidarcast/cli/dataset_list.h"
 #include "lidarcast/cli/drive_flags.h"
@@ -339,7 +340,7 @@ absl::Status Run() {
       OpenDatasetList(absl::GetFlag(FLAGS_dataset), absl::GetFlag(FLAGS_sequences),
                       tools::DriveOptionsFromFlags()));
   for (ListedDrive& listed : drives_listed) {
-    Frames fr{listed.name, listed.root, listed.id, std::move(listed.drive), {}, {}, {}};
+    Frames fr{listed.name, listed.root, listed.id, std::move(listed.drive), {}, {}, {}, {}};
     fr.truth_ranges.resize(fr.seq.num_frames());
     if (engine) fr.ranges.resize(fr.seq.num_frames());
     std::vector<absl::Status> read(fr.seq.num_frames());
@@ -716,6 +717,7 @@ absl::Status Run() {
 }  // namespace lidarcast
 
 int main(int argc, char** argv) {
+  lidarcast::KeepLargeBuffersInTheHeap();
   lidarcast::tools::InitTool(
       argc, argv,
       "The paper's evaluation on a test split: TCNet and the identity, constant-velocity and\n"

@@ -14,6 +14,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
+#include "lidarcast/base/allocator_tuning.h"
 #include "lidarcast/base/status_macros.h"
 #include "lidarcast/cli/drive_flags.h"
 #include "lidarcast/cli/json_output.h"
@@ -518,6 +519,7 @@ absl::Status Main() {
 }  // namespace lidarcast::client
 
 int main(int argc, char** argv) {
+  lidarcast::KeepLargeBuffersInTheHeap();
   lidarcast::tools::InitTool(
       argc, argv,
       "lidarcast-loadtest: open-loop load from N simulated sensors at R Hz.\n"

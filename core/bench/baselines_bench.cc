@@ -13,6 +13,7 @@
 #include <string>
 #include <thread>
 
+#include "lidarcast/base/allocator_tuning.h"
 #include "lidarcast/base/random.h"
 #include "lidarcast/io/kitti_sequence.h"
 #include "lidarcast/predict/baselines.h"
@@ -172,4 +173,11 @@ BENCHMARK(BM_ServedFusionBatch)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->
 }  // namespace
 }  // namespace lidarcast
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  lidarcast::KeepLargeBuffersInTheHeap();  // as the server does
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

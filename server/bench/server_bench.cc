@@ -11,6 +11,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "lidarcast/base/allocator_tuning.h"
 #include "lidarcast/base/status_macros.h"
 #include "lidarcast/cli/json_output.h"
 #include "lidarcast/cli/network_flags.h"
@@ -201,6 +202,7 @@ absl::Status Main() {
 }  // namespace lidarcast::server
 
 int main(int argc, char** argv) {
+  lidarcast::KeepLargeBuffersInTheHeap();
   lidarcast::tools::InitTool(
       argc, argv,
       "lidarcast-server-bench: server overhead per prediction and batching gain.\n"

@@ -94,5 +94,31 @@ TEST(VoxelMap, NearestSearchesTheNeighbouringVoxelsOnly) {
   EXPECT_EQ(map.voxels(), 1u);
 }
 
+TEST(VoxelMap, ABoundedSearchFindsWhatTheFullSearchFindsWithinTheBound) {
+  VoxelMap map(1.0, 100.0, 20);
+  std::vector<Eigen::Vector3f> points;
+  uint32_t state = 12345;
+  const auto uniform = [&state] {  // in [-4, 4)
+    state = state * 1664525u + 1013904223u;
+    return static_cast<float>(state >> 8) / static_cast<float>(1 << 24) * 8.0f - 4.0f;
+  };
+  for (int i = 0; i < 3000; ++i) points.emplace_back(uniform(), uniform(), uniform());
+  map.Update(points, Pose::Identity());
+  for (int q = 0; q < 2000; ++q) {
+    const Eigen::Vector3d query(uniform(), uniform(), uniform());
+    Eigen::Vector3d full, bounded;
+    double full_sq = 0, bounded_sq = 0;
+    const bool any = map.Nearest(query, &full, &full_sq);
+    for (const double bound : {0.05, 0.3, 0.8, 2.0}) {
+      const bool found = map.Nearest(query, &bounded, &bounded_sq, nullptr, bound * bound);
+      ASSERT_EQ(found, any && full_sq < bound * bound) << q << " " << bound;
+      if (found) {
+        EXPECT_EQ(bounded_sq, full_sq);
+        EXPECT_TRUE(bounded == full);
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace lidarcast

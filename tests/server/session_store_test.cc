@@ -91,6 +91,24 @@ TEST(SensorSession, PlacesWindowsWithoutPosesByItsOwnOdometry) {
   EXPECT_NEAR(window.past_poses[2].translation().x(), 1.0, 0.05);
 }
 
+TEST(SensorSession, JoinsTheRunsOfAWindowWhereTheOdometryLostTrack) {
+  const DrivingSensor drive;
+  SensorSession s("car-1", 3, drive.pixels(), {}, &drive.projector());
+  PredictorInput window;
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_TRUE(s.Accept(k + 1, 100000 * (k + 1), drive.ScanAt(k), std::nullopt, &window).ok());
+  }
+  // The next scan is of somewhere else (the scene 60 m away, outside the map): the odometry
+  // starts over there, the window goes on, its
+  // older frames placed before it by their own run's motion.
+  ASSERT_TRUE(s.Accept(4, 400000, drive.ScanAt(120), std::nullopt, &window).ok());
+  ASSERT_EQ(window.past_poses.size(), 3u);
+  EXPECT_TRUE(window.past_poses[2].isApprox(Pose::Identity()));
+  EXPECT_NEAR(window.past_poses[1].translation().x(), -0.5, 0.05);
+  EXPECT_NEAR(window.past_poses[0].translation().x(), -1.0, 0.05);
+  EXPECT_NEAR(window.past_poses[0].translation().y(), 0.0, 0.05);
+}
+
 TEST(SensorSession, TheClientsPosesWinOverTheOdometry) {
   const DrivingSensor drive;
   SensorSession s("car-1", 2, drive.pixels(), {}, &drive.projector());

@@ -77,6 +77,31 @@ TEST_F(OdometryTest, LostScansTakeTheConstantMotionAndResetStartsOver) {
   EXPECT_TRUE(odometry.Register(clouds_[6]).pose.isApprox(Pose::Identity()));
 }
 
+TEST_F(OdometryTest, ScansThatNeverConvergeInARowLoseTrack) {
+  Simulate("town", 6, 6);
+  OdometryOptions options;
+  options.max_iterations = 1;  // no registration converges in one step
+  options.max_unconverged_scans = 2;
+  ScanOdometry odometry(options);
+  EXPECT_FALSE(odometry.Register(clouds_[0]).restarted);  // the first scan needs no registration
+  const OdometryStep once = odometry.Register(clouds_[1]);
+  EXPECT_FALSE(once.converged);
+  EXPECT_FALSE(once.restarted);
+  const OdometryStep twice = odometry.Register(clouds_[2]);
+  EXPECT_TRUE(twice.restarted);
+  EXPECT_TRUE(twice.pose.isApprox(Pose::Identity()));
+  EXPECT_FALSE(odometry.Register(clouds_[3]).restarted);  // counted afresh after the restart
+  // With enough iterations the same scans converge and never restart.
+  ScanOdometry tracking;
+  for (int f = 0; f < 6; ++f) {
+    const OdometryStep step = tracking.Register(clouds_[f]);
+    EXPECT_FALSE(step.restarted) << f;
+    if (f > 0) {
+      EXPECT_TRUE(step.converged) << f;
+    }
+  }
+}
+
 TEST_F(OdometryTest, AWindowWithoutPosesIsPlacedByItsOwnOdometry) {
   Simulate("town", 6, 5);
   PredictorInput in;
@@ -104,6 +129,9 @@ TEST(OdometryOptions, BadOptionsAreRefused) {
   EXPECT_FALSE(o.Validate().ok());
   o = {};
   o.max_iterations = 0;
+  EXPECT_FALSE(o.Validate().ok());
+  o = {};
+  o.max_unconverged_scans = -1;
   EXPECT_FALSE(o.Validate().ok());
 }
 

@@ -62,6 +62,7 @@ absl::Status OdometryOptions::Validate() const {
     return bad("initial_threshold_m must be > 0 and min_motion_m >= 0");
   if (max_iterations < 1 || !(converged_step > 0))
     return bad("max_iterations and converged_step must be positive");
+  if (max_unconverged_scans < 0) return bad("max_unconverged_scans must be >= 0");
   if (!(min_inlier_share >= 0 && min_inlier_share <= 1))
     return bad("min_inlier_share must lie in [0, 1]");
   if (threads < 0) return bad("threads must be >= 0");
@@ -75,6 +76,7 @@ void ScanOdometry::Reset() {
   map_.Clear();
   frames_ = 0;
   pose_ = last_motion_ = Pose::Identity();
+  unconverged_scans_ = 0;
   deviation_sse_ = 0.0;
   deviation_samples_ = 0;
 }
@@ -107,7 +109,7 @@ Pose ScanOdometry::Align(const std::vector<Eigen::Vector3f>& source, const Pose&
           const Eigen::Vector3d q = T * source[i].cast<double>();
           Eigen::Vector3d nearest, normal = Eigen::Vector3d::Zero();
           double sq = 0;
-          if (!map_.Nearest(q, &nearest, &sq, plane ? &normal : nullptr) || sq > max_sq) continue;
+          if (!map_.Nearest(q, &nearest, &sq, plane ? &normal : nullptr, max_sq)) continue;
           ++s.used;
           if (normal.squaredNorm() > 0) {
             const double r = normal.dot(q - nearest);
@@ -141,7 +143,10 @@ Pose ScanOdometry::Align(const std::vector<Eigen::Vector3f>& source, const Pose&
     const Eigen::Matrix<double, 6, 1> delta = total.H.ldlt().solve(-total.g);
     if (!delta.allFinite()) break;
     T = RigidUpdate(delta) * T;
-    if (delta.norm() < options_.converged_step) break;
+    if (delta.norm() < options_.converged_step) {
+      step->converged = true;
+      break;
+    }
   }
   step->registered = step->correspondences >= 6;
   return step->registered ? T : guess;
@@ -171,8 +176,11 @@ OdometryStep ScanOdometry::Register(const PointCloud& scan) {
     step.registered = true;
   } else {
     step.pose = Orthonormalized(Align(source, guess, threshold_m(), &step));
+    unconverged_scans_ = step.converged ? 0 : unconverged_scans_ + 1;
     const bool lost =
-        step.correspondences < options_.min_inlier_share * static_cast<double>(source.size());
+        step.correspondences < options_.min_inlier_share * static_cast<double>(source.size()) ||
+        (options_.max_unconverged_scans > 0 &&
+         unconverged_scans_ >= options_.max_unconverged_scans);
     if (lost) {
       Reset();
       frames_ = 1;

@@ -30,6 +30,9 @@ struct OdometryOptions {
   // lost track (the sensor jumped: a replayed drive starting over, a scan of somewhere else); the
   // odometry starts over there. Tracking, 85-100% find one.
   double min_inlier_share = 0.5;
+  // This many scans in a row that end at max_iterations also lost track (a jump the inliers did
+  // not show: the scan found a wrong place in the map, which its points then spoil); 0: never.
+  int max_unconverged_scans = 3;
   double converged_step = 1e-4;  // stop when the update is smaller (rad and m together)
   int threads = 1;               // for the correspondences (0: all cores)
   // Residuals along the map's local plane normal where the nearest point's voxel is planar (else
@@ -45,6 +48,7 @@ struct OdometryStep {
   bool restarted = false;        // it lost track and started over here: the pose is the identity
   int iterations = 0;
   int correspondences = 0;
+  bool converged = false;  // within max_iterations
 };
 
 class ScanOdometry {
@@ -72,6 +76,7 @@ class ScanOdometry {
   int frames_ = 0;
   Pose pose_ = Pose::Identity();
   Pose last_motion_ = Pose::Identity();
+  int unconverged_scans_ = 0;   // in a row, up to the newest
   double deviation_sse_ = 0.0;  // the adaptive threshold's sum of squared deviations
   int deviation_samples_ = 0;
 };

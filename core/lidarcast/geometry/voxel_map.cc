@@ -52,27 +52,46 @@ void VoxelMap::Update(const std::vector<Eigen::Vector3f>& points, const Pose& po
 }
 
 bool VoxelMap::Nearest(const Eigen::Vector3d& query, Eigen::Vector3d* nearest,
-                       double* squared_distance, Eigen::Vector3d* normal) const {
+                       double* squared_distance, Eigen::Vector3d* normal,
+                       double max_squared_distance) const {
   const Eigen::Vector3i key = KeyOf(query);
+  // Per axis, the squared distance from the query to the slab of the voxels below, its own
+  // (0) and above: a neighbour's points lie at least the sum of its three axes away.
+  double gap_sq[3][3];
+  for (int a = 0; a < 3; ++a) {
+    const double below = query(a) - key(a) * voxel_m_;
+    const double above = (key(a) + 1) * voxel_m_ - query(a);
+    gap_sq[a][0] = below * below;
+    gap_sq[a][1] = 0.0;
+    gap_sq[a][2] = above * above;
+  }
   double best = std::numeric_limits<double>::infinity();
+  bool found = false;
+  const auto visit = [&](int dx, int dy, int dz) {
+    const double bound = gap_sq[0][dx + 1] + gap_sq[1][dy + 1] + gap_sq[2][dz + 1];
+    if (bound >= max_squared_distance || bound >= best) return;
+    const auto it = voxels_.find(Eigen::Vector3i(key.x() + dx, key.y() + dy, key.z() + dz));
+    if (it == voxels_.end()) return;
+    for (const Eigen::Vector3d& p : it->second.points) {
+      const double d = (p - query).squaredNorm();
+      if (d < best && d < max_squared_distance) {
+        best = d;
+        found = true;
+        *nearest = p;
+        if (normal != nullptr) *normal = it->second.normal;
+      }
+    }
+  };
+  visit(0, 0, 0);  // first: its points bound the search of the others
   for (int dx = -1; dx <= 1; ++dx) {
     for (int dy = -1; dy <= 1; ++dy) {
       for (int dz = -1; dz <= 1; ++dz) {
-        const auto it = voxels_.find(Eigen::Vector3i(key.x() + dx, key.y() + dy, key.z() + dz));
-        if (it == voxels_.end()) continue;
-        for (const Eigen::Vector3d& p : it->second.points) {
-          const double d = (p - query).squaredNorm();
-          if (d < best) {
-            best = d;
-            *nearest = p;
-            if (normal != nullptr) *normal = it->second.normal;
-          }
-        }
+        if (dx != 0 || dy != 0 || dz != 0) visit(dx, dy, dz);
       }
     }
   }
   *squared_distance = best;
-  return std::isfinite(best);
+  return found;
 }
 
 }  // namespace lidarcast

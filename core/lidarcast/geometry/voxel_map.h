@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "absl/container/flat_hash_map.h"
@@ -37,9 +38,11 @@ class VoxelMap {
   // The nearest map point to `query` (world) among its voxel and the 26 neighbours; false where
   // they hold none. normal (optional): the unit normal of the points of the nearest point's
   // voxel where they lie on a plane (at least 5, the smallest spread under 0.3 of the next), else
-  // zero.
+  // zero. Only points closer than sqrt(max_squared_distance) count: the neighbours that lie
+  // farther are not looked up.
   bool Nearest(const Eigen::Vector3d& query, Eigen::Vector3d* nearest, double* squared_distance,
-               Eigen::Vector3d* normal = nullptr) const;
+               Eigen::Vector3d* normal = nullptr,
+               double max_squared_distance = std::numeric_limits<double>::infinity()) const;
 
  private:
   Eigen::Vector3i KeyOf(const Eigen::Vector3d& p) const {

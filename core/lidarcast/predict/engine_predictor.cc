@@ -100,6 +100,7 @@ absl::StatusOr<std::vector<PredictorOutput>> EnginePredictor::PredictBatch(
     std::vector<PredictorOutput> out(batch);
     for (int64_t b = 0; b < batch; ++b) {
       const float* newest = inputs[b]->past_ranges.back().data();
+      out[b].stages = priors[b]->stages;
       out[b].ranges.resize(constant->frames());
       out[b].mask_prob.resize(constant->frames());
       for (int f = 0; f < constant->frames(); ++f) {
@@ -125,6 +126,7 @@ absl::StatusOr<std::vector<PredictorOutput>> EnginePredictor::PredictBatch(
   const int64_t frames = range.size(1);
   std::vector<PredictorOutput> out(batch);
   for (int64_t b = 0; b < batch; ++b) {
+    if (!priors.empty()) out[b].stages = priors[b]->stages;
     for (int64_t f = 0; f < frames; ++f) {
       const float* r = range[b][f].data_ptr<float>();
       const float* m = mask[b][f].data_ptr<float>();

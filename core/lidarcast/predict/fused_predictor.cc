@@ -1,6 +1,7 @@
 #include "lidarcast/predict/fused_predictor.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdint>
 #include <limits>
 #include <optional>
@@ -12,12 +13,14 @@
 namespace lidarcast {
 namespace {
 
-#define LIDARCAST_SELECTOR_CLONES LIDARCAST_TARGET_CLONES("arch=x86-64-v3", "default")
+#define LIDARCAST_SELECTOR_CLONES \
+  LIDARCAST_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default")
 
 // The selector runs on blocks of kBlock pixels, one pixel per lane: a block's features are
 // stored feature-major (x[k] holds feature k of every pixel), so each weight is broadcast once
-// per block and the sums of kBlock pixels advance together.
-constexpr int kBlock = kFeatureBlock;
+// per block and the sums of kBlock pixels advance together. A block is two of the features'
+// blocks: 16 lanes fill an AVX-512 register, while the features are fastest 8 at a time.
+constexpr int kBlock = 2 * kFeatureBlock;
 typedef float Lanes __attribute__((vector_size(kBlock * sizeof(float))));
 
 // Outputs [first, first + J) of a layer (weight row-major, outputs x inputs) for kPair blocks;
@@ -110,6 +113,17 @@ class BlockSelector {
   }
 
   float* features(int slot) { return reinterpret_cast<float*>(x_[slot]); }
+  // Fills block `slot` with the features of pixels [first, first + kBlock), two feature blocks.
+  void FillFeatures(int slot, const StepFeatures& features, int64_t first) {
+    float half[kFusionFeatures * kFeatureBlock];
+    float* x = this->features(slot);
+    for (int h = 0; h < kBlock / kFeatureBlock; ++h) {
+      features.Block(first + h * kFeatureBlock, half);
+      for (int k = 0; k < kFusionFeatures; ++k) {
+        std::copy_n(half + k * kFeatureBlock, kFeatureBlock, x + k * kBlock + h * kFeatureBlock);
+      }
+    }
+  }
   void Choose(uint8_t (*choices)[kBlock]) {
     ChooseBlocks(selector_, inv_std_, x_, scratch_, widest_, choices);
   }
@@ -202,9 +216,15 @@ FusedPredictor::FusedPredictor(FusionSelector selector, const RangeProjector& pr
     : selector_(std::move(selector)), projector_(projector), future_(future_frames), icp_(icp) {}
 
 absl::StatusOr<PredictorOutput> FusedPredictor::Predict(const PredictorInput& input) const {
+  const auto start = std::chrono::steady_clock::now();
   LIDARCAST_ASSIGN_OR_RETURN(const WindowCandidates candidates,
                              RenderFusionCandidates(input, projector_, future_, icp_));
-  return Choose(candidates);
+  const auto rendered = std::chrono::steady_clock::now();
+  PredictorOutput out = Choose(candidates);
+  out.stages.candidates_seconds = std::chrono::duration<double>(rendered - start).count();
+  out.stages.choice_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - rendered).count();
+  return out;
 }
 
 PredictorOutput FusedPredictor::Choose(const WindowCandidates& candidates) const {
@@ -258,7 +278,9 @@ PredictorOutput FusedPredictor::Choose(const WindowCandidates& candidates) const
       const int64_t chunk_first = (chunk % chunks_per_step) * kChunk;
       for (int64_t first = chunk_first; first < std::min(pixels, chunk_first + kChunk);
            first += kBlock) {
-        if (!features.AnyCandidate(first)) continue;
+        if (!features.AnyCandidate(first) && !features.AnyCandidate(first + kFeatureBlock)) {
+          continue;
+        }
         if (k < selector_.constant_velocity_steps) {
           // A block whose every pixel keeps its constant-velocity point needs no selector.
           const std::vector<float>& cv = candidates.steps[k].constant_velocity;
@@ -273,7 +295,7 @@ PredictorOutput FusedPredictor::Choose(const WindowCandidates& candidates) const
             continue;
           }
         }
-        features.Block(first, selector.features(slots));
+        selector.FillFeatures(slots, features, first);
         firsts[slots] = first;
         if (++slots == kPair) run(k);
       }

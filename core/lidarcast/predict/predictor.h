@@ -15,9 +15,16 @@ struct PredictorInput {
   std::vector<Pose> past_poses;                 // empty, or P world poses of the sensor
 };
 
+// Where a window's prediction spent its time, for the stages a predictor has (0: none).
+struct PredictionStages {
+  double candidates_seconds = 0;  // the baselines' points rendered into the future views
+  double choice_seconds = 0;      // the features and the selector's choice among them
+};
+
 struct PredictorOutput {
   std::vector<std::vector<float>> ranges;     // F images of H * W, -1 where nothing is predicted
   std::vector<std::vector<float>> mask_prob;  // F images of H * W in [0, 1]
+  PredictionStages stages;
 };
 
 class Predictor {

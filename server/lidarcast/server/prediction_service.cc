@@ -128,9 +128,7 @@ absl::Status PredictionService::StartPredictNext(grpc::CallbackServerContext* co
       AcceptedScan accepted,
       session->Accept(request->scan().sequence(), request->scan().timestamp_us(), scan.ranges,
                       scan.pose, &window));
-  if (!accepted.gap.empty()) {
-    state_->metrics().RecordGap(accepted.window_restarted, accepted.missing_scans);
-  }
+  state_->RecordAccepted(accepted);
   if (accepted.scans_needed > 0) {
     FillWarmingUp(request->scan().sequence(), accepted, response->mutable_warming_up());
     Finish(reactor, "PredictNext", start, absl::OkStatus());

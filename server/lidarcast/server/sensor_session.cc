@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <chrono>
 
 #include "absl/strings/str_cat.h"
 #include "lidarcast/io/wire_format.h"
@@ -124,12 +125,15 @@ absl::StatusOr<AcceptedScan> SensorSession::Accept(uint64_t sequence, int64_t ti
   // Registered without mutex_; accept_mutex_ keeps every other Accept and Revert out meanwhile.
   // A scan with the client's pose needs no odometry; the odometry starts over at the next one
   // without.
+  const auto registering = std::chrono::steady_clock::now();
   const std::optional<Placement> placed =
       pose ? NoPlacement() : Place(sequence, ranges, gap, first, last_sequence);
+  const auto registered = std::chrono::steady_clock::now();
   std::lock_guard<std::mutex> lock(mutex_);
   if (absl::Status checked = CheckLocked(sequence, ranges); !checked.ok()) return checked;
   Undo undo{{}, written_, run_, accepted_, last_sequence_, last_timestamp_us_, last_pose_};
   AcceptedScan result;
+  result.registration_seconds = std::chrono::duration<double>(registered - registering).count();
   if (gap.found) {
     result.missing_scans = gap.missing;
     result.gap = gap.why;
@@ -163,7 +167,10 @@ absl::StatusOr<AcceptedScan> SensorSession::Accept(uint64_t sequence, int64_t ti
     result.scans_needed = past_frames_ - static_cast<int>(run_);
     return result;
   }
+  const auto assembling = std::chrono::steady_clock::now();
   *window = WindowLocked(&result.filled_inputs);
+  result.window_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - assembling).count();
   return result;
 }
 
@@ -210,15 +217,30 @@ PredictorInput SensorSession::WindowLocked(int* filled) const {
     }
     return in;
   }
-  // The session odometry's poses, when it placed every frame in one run.
-  const uint64_t run = ring_[written_ % past_frames_].odometry_run;
+  // The session odometry's poses, when it placed every frame. Where it started over within the
+  // window, the frames of the run before keep their motions among themselves and are joined to
+  // the next run by that run's newest motion (identity if it has none): placing them costs
+  // nothing, registering the window within itself (the predictor's fallback) a registration
+  // per frame.
+  std::vector<const Frame*> frames;
   for (int i = 0; i < past_frames_; ++i) {
-    const Frame& frame = ring_[(written_ + i) % past_frames_];
-    if (!frame.odometry_pose || frame.odometry_run != run) {
-      in.past_poses.clear();
-      return in;
+    frames.push_back(&ring_[(written_ + i) % past_frames_]);
+    if (!frames.back()->odometry_pose) return in;
+  }
+  in.past_poses.assign(past_frames_, Pose::Identity());
+  in.past_poses.back() = *frames.back()->odometry_pose;
+  Pose to_newest_run = Pose::Identity();  // from the run of frame i + 1 to the newest run's frame
+  for (int i = past_frames_ - 2; i >= 0; --i) {
+    const Frame& frame = *frames[i];
+    const Frame& next = *frames[i + 1];
+    if (frame.odometry_run != next.odometry_run) {
+      Pose motion = Pose::Identity();  // frame i's run's newest motion, taken as i to i + 1
+      if (i > 0 && frames[i - 1]->odometry_run == frame.odometry_run) {
+        motion = frames[i - 1]->odometry_pose->inverse() * *frame.odometry_pose;
+      }
+      to_newest_run = in.past_poses[i + 1] * motion.inverse() * frame.odometry_pose->inverse();
     }
-    in.past_poses.push_back(*frame.odometry_pose);
+    in.past_poses[i] = to_newest_run * *frame.odometry_pose;
   }
   return in;
 }

@@ -61,7 +61,9 @@ struct AcceptedScan {
   // The gap found just before this scan (scans lost, what was wrong); 0 and "" when none.
   int64_t missing_scans = 0;
   std::string gap;
-  bool window_restarted = false;  // the gap was not filled: the window starts again here
+  bool window_restarted = false;    // the gap was not filled: the window starts again here
+  double registration_seconds = 0;  // the session odometry's registration of the scan
+  double window_seconds = 0;        // the window's range images and poses, when it was filled
 };
 
 class SensorSession {
@@ -79,8 +81,8 @@ class SensorSession {
   // (scan_gap.h) restarts the window or, with GapPolicy::kFill, fills it. When P consecutive
   // scans are in, *window receives them, oldest first, and their poses when every one of them had
   // a pose (in one step, so that concurrent callers each get the window of their own scan), else
-  // the session odometry's poses when it placed every one of them since its last restart (a gap
-  // it cannot bridge, a timestamp going back).
+  // the session odometry's poses when it placed every one of them (across a restart of it, a
+  // gap it cannot bridge or a lost track, joined by the constant-motion guess).
   absl::StatusOr<AcceptedScan> Accept(uint64_t sequence, int64_t timestamp_us,
                                       const std::vector<float>& ranges,
                                       const std::optional<Pose>& pose, PredictorInput* window);

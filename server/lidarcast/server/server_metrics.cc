@@ -46,6 +46,21 @@ ServerMetrics::ServerMetrics(const ModelLabels& model)
                         .Help("Scans found missing in gaps, by sequence number or by time")
                         .Register(*registry_)
                         .Add({});
+  auto& stages =
+      prometheus::BuildHistogram()
+          .Name("lidarcast_stage_seconds")
+          .Help(
+              "Time per scan in each stage of serving: decode (the request's scan to a range "
+              "image), registration (the session odometry), window (the session's past scans "
+              "to the predictor's input), candidates (the baselines' points in the future views), "
+              "choice (features and selector), encode (the answer); queue wait and predictor "
+              "time per batch have their own histograms")
+          .Register(*registry_);
+  for (const char* stage : kStages) {
+    stages_[stage] = &stages.Add({{"stage", stage}}, prometheus::Histogram::BucketBoundaries{
+                                                         0.0005, 0.001, 0.002, 0.005, 0.01, 0.015,
+                                                         0.02, 0.03, 0.05, 0.075, 0.1, 0.2, 0.5});
+  }
   queue_wait_ = &prometheus::BuildHistogram()
                      .Name("lidarcast_queue_wait_seconds")
                      .Help("From submission to the batcher until an engine picks the window up")
@@ -130,6 +145,11 @@ void ServerMetrics::RecordInference(const std::string& predictor, int batch_size
   }
   h->Observe(seconds);
   batch_size_->Observe(batch_size);
+}
+
+void ServerMetrics::RecordStage(const std::string& stage, double seconds) {
+  const auto it = stages_.find(stage);
+  if (it != stages_.end()) it->second->Observe(seconds);
 }
 
 void ServerMetrics::RecordModelPrediction(const std::string& model, int64_t version) {

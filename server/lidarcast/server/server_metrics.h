@@ -34,6 +34,10 @@ class ServerMetrics {
   void RecordQueueWait(double seconds) { queue_wait_->Observe(seconds); }
   void RecordInference(const std::string& predictor, int batch_size, double seconds);
   void RecordPointsPerScan(double points) { points_per_scan_->Observe(points); }
+  // Time a scan or its window spent in one stage of serving: one of kStages.
+  static constexpr const char* kStages[] = {"decode",     "registration", "window",
+                                            "candidates", "choice",       "encode"};
+  void RecordStage(const std::string& stage, double seconds);
   void RecordDropped(const std::string& reason);
   // A gap between a session's scans: `missing` scans lost, the window restarted or filled.
   void RecordGap(bool restarted, int64_t missing);
@@ -56,6 +60,7 @@ class ServerMetrics {
   prometheus::Histogram* queue_wait_;
   prometheus::Histogram* batch_size_;
   prometheus::Histogram* points_per_scan_;
+  std::map<std::string, prometheus::Histogram*> stages_;  // filled once, read-only after
   prometheus::Gauge* active_sessions_;
   prometheus::Gauge* queue_depth_;
   prometheus::Gauge* resident_versions_;

@@ -325,10 +325,20 @@ absl::StatusOr<SessionSettings> ServiceState::ResolveSettings(
 
 absl::StatusOr<DecodedScan> ServiceState::Decode(const v1::Scan& scan,
                                                  const SessionSettings& settings) {
+  const auto start = Clock::now();
   absl::StatusOr<DecodedScan> decoded =
       DecodeScan(scan, served_[settings.model_index]->projector, options_.max_points_per_scan);
+  metrics_->RecordStage("decode", std::chrono::duration<double>(Clock::now() - start).count());
   if (decoded.ok() && decoded->points > 0) metrics_->RecordPointsPerScan(decoded->points);
   return decoded;
+}
+
+void ServiceState::RecordAccepted(const AcceptedScan& accepted) {
+  if (!accepted.gap.empty()) metrics_->RecordGap(accepted.window_restarted, accepted.missing_scans);
+  if (accepted.registration_seconds > 0) {
+    metrics_->RecordStage("registration", accepted.registration_seconds);
+  }
+  if (accepted.scans_needed == 0) metrics_->RecordStage("window", accepted.window_seconds);
 }
 
 std::shared_ptr<SensorSession> ServiceState::NewSession(const std::string& sensor_id,
@@ -392,9 +402,17 @@ absl::StatusOr<std::shared_ptr<WorkItem>> ServiceState::SubmitWindow(
       }
       session->RememberPrediction(meta.sequence, std::move(frames));
     }
+    const PredictionStages& stages = result->output.stages;
+    if (stages.candidates_seconds > 0) {
+      metrics_->RecordStage("candidates", stages.candidates_seconds);
+      metrics_->RecordStage("choice", stages.choice_seconds);
+    }
+    const auto encoding_start = Clock::now();
     v1::Prediction prediction;
     EncodePrediction(result->output, meta, version ? version->predictor : predictor, encoding,
                      *projector, mask_threshold, &prediction);
+    metrics_->RecordStage("encode",
+                          std::chrono::duration<double>(Clock::now() - encoding_start).count());
     if (version) {
       prediction.set_model(version->name);
       prediction.set_model_version(version->version);

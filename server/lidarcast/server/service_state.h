@@ -136,6 +136,8 @@ class ServiceState {
   void ReplaceAuthTokens(TokenTable tokens) ABSL_LOCKS_EXCLUDED(tokens_mutex_);
   // A scan of a session of settings.model_index's model, into that model's range image.
   absl::StatusOr<DecodedScan> Decode(const v1::Scan& scan, const SessionSettings& settings);
+  // Records what a session's Accept found and spent (its gap, registration, window).
+  void RecordAccepted(const AcceptedScan& accepted);
   std::shared_ptr<SensorSession> NewSession(const std::string& sensor_id,
                                             const SessionSettings& settings) const;
   void SessionsChanged() { metrics_->SetActiveSessions(sessions_.size()); }

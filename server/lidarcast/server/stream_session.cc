@@ -75,9 +75,7 @@ absl::Status StreamSession::HandleScan(uint64_t slot, Clock::time_point accepted
   PredictorInput window;
   absl::StatusOr<AcceptedScan> result = session_->Accept(scan.sequence(), scan.timestamp_us(),
                                                          decoded->ranges, decoded->pose, &window);
-  if (result.ok() && !result->gap.empty()) {
-    state_->metrics().RecordGap(result->window_restarted, result->missing_scans);
-  }
+  if (result.ok()) state_->RecordAccepted(*result);
   if (!result.ok()) {
     AnswerError(slot, scan.sequence(), result.status(), accepted);
   } else if (result->scans_needed > 0) {
