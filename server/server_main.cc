@@ -18,6 +18,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "lidarcast/base/allocator_tuning.h"
+#include "lidarcast/base/background_thread.h"
 #include "lidarcast/base/file_util.h"
 #include "lidarcast/base/status_macros.h"
 #include "lidarcast/network/model_file.h"
@@ -346,7 +347,9 @@ int Run() {
 
   int signal_number = 0;
   // SIGHUP scans the model repository and re-reads the token file (a bad one is refused and
-  // the tokens in use stay).
+  // the tokens in use stay). A new version's load and warm-up run here, in the background:
+  // this thread has nothing else to do but wait for signals and drain.
+  RunThisThreadInTheBackground();
   while (sigwait(&signals, &signal_number) == 0 && signal_number == SIGHUP) {
     if (repository) {
       absl::StatusOr<std::string> changed = (*state)->ReloadModels();

@@ -138,6 +138,11 @@ if(LIDARCAST_BUILD_SERVER AND LIDARCAST_BUILD_TOOLS)
   add_test(NAME rolling_update
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/rolling_update.sh ${PROJECT_BINARY_DIR})
   set_tests_properties(rolling_update PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+  add_test(NAME rolling_update_default
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/rolling_update_default.sh
+                   ${PROJECT_BINARY_DIR})
+  set_tests_properties(rolling_update_default PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300
+                       RUN_SERIAL TRUE)
 endif()
 
 if(LIDARCAST_BUILD_SERVER AND LIDARCAST_BUILD_TOOLS)

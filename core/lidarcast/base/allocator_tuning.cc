@@ -1,5 +1,7 @@
 #include "lidarcast/base/allocator_tuning.h"
 
+#include <cstdlib>  // defines __GLIBC__ where it is glibc
+
 #if defined(__GLIBC__)
 #include <malloc.h>
 #endif
@@ -8,7 +10,7 @@ namespace lidarcast {
 
 void KeepLargeBuffersInTheHeap() {
 #if defined(__GLIBC__)
-  mallopt(M_MMAP_THRESHOLD, 64 << 20);
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // the most glibc accepts on 64-bit machines
   mallopt(M_TRIM_THRESHOLD, 256 << 20);
 #endif
 }

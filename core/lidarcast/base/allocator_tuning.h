@@ -6,7 +6,7 @@ namespace lidarcast {
 // By default glibc maps every buffer above a threshold (128 KB, raised as it sees larger ones)
 // with its own mmap and unmaps it when freed, so each window's range images and candidates
 // page-fault in afresh, and concurrent windows fault in each other's way (measured: a batch of
-// two windows at 64 x 2048 took 4.6 times one). Buffers up to 64 MB come from the heap instead,
+// two windows at 64 x 2048 took 4.6 times one). Buffers up to 32 MB come from the heap instead,
 // and up to 256 MB of freed memory at a heap's top is kept for the next window. Call once, at
 // the start of main, in processes that predict windows. No effect outside glibc.
 void KeepLargeBuffersInTheHeap();

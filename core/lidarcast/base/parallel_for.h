@@ -24,6 +24,13 @@ inline std::atomic<int>& ParallelForHelpers() {
   return helpers;
 }
 
+// Whether ParallelFor on this thread runs every block itself, taking no helper (background
+// work: see background_thread.h).
+inline bool& ParallelForWithoutHelpers() {
+  thread_local bool alone = false;
+  return alone;
+}
+
 // Takes up to `wanted` helpers such that callers' helpers together stay below the core count:
 // a ParallelFor inside another one's block (a batch's windows, each parallel inside) or beside
 // it (two engine workers) gets the cores that are left, often none, and runs its blocks itself,
@@ -68,7 +75,7 @@ inline void ParallelFor(int64_t n, int threads, int64_t min_block,
       }
     }
   };
-  const int reserved = ReserveParallelForHelpers(blocks - 1);
+  const int reserved = ParallelForWithoutHelpers() ? 0 : ReserveParallelForHelpers(blocks - 1);
   std::vector<std::thread> workers;
   try {
     workers.reserve(reserved);

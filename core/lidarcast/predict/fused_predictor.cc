@@ -18,8 +18,8 @@ namespace {
 
 // The selector runs on blocks of kBlock pixels, one pixel per lane: a block's features are
 // stored feature-major (x[k] holds feature k of every pixel), so each weight is broadcast once
-// per block and the sums of kBlock pixels advance together. A block is two of the features'
-// blocks: 16 lanes fill an AVX-512 register, while the features are fastest 8 at a time.
+// per block and the sums of kBlock pixels advance together: 16 lanes fill an AVX-512 register
+// (the features are computed 8 pixels at a time, and the pixels that need a choice gathered).
 constexpr int kBlock = 2 * kFeatureBlock;
 typedef float Lanes __attribute__((vector_size(kBlock * sizeof(float))));
 
@@ -113,17 +113,6 @@ class BlockSelector {
   }
 
   float* features(int slot) { return reinterpret_cast<float*>(x_[slot]); }
-  // Fills block `slot` with the features of pixels [first, first + kBlock), two feature blocks.
-  void FillFeatures(int slot, const StepFeatures& features, int64_t first) {
-    float half[kFusionFeatures * kFeatureBlock];
-    float* x = this->features(slot);
-    for (int h = 0; h < kBlock / kFeatureBlock; ++h) {
-      features.Block(first + h * kFeatureBlock, half);
-      for (int k = 0; k < kFusionFeatures; ++k) {
-        std::copy_n(half + k * kFeatureBlock, kFeatureBlock, x + k * kBlock + h * kFeatureBlock);
-      }
-    }
-  }
   void Choose(uint8_t (*choices)[kBlock]) {
     ChooseBlocks(selector_, inv_std_, x_, scratch_, widest_, choices);
   }
@@ -256,50 +245,71 @@ PredictorOutput FusedPredictor::Choose(const WindowCandidates& candidates) const
   const int64_t chunks = future_ * chunks_per_step;
   internal::ParallelFor(chunks, static_cast<int>(chunks), 1, [&](int64_t begin, int64_t end, int) {
     BlockSelector selector(selector_);
-    int64_t firsts[kPair];
-    int slots = 0;
+    // The pixels that need the selector, gathered a lane each into kPair blocks: `slot` blocks
+    // full, `lanes` lanes of the next.
+    int64_t pending[kPair][kBlock];
+    int slot = 0, lanes = 0;
+    float block[kFusionFeatures * kFeatureBlock];
     const auto run = [&](int k) {
+      const int used = slot + (lanes > 0 ? 1 : 0);
+      if (used == 0) return;
+      if (lanes > 0) {  // pad with the block's first pixel
+        float* x = selector.features(slot);
+        for (int l = lanes; l < kBlock; ++l) {
+          for (int f = 0; f < kFusionFeatures; ++f) x[f * kBlock + l] = x[f * kBlock];
+        }
+      }
       uint8_t choices[kPair][kBlock];
       selector.Choose(choices);
       const StepCandidates& s = candidates.steps[k];
       const bool keep = k < selector_.constant_velocity_steps;
-      for (int b = 0; b < slots; ++b) {
-        for (int64_t i = firsts[b]; i < std::min(pixels, firsts[b] + kBlock); ++i) {
-          const float r = ChosenRange(candidates, s, i, choices[b][i - firsts[b]], keep);
+      for (int b = 0; b < used; ++b) {
+        const int n = b < slot ? kBlock : lanes;
+        for (int l = 0; l < n; ++l) {
+          const int64_t i = pending[b][l];
+          const float r = ChosenRange(candidates, s, i, choices[b][l], keep);
           out.ranges[k][i] = r;
           out.mask_prob[k][i] = r > 0 ? 1.0f : 0.0f;
         }
       }
-      slots = 0;
+      slot = lanes = 0;
     };
     for (int64_t chunk = begin; chunk < end; ++chunk) {
       const int k = static_cast<int>(chunk / chunks_per_step);
       const StepFeatures& features = *steps[k];
+      // Below constant_velocity_steps a pixel with a constant-velocity point keeps it: only the
+      // others need the selector.
+      const bool keep = k < selector_.constant_velocity_steps;
+      const std::vector<float>& cv = candidates.steps[k].constant_velocity;
       const int64_t chunk_first = (chunk % chunks_per_step) * kChunk;
-      for (int64_t first = chunk_first; first < std::min(pixels, chunk_first + kChunk);
-           first += kBlock) {
-        if (!features.AnyCandidate(first) && !features.AnyCandidate(first + kFeatureBlock)) {
-          continue;
-        }
-        if (k < selector_.constant_velocity_steps) {
-          // A block whose every pixel keeps its constant-velocity point needs no selector.
-          const std::vector<float>& cv = candidates.steps[k].constant_velocity;
-          const int64_t last = std::min(pixels, first + kBlock);
-          bool all = true;
-          for (int64_t i = first; i < last; ++i) all = all && cv[i] > 0;
-          if (all) {
-            for (int64_t i = first; i < last; ++i) {
-              out.ranges[k][i] = cv[i];
-              out.mask_prob[k][i] = 1.0f;
-            }
+      const int64_t chunk_last = std::min(pixels, chunk_first + kChunk);
+      for (int64_t first = chunk_first; first < chunk_last; first += kFeatureBlock) {
+        int needed[kFeatureBlock];
+        int n = 0;
+        for (int64_t i = first; i < std::min(chunk_last, first + kFeatureBlock); ++i) {
+          if (!features.HasCandidate(i)) continue;
+          if (keep && cv[i] > 0) {
+            out.ranges[k][i] = cv[i];
+            out.mask_prob[k][i] = 1.0f;
             continue;
           }
+          needed[n++] = static_cast<int>(i - first);
         }
-        selector.FillFeatures(slots, features, first);
-        firsts[slots] = first;
-        if (++slots == kPair) run(k);
+        if (n == 0) continue;
+        features.Block(first, block);
+        for (int j = 0; j < n; ++j) {
+          float* x = selector.features(slot);
+          for (int f = 0; f < kFusionFeatures; ++f) {
+            x[f * kBlock + lanes] = block[f * kFeatureBlock + needed[j]];
+          }
+          pending[slot][lanes] = first + needed[j];
+          if (++lanes == kBlock) {
+            lanes = 0;
+            if (++slot == kPair) run(k);
+          }
+        }
       }
-      if (slots > 0) run(k);
+      run(k);
     }
   });
   return out;

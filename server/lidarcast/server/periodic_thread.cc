@@ -1,11 +1,13 @@
 #include "lidarcast/server/periodic_thread.h"
 
 #include "absl/time/time.h"
+#include "lidarcast/base/background_thread.h"
 
 namespace lidarcast::server {
 
-PeriodicThread::PeriodicThread(std::chrono::milliseconds period, std::function<void()> tick)
-    : period_(period), tick_(std::move(tick)), thread_([this] { Run(); }) {}
+PeriodicThread::PeriodicThread(std::chrono::milliseconds period, std::function<void()> tick,
+                               Priority priority)
+    : period_(period), priority_(priority), tick_(std::move(tick)), thread_([this] { Run(); }) {}
 
 PeriodicThread::~PeriodicThread() {
   {
@@ -16,6 +18,7 @@ PeriodicThread::~PeriodicThread() {
 }
 
 void PeriodicThread::Run() {
+  if (priority_ == Priority::kBackground) RunThisThreadInTheBackground();
   const absl::Duration period = absl::FromChrono(period_);
   while (true) {
     {

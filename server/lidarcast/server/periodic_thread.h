@@ -1,4 +1,5 @@
-// A thread that calls a function every period until the object is destroyed.
+// A thread that calls a function every period until the object is destroyed; in the background
+// (background_thread.h) where asked.
 #pragma once
 
 #include <chrono>
@@ -12,7 +13,9 @@ namespace lidarcast::server {
 
 class PeriodicThread {
  public:
-  PeriodicThread(std::chrono::milliseconds period, std::function<void()> tick);
+  enum class Priority { kNormal, kBackground };
+  PeriodicThread(std::chrono::milliseconds period, std::function<void()> tick,
+                 Priority priority = Priority::kNormal);
   ~PeriodicThread();  // stops after the tick in progress, if any
   PeriodicThread(const PeriodicThread&) = delete;
   PeriodicThread& operator=(const PeriodicThread&) = delete;
@@ -21,6 +24,7 @@ class PeriodicThread {
   void Run();
 
   const std::chrono::milliseconds period_;
+  const Priority priority_;
   const std::function<void()> tick_;
   absl::Mutex mutex_;
   bool stop_ ABSL_GUARDED_BY(mutex_) = false;

@@ -132,13 +132,15 @@ absl::StatusOr<std::unique_ptr<ServiceState>> ServiceState::Create(ServiceOption
       [raw] { raw->Housekeep(); });
   if (repository && state->options_.repository_poll_s > 0) {
     state->repository_poll_ = std::make_unique<PeriodicThread>(
-        std::chrono::seconds(state->options_.repository_poll_s), [raw] {
+        std::chrono::seconds(state->options_.repository_poll_s),
+        [raw] {
           absl::StatusOr<std::string> changed = raw->ReloadModels();
           if (!changed.ok()) {
             LogEvent(LogLevel::kError, "model_repository_unreadable",
                      {{"error", changed.status().ToString()}});
           }
-        });
+        },
+        PeriodicThread::Priority::kBackground);  // a new version's load and warm-up
   }
   return state;
 }
@@ -195,6 +197,13 @@ absl::StatusOr<double> ServiceState::WarmUp(const ModelVersion& version) {
   // With poses a model's prior needs no scan registration, which a featureless window defeats.
   window.past_poses.assign(past, Pose::Identity());
   std::vector<const PredictorInput*> batch;
+  if (version.engine->constant_prior_outputs() != nullptr) {
+    // The network is skipped (a fusion model): nothing is built per batch size, one window
+    // brings its memory in.
+    batch.push_back(&window);
+    LIDARCAST_ASSIGN_OR_RETURN(std::vector<PredictorOutput> out, network.PredictBatch(batch));
+    return std::chrono::duration<double>(Clock::now() - start).count();
+  }
   for (int b = 1; b <= options_.batcher.max_batch_size; ++b) {
     batch.push_back(&window);
     LIDARCAST_ASSIGN_OR_RETURN(std::vector<PredictorOutput> out, network.PredictBatch(batch));
