@@ -55,7 +55,7 @@ Eigen::Vector3f RayOf(double yaw, double pitch) {
       .cast<float>();
 }
 
-#define LIDARCAST_CLONES_AVX2 LIDARCAST_TARGET_CLONES("avx2", "default")
+#define LIDARCAST_CLONES_AVX2 LIDARCAST_TARGET_CLONES("arch=x86-64-v4", "avx2", "default")
 
 // Constants of the vectorised pass.
 struct ApproxParams {

@@ -21,7 +21,7 @@ class ConstantPriorOutputs {
 
   int frames() const { return frames_; }
   // Frame f's range and mask probability (H * W each) from the prior's frame f and the newest
-  // past range image, as MapOutputs and torch::sigmoid give them.
+  // past range image, as MapOutputs and torch::sigmoid give them. range may be prior (in place).
   void Map(int frame, const float* prior, const float* newest, float* range,
            float* mask_prob) const;
 

@@ -97,18 +97,20 @@ absl::StatusOr<std::vector<PredictorOutput>> EnginePredictor::PredictBatch(
       (options_.horizon == 0 || options_.horizon == constant->frames())) {
     // The network's output does not depend on the window: each prior is mapped as the engine
     // would, without tensors.
+    // Mapped in place, in the prior's own images (no new 5 MB per window to fill).
     std::vector<PredictorOutput> out(batch);
     for (int64_t b = 0; b < batch; ++b) {
       const float* newest = inputs[b]->past_ranges.back().data();
-      out[b].stages = priors[b]->stages;
-      out[b].ranges.resize(constant->frames());
-      out[b].mask_prob.resize(constant->frames());
+      PredictorOutput& prior = *priors[b];
+      prior.ranges.resize(constant->frames());
+      prior.mask_prob.resize(constant->frames());
       for (int f = 0; f < constant->frames(); ++f) {
-        out[b].ranges[f].resize(pixels);
-        out[b].mask_prob[f].resize(pixels);
-        constant->Map(f, priors[b]->ranges[f].data(), newest, out[b].ranges[f].data(),
-                      out[b].mask_prob[f].data());
+        prior.ranges[f].resize(pixels, -1.0f);
+        prior.mask_prob[f].resize(pixels);
+        constant->Map(f, prior.ranges[f].data(), newest, prior.ranges[f].data(),
+                      prior.mask_prob[f].data());
       }
+      out[b] = std::move(prior);
     }
     return out;
   }

@@ -297,6 +297,19 @@ PredictorOutput FusedPredictor::Choose(const WindowCandidates& candidates) const
         }
         if (n == 0) continue;
         features.Block(first, block);
+        if (n == kFeatureBlock && lanes % kFeatureBlock == 0) {  // the whole block, lanes at once
+          float* x = selector.features(slot);
+          for (int f = 0; f < kFusionFeatures; ++f) {
+            std::copy_n(block + f * kFeatureBlock, kFeatureBlock, x + f * kBlock + lanes);
+          }
+          for (int l = 0; l < kFeatureBlock; ++l) pending[slot][lanes + l] = first + l;
+          lanes += kFeatureBlock;
+          if (lanes == kBlock) {
+            lanes = 0;
+            if (++slot == kPair) run(k);
+          }
+          continue;
+        }
         for (int j = 0; j < n; ++j) {
           float* x = selector.features(slot);
           for (int f = 0; f < kFusionFeatures; ++f) {

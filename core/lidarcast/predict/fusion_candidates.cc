@@ -19,7 +19,7 @@ namespace {
 #if defined(__clang__)
 #define LIDARCAST_FEATURE_CLONES
 #else
-#define LIDARCAST_FEATURE_CLONES LIDARCAST_TARGET_CLONES("avx2", "default")
+#define LIDARCAST_FEATURE_CLONES LIDARCAST_TARGET_CLONES("arch=x86-64-v4", "avx2", "default")
 #endif
 
 // Ray tracing one past scan at a time (branch-free, in vector lanes): a pixel keeps the closest
