@@ -11,7 +11,8 @@ namespace lidarcast {
 void KeepLargeBuffersInTheHeap() {
 #if defined(__GLIBC__)
   mallopt(M_MMAP_THRESHOLD, 32 << 20);  // the most glibc accepts on 64-bit machines
-  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 128 << 20);
+  mallopt(M_ARENA_MAX, 1);
 #endif
 }
 

@@ -1,5 +1,7 @@
 #include "lidarcast/server/service_state.h"
 
+#include <algorithm>
+
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "lidarcast/base/status_macros.h"
@@ -198,9 +200,10 @@ absl::StatusOr<double> ServiceState::WarmUp(const ModelVersion& version) {
   window.past_poses.assign(past, Pose::Identity());
   std::vector<const PredictorInput*> batch;
   if (version.engine->constant_prior_outputs() != nullptr) {
-    // The network is skipped (a fusion model): nothing is built per batch size, one window
-    // brings its memory in.
-    batch.push_back(&window);
+    // The network is skipped (a fusion model): nothing is built per batch size. A batch of
+    // concurrent windows brings in the memory that the first sensors' windows need at once
+    // (a fresh page costs more than the window's arithmetic on it).
+    batch.assign(std::min(options_.batcher.max_batch_size, 4), &window);
     LIDARCAST_ASSIGN_OR_RETURN(std::vector<PredictorOutput> out, network.PredictBatch(batch));
     return std::chrono::duration<double>(Clock::now() - start).count();
   }
