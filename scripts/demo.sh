@@ -2,15 +2,15 @@
 # The main job on the shipped defaults: lidarcast-server on the shipped model, a simulated drive
 # (a town seed the model never saw) streamed through it at 10 Hz with the online Chamfer
 # distance against the real future scans, the constant-velocity and ray-tracing baselines on the
-# same drive for comparison, a short load test, and pictures, all under ${DEMO_OUT:-out/demo}.
+# same drive for comparison, a load test that finds how many sensors this machine serves at
+# 10 Hz, and pictures, all under ${DEMO_OUT:-out/demo}.
 # The scans carry the drive's poses (as a vehicle's odometry would), so no method needs ICP.
 #   DEMO_FRAMES   scans in the drive (default 60: 6 s at 10 Hz)
 #   DEMO_PORT     gRPC port (default 50051; metrics on DEMO_PORT + 1)
-#   DEMO_SENSORS  sensors in the load test (default 1)
-#   DEMO_RATE     scans per second streamed to the model and in the load test (default 4: the
-#                 full-resolution default model takes about 65 ms a window on 2 cores, and the
-#                 client's online Chamfer distance needs the same cores; docs/PERFORMANCE.md);
-#                 the baselines get 10 Hz
+#   DEMO_SENSORS  the most sensors the load test's sweep tries (default 8)
+#   DEMO_RATE     scans per second streamed to the model (default 10; the client's online
+#                 Chamfer distance shares the server's cores); the baselines and the load test
+#                 get 10 Hz
 #   DEMO_FULL=1   also time one forward of the paper's full 64 x 2048 network (random weights)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -51,7 +51,7 @@ done
 "$BUILD/client/lidarcast-client" --target "127.0.0.1:$PORT" --health
 echo
 
-RATE=${DEMO_RATE:-4}
+RATE=${DEMO_RATE:-10}
 echo "== The drive streamed through the server at $RATE Hz (the model): per-step Chamfer distance"
 echo "   (m^2) against the real future scans, and latencies"
 "$BUILD/client/lidarcast-client" --target "127.0.0.1:$PORT" --sequence "$OUT/sim/sequences/00" \
@@ -69,10 +69,12 @@ echo "== The same drive, ray-tracing baseline (one of the candidates the model c
   --json_out "$OUT/client_rt.json" 2>/dev/null
 echo
 
-SENSORS=${DEMO_SENSORS:-1}
-echo "== A 5 s open-loop load test: $SENSORS sensors at $RATE Hz"
+SENSORS=${DEMO_SENSORS:-8}
+echo "== Open-loop load tests at 10 Hz, 5 s each, 1, 2, 4, ... up to $SENSORS sensors: how many"
+echo "   sensors this machine serves with p99 <= 100 ms and no error (the loader on the same cores)"
 "$BUILD/client/lidarcast-loadtest" --target "127.0.0.1:$PORT" --dataset "$OUT/sim" \
-  --sensors "$SENSORS" --rate "$RATE" --duration_s 5 --warmup_s 1 --frames_per_sensor 30 \
+  --sweep --sweep_max "$SENSORS" --rate 10 --duration_s 5 --warmup_s 1 --frames_per_sensor 30 \
+  --encoding range \
   --metrics_url "http://127.0.0.1:$METRICS_PORT/metrics" --json_out "$OUT/loadtest.json" \
   --report "$OUT/loadtest_report"
 echo
