@@ -121,7 +121,8 @@ if(LIDARCAST_BUILD_SERVER)
 endif()
 
 if(LIDARCAST_BUILD_SERVER AND LIDARCAST_BUILD_TOOLS)
-  add_executable(lidarcast_client_tool_tests client/loadtest_report_test.cc)
+  add_executable(lidarcast_client_tool_tests client/loadtest_report_test.cc
+                                             client/metrics_scrape_test.cc)
   target_link_libraries(lidarcast_client_tool_tests PRIVATE lidarcast_client_tools
                         GTest::gtest GTest::gtest_main lidarcast_warnings)
   gtest_discover_tests(lidarcast_client_tool_tests DISCOVERY_TIMEOUT 60)

@@ -396,6 +396,17 @@ absl::StatusOr<Run> RunLoad(Client* client, const std::vector<std::vector<v1::Sc
         {"mean_batch_size",
          Delta(before, *after, "lidarcast_batch_size_sum") / std::max(1.0, batches)},
         {"batches", batches}};
+    // Where a scan's time went, stage by stage (lidarcast_stage_seconds), where measured.
+    nlohmann::json stages = nlohmann::json::object();
+    for (const char* stage :
+         {"decode", "registration", "window", "candidates", "choice", "encode"}) {
+      const std::string labels = absl::StrCat("{stage=\"", stage, "\"}");
+      const double n = Delta(before, *after, "lidarcast_stage_seconds_count" + labels);
+      if (n > 0) {
+        stages[stage] = 1e3 * Delta(before, *after, "lidarcast_stage_seconds_sum" + labels) / n;
+      }
+    }
+    if (!stages.empty()) r["server"]["mean_stage_ms"] = stages;
   }
   run.held = errors == 0 && tally.sent == tally.answered + tally.abandoned && lat.count > 0 &&
              lat.p99 <= budget_s;
@@ -433,6 +444,14 @@ void PrintRun(const Run& run) {
         r["server"]["mean_queue_wait_ms"].get<double>(),
         r["server"]["mean_inference_ms_per_batch"].get<double>(),
         r["server"]["mean_batch_size"].get<double>());
+    if (r["server"].contains("mean_stage_ms")) {
+      std::string line;
+      for (const auto& [stage, ms] : r["server"]["mean_stage_ms"].items()) {
+        absl::StrAppend(&line, line.empty() ? "" : ", ", stage, " ",
+                        absl::StrFormat("%.1f", ms.get<double>()));
+      }
+      std::printf("        server stages, mean ms: %s\n", line.c_str());
+    }
   }
 }
 

@@ -69,10 +69,12 @@ MetricSums ParsePrometheusText(const std::string& text) {
     if (line.empty() || line[0] == '#') continue;
     const size_t space = line.rfind(' ');
     if (space == std::string::npos) continue;
-    std::string name = line.substr(0, std::min(line.find('{'), line.find(' ')));
+    const size_t brace = line.find('{');
+    std::string name = line.substr(0, std::min(brace, line.find(' ')));
     double value;
     if (!absl::SimpleAtod(line.substr(space + 1), &value)) continue;
     sums[name] += value;
+    if (brace != std::string::npos && brace < space) sums[line.substr(0, space)] += value;
   }
   return sums;
 }

@@ -133,7 +133,9 @@ absl::StatusOr<AcceptedScan> SensorSession::Accept(uint64_t sequence, int64_t ti
   if (absl::Status checked = CheckLocked(sequence, ranges); !checked.ok()) return checked;
   Undo undo{{}, written_, run_, accepted_, last_sequence_, last_timestamp_us_, last_pose_};
   AcceptedScan result;
-  result.registration_seconds = std::chrono::duration<double>(registered - registering).count();
+  if (placed) {
+    result.registration_seconds = std::chrono::duration<double>(registered - registering).count();
+  }
   if (gap.found) {
     result.missing_scans = gap.missing;
     result.gap = gap.why;
