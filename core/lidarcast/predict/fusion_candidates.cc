@@ -250,14 +250,6 @@ StepFeatures::StepFeatures(const WindowCandidates& c, int step, const RangeProje
   yaw_ = static_cast<float>(std::abs(std::atan2(r(1, 0), r(0, 0))) * 10.0);
 }
 
-bool StepFeatures::AnyCandidate(size_t first) const {
-  bool any = false;
-  for (size_t i = first; i < std::min(first + kFeatureBlock, pixels()); ++i) {
-    any = any || HasCandidate(i);
-  }
-  return any;
-}
-
 void StepFeatures::Block(size_t first, float* out) const {
   const size_t n = pixels();
   if (first + kFeatureBlock <= n) {

@@ -56,7 +56,6 @@ class StepFeatures {
   bool HasCandidate(size_t i) const {
     return step_.constant_velocity[i] > 0 || step_.ray_tracing[i] > 0 || newest_[i] > 0;
   }
-  bool AnyCandidate(size_t first) const;  // in pixels [first, first + kFeatureBlock)
   // The kFusionFeatures features of pixels [first, first + kFeatureBlock), feature k of pixel
   // first + l at out[k * kFeatureBlock + l]; lanes past the image repeat its last pixel.
   void Block(size_t first, float* out) const;
