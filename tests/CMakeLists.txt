@@ -3,6 +3,7 @@ include(GoogleTest)
 
 add_executable(lidarcast_core_tests
   core/chamfer_test.cc
+  core/background_work_test.cc
   core/cuda_engine_test.cc
   core/driving_regime_test.cc
   core/engine_test.cc
