@@ -386,7 +386,7 @@ int Run() {
 }  // namespace lidarcast::server
 
 int main(int argc, char** argv) {
-  lidarcast::KeepLargeBuffersInTheHeap();
+  lidarcast::TuneAllocatorForWindows();
   absl::SetProgramUsageMessage(
       "lidarcast-server: streams predicted LiDAR scans over gRPC.\n"
       "  lidarcast-server [--model models/fusion-hdl64e-64x2048.lcm] [--address 0.0.0.0:50051]\n"

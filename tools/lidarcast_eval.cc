@@ -717,7 +717,7 @@ absl::Status Run() {
 }  // namespace lidarcast
 
 int main(int argc, char** argv) {
-  lidarcast::KeepLargeBuffersInTheHeap();
+  lidarcast::TuneAllocatorForWindows();
   lidarcast::tools::InitTool(
       argc, argv,
       "The paper's evaluation on a test split: TCNet and the identity, constant-velocity and\n"

@@ -538,7 +538,7 @@ absl::Status Main() {
 }  // namespace lidarcast::client
 
 int main(int argc, char** argv) {
-  lidarcast::KeepLargeBuffersInTheHeap();
+  lidarcast::TuneAllocatorForWindows();
   lidarcast::tools::InitTool(
       argc, argv,
       "lidarcast-loadtest: open-loop load from N simulated sensors at R Hz.\n"

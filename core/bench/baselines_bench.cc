@@ -174,7 +174,7 @@ BENCHMARK(BM_ServedFusionBatch)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->
 }  // namespace lidarcast
 
 int main(int argc, char** argv) {
-  lidarcast::KeepLargeBuffersInTheHeap();  // as the server does
+  lidarcast::TuneAllocatorForWindows();  // as the server does
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

@@ -202,7 +202,7 @@ absl::Status Main() {
 }  // namespace lidarcast::server
 
 int main(int argc, char** argv) {
-  lidarcast::KeepLargeBuffersInTheHeap();
+  lidarcast::TuneAllocatorForWindows();
   lidarcast::tools::InitTool(
       argc, argv,
       "lidarcast-server-bench: server overhead per prediction and batching gain.\n"

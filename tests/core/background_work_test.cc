@@ -31,7 +31,7 @@ int ThreadNice() {
 
 #if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
 TEST(AllocatorTuning, AWindowSizedBufferComesFromTheHeapNotItsOwnMapping) {
-  KeepLargeBuffersInTheHeap();
+  TuneAllocatorForWindows();
   const size_t mapped_before = mallinfo2().hblks;
   // 8 MB: a few of a 64 x 2048 window's images; glibc maps anything above 128 KB by default.
   auto buffer = std::make_unique<std::vector<float>>(2 << 20, 1.0f);

@@ -8,7 +8,7 @@
 
 namespace lidarcast {
 
-void KeepLargeBuffersInTheHeap() {
+void TuneAllocatorForWindows() {
 #if defined(__GLIBC__)
   mallopt(M_MMAP_THRESHOLD, 32 << 20);  // the most glibc accepts on 64-bit machines
   mallopt(M_TRIM_THRESHOLD, 128 << 20);

@@ -12,6 +12,6 @@ namespace lidarcast {
 // memory one engine thread faulted in would not serve a window on another: the first windows
 // of each thread took 3 to 6 times as long). Call once, at the start of main, in processes that
 // predict windows. No effect outside glibc.
-void KeepLargeBuffersInTheHeap();
+void TuneAllocatorForWindows();
 
 }  // namespace lidarcast
