@@ -64,10 +64,20 @@ TEST(BackgroundThread, RunsAtTheLowestPriorityAndParallelForTakesNoHelper) {
   // Elsewhere ParallelFor still takes helpers where the machine has cores for them.
   std::set<std::thread::id> here;
   std::mutex mutex;
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(5);
   internal::ParallelFor(64, 4, 1, [&](int64_t, int64_t, int) {
-    std::lock_guard<std::mutex> lock(mutex);
-    here.insert(std::this_thread::get_id());
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      here.insert(std::this_thread::get_id());
+    }
+    // Waits for a second thread to take a block, however slowly a busy machine starts it.
+    while (std::chrono::steady_clock::now() < give_up) {
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (here.size() > 1) break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
   });
   if (internal::ResolveThreads(0) > 1) {
     EXPECT_GT(here.size(), 1u);
