@@ -102,6 +102,39 @@ TEST_F(OdometryTest, ScansThatNeverConvergeInARowLoseTrack) {
   }
 }
 
+TEST_F(OdometryTest, ADriveThatTurnsRoundOrStopsDeadStartsFromTheLikelierMotion) {
+  // Every other frame: a car at twice the speed, whose turn round is far off the guess.
+  Simulate("town", 13, 7);
+  const auto truth_of = [&](int f) { return truth_[0].inverse() * truth_[f]; };
+  ScanOdometry odometry;
+  for (int f = 0; f <= 12; f += 2) {
+    const OdometryStep step = odometry.Register(clouds_[f]);
+    ASSERT_FALSE(step.restarted) << f;
+    EXPECT_EQ(step.start, OdometryStep::Start::kConstantVelocity) << f;
+  }
+  // Replayed backwards from here (a load test's drive played to and fro).
+  const OdometryStep back = odometry.Register(clouds_[10]);
+  EXPECT_FALSE(back.restarted);
+  EXPECT_EQ(back.start, OdometryStep::Start::kReversed);
+  EXPECT_TRUE(back.converged);
+  EXPECT_LT((back.pose.translation() - truth_of(10).translation()).norm(), 0.1);
+  const OdometryStep on = odometry.Register(clouds_[8]);  // the reversed motion goes on
+  EXPECT_EQ(on.start, OdometryStep::Start::kConstantVelocity);
+  EXPECT_LT((on.pose.translation() - truth_of(8).translation()).norm(), 0.1);
+  // Stopping dead, the same place again: this short drive's threshold is wide enough for the
+  // constant-velocity guess to find it too; where every drop in agreement counts, it starts
+  // from standing still.
+  const OdometryStep stopped = odometry.Register(clouds_[8]);
+  EXPECT_LT((stopped.pose.translation() - truth_of(8).translation()).norm(), 0.1);
+  OdometryOptions eager;
+  eager.restart_guess_below = 1.0;
+  ScanOdometry stopping(eager);
+  for (int f = 0; f <= 12; f += 2) ASSERT_FALSE(stopping.Register(clouds_[f]).restarted) << f;
+  const OdometryStep dead = stopping.Register(clouds_[12]);
+  EXPECT_EQ(dead.start, OdometryStep::Start::kStanding);
+  EXPECT_LT((dead.pose.translation() - truth_of(12).translation()).norm(), 0.1);
+}
+
 TEST_F(OdometryTest, AWindowWithoutPosesIsPlacedByItsOwnOdometry) {
   Simulate("town", 6, 5);
   PredictorInput in;
@@ -132,6 +165,9 @@ TEST(OdometryOptions, BadOptionsAreRefused) {
   EXPECT_FALSE(o.Validate().ok());
   o = {};
   o.max_unconverged_scans = -1;
+  EXPECT_FALSE(o.Validate().ok());
+  o = {};
+  o.restart_guess_below = 1.5;
   EXPECT_FALSE(o.Validate().ok());
 }
 

@@ -65,6 +65,8 @@ absl::Status OdometryOptions::Validate() const {
   if (max_unconverged_scans < 0) return bad("max_unconverged_scans must be >= 0");
   if (!(min_inlier_share >= 0 && min_inlier_share <= 1))
     return bad("min_inlier_share must lie in [0, 1]");
+  if (!(restart_guess_below >= 0 && restart_guess_below <= 1))
+    return bad("restart_guess_below must lie in [0, 1]");
   if (threads < 0) return bad("threads must be >= 0");
   return absl::OkStatus();
 }
@@ -77,6 +79,7 @@ void ScanOdometry::Reset() {
   frames_ = 0;
   pose_ = last_motion_ = Pose::Identity();
   unconverged_scans_ = 0;
+  last_share_ = 0.0;
   deviation_sse_ = 0.0;
   deviation_samples_ = 0;
 }
@@ -87,8 +90,31 @@ double ScanOdometry::threshold_m() const {
   return std::sqrt((initial * initial + deviation_sse_) / (1 + deviation_samples_));
 }
 
+int ScanOdometry::Correspondences(const std::vector<Eigen::Vector3f>& source, const Pose& pose,
+                                  double threshold) const {
+  const double max_sq = 9.0 * threshold * threshold;
+  constexpr int kBlocks = 8;
+  const int64_t n = static_cast<int64_t>(source.size());
+  int found[kBlocks] = {};
+  internal::ParallelFor(kBlocks, options_.threads, 1, [&](int64_t first, int64_t last, int) {
+    for (int64_t block = first; block < last; ++block) {
+      for (int64_t i = n * block / kBlocks; i < n * (block + 1) / kBlocks; ++i) {
+        Eigen::Vector3d nearest;
+        double sq = 0;
+        found[block] +=
+            map_.Nearest(pose * source[i].cast<double>(), &nearest, &sq, nullptr, max_sq);
+      }
+    }
+  });
+  int total = 0;
+  for (const int f : found) total += f;
+  return total;
+}
+
 Pose ScanOdometry::Align(const std::vector<Eigen::Vector3f>& source, const Pose& guess,
-                         double threshold, OdometryStep* step) const {
+                         double threshold, int min_first_correspondences, OdometryStep* step,
+                         bool* poor_start) const {
+  *poor_start = false;
   const double max_sq = 9.0 * threshold * threshold;  // correspondences within 3 sigma
   const double kernel = threshold;
   const bool plane = options_.point_to_plane;
@@ -139,6 +165,10 @@ Pose ScanOdometry::Align(const std::vector<Eigen::Vector3f>& source, const Pose&
     }
     step->iterations = it + 1;
     step->correspondences = total.used;
+    if (it == 0 && total.used < min_first_correspondences) {
+      *poor_start = true;
+      return guess;
+    }
     if (total.used < 6) break;
     const Eigen::Matrix<double, 6, 1> delta = total.H.ldlt().solve(-total.g);
     if (!delta.allFinite()) break;
@@ -165,6 +195,7 @@ OdometryStep ScanOdometry::Register(const PointCloud& scan) {
   const std::vector<Eigen::Vector3f> frame = FirstPointPerVoxel(kept, 0.5 * options_.voxel_m);
   const std::vector<Eigen::Vector3f> source = FirstPointPerVoxel(frame, 1.5 * options_.voxel_m);
   const Pose guess = Orthonormalized(pose_ * last_motion_);
+  Pose guess_used = guess;  // the start registration went from
   OdometryStep step;
   step.pose = guess;
   ++frames_;
@@ -175,7 +206,28 @@ OdometryStep ScanOdometry::Register(const PointCloud& scan) {
   if (map_.empty()) {
     step.registered = true;
   } else {
-    step.pose = Orthonormalized(Align(source, guess, threshold_m(), &step));
+    const double threshold = threshold_m();
+    const double points = static_cast<double>(source.size());
+    const int expected = static_cast<int>(options_.restart_guess_below * last_share_ * points);
+    bool poor_start = false;
+    step.pose = Orthonormalized(Align(source, guess, threshold, expected, &step, &poor_start));
+    if (poor_start) {
+      // Too few points agree with the constant-velocity guess: start from the likeliest of it,
+      // standing still and the motion reversed.
+      const Pose standing = Orthonormalized(pose_);
+      const Pose reversed = Orthonormalized(pose_ * last_motion_.inverse());
+      Pose start = guess;
+      int best = step.correspondences;
+      for (const auto& [pose, kind] : {std::pair{standing, OdometryStep::Start::kStanding},
+                                       std::pair{reversed, OdometryStep::Start::kReversed}}) {
+        const int agree = Correspondences(source, pose, threshold);
+        if (agree > best) best = agree, start = pose, step.start = kind;
+      }
+      const int tried = step.iterations;
+      step.pose = Orthonormalized(Align(source, start, threshold, 0, &step, &poor_start));
+      step.iterations += tried;
+      guess_used = start;
+    }
     unconverged_scans_ = step.converged ? 0 : unconverged_scans_ + 1;
     const bool lost =
         step.correspondences < options_.min_inlier_share * static_cast<double>(source.size()) ||
@@ -189,7 +241,10 @@ OdometryStep ScanOdometry::Register(const PointCloud& scan) {
       map_.Update(frame, Pose::Identity());
       return step;
     }
-    const double deviation = DeviationOf(guess.inverse() * step.pose, options_.max_range_m);
+    last_share_ = step.correspondences / points;
+    // How far the start was off: the adaptive threshold scales with it, and a start other than
+    // constant velocity's is taken where that one would have been far off.
+    const double deviation = DeviationOf(guess_used.inverse() * step.pose, options_.max_range_m);
     if (deviation > options_.min_motion_m) {
       deviation_sse_ += deviation * deviation;
       ++deviation_samples_;

@@ -33,6 +33,12 @@ struct OdometryOptions {
   // This many scans in a row that end at max_iterations also lost track (a jump the inliers did
   // not show: the scan found a wrong place in the map, which its points then spoil); 0: never.
   int max_unconverged_scans = 3;
+  // Where, at the constant-velocity guess, fewer of the scan's points find a correspondence than
+  // this share of the share the scan before ended with, the motion changed abruptly (a sudden
+  // stop, a replayed drive turning round): registration then starts from whichever of the
+  // constant-velocity guess, standing still and the newest motion reversed more points agree
+  // with. Tracking, the share at the guess stays within a few percent of the one before; 0: never.
+  double restart_guess_below = 0.9;
   double converged_step = 1e-4;  // stop when the update is smaller (rad and m together)
   int threads = 1;               // for the correspondences (0: all cores)
   // Residuals along the map's local plane normal where the nearest point's voxel is planar (else
@@ -49,6 +55,10 @@ struct OdometryStep {
   int iterations = 0;
   int correspondences = 0;
   bool converged = false;  // within max_iterations
+  // The guess registration started from: the constant-velocity guess, or one of the others where
+  // too few points agreed with it (OdometryOptions::restart_guess_below).
+  enum class Start { kConstantVelocity, kStanding, kReversed };
+  Start start = Start::kConstantVelocity;
 };
 
 class ScanOdometry {
@@ -68,8 +78,12 @@ class ScanOdometry {
   void Reset();
 
  private:
+  // From `guess`; where fewer than min_first_correspondences points find one at the guess, gives
+  // up there (*poor_start; the step's correspondences say how many did) and returns the guess.
   Pose Align(const std::vector<Eigen::Vector3f>& source, const Pose& guess, double threshold,
-             OdometryStep* step) const;
+             int min_first_correspondences, OdometryStep* step, bool* poor_start) const;
+  int Correspondences(const std::vector<Eigen::Vector3f>& source, const Pose& pose,
+                      double threshold) const;
 
   OdometryOptions options_;
   VoxelMap map_;
@@ -77,6 +91,7 @@ class ScanOdometry {
   Pose pose_ = Pose::Identity();
   Pose last_motion_ = Pose::Identity();
   int unconverged_scans_ = 0;   // in a row, up to the newest
+  double last_share_ = 0.0;     // of the newest registered scan's points with a correspondence
   double deviation_sse_ = 0.0;  // the adaptive threshold's sum of squared deviations
   int deviation_samples_ = 0;
 };

@@ -28,7 +28,7 @@ class VoxelMap {
   bool empty() const { return voxels_.empty(); }
   size_t voxels() const { return voxels_.size(); }
   size_t points() const;
-  void Clear() { voxels_.clear(); }
+  void Clear();
 
   // Adds the points (sensor frame) seen from `pose` (a voxel takes a point while it holds fewer
   // than max_points_per_voxel and none closer than voxel / sqrt(max_points_per_voxel)), drops the
@@ -49,14 +49,28 @@ class VoxelMap {
     return (p * inv_voxel_).array().floor().cast<int>();
   }
 
-  double voxel_m_, inv_voxel_, max_distance_m_, min_spacing_sq_;
+  Eigen::Vector3d CornerOf(const Eigen::Vector3i& key) const {
+    return key.cast<double>() * voxel_m_;
+  }
+  // Voxel i's points as float offsets from its lowest corner (exact to a few nm however far the
+  // sensor drives), x, y and z each in a row of max_points_, one block of 3 * max_points_ per
+  // voxel in voxels_' order: a search reads one voxel's points from 3 short rows.
+  float* PointsOf(size_t i) { return offsets_.data() + i * 3 * max_points_; }
+  const float* PointsOf(size_t i) const { return offsets_.data() + i * 3 * max_points_; }
+  void RemoveVoxel(size_t i);
+
+  double voxel_m_, inv_voxel_, max_distance_m_;
+  float min_spacing_sq_;
   int max_points_;
   struct Voxel {
-    std::vector<Eigen::Vector3d> points;
-    Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // zero: not planar
+    Eigen::Vector3i key;
+    int count = 0;
     bool stale = true;                                 // points added since the normal
+    Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // zero: not planar
   };
-  absl::flat_hash_map<Eigen::Vector3i, Voxel, VoxelKeyHash> voxels_;
+  std::vector<Voxel> voxels_;
+  std::vector<float> offsets_;
+  absl::flat_hash_map<Eigen::Vector3i, uint32_t, VoxelKeyHash> index_;  // key -> voxels_ slot
 };
 
 }  // namespace lidarcast
