@@ -4,6 +4,7 @@ lidarcast_library(lidarcast_server ${CMAKE_CURRENT_SOURCE_DIR}/lidarcast/server 
   lidarcast/server/batcher.cc
   lidarcast/server/caller_identity.cc
   lidarcast/server/clock.cc
+  lidarcast/server/heap_release.cc
   lidarcast/server/log_rate_limiter.cc
   lidarcast/server/model_repository.cc
   lidarcast/server/periodic_thread.cc

@@ -97,6 +97,7 @@ if(LIDARCAST_BUILD_SERVER)
     server/log_rate_limiter_test.cc
     server/model_versions_test.cc
     server/scan_gap_test.cc
+    server/heap_release_test.cc
     server/session_store_test.cc
     server/stream_test.cc
   )

@@ -6,6 +6,7 @@
 
 #include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <memory>
 #include <mutex>
@@ -37,6 +38,31 @@ TEST(AllocatorTuning, AWindowSizedBufferComesFromTheHeapNotItsOwnMapping) {
   auto buffer = std::make_unique<std::vector<float>>(2 << 20, 1.0f);
   EXPECT_EQ(mallinfo2().hblks, mapped_before);
   EXPECT_FLOAT_EQ((*buffer)[12345], 1.0f);
+}
+
+double ResidentMb() {
+  long pages = 0, resident = 0;
+  FILE* f = std::fopen("/proc/self/statm", "r");
+  if (f == nullptr) return -1;
+  const int read = std::fscanf(f, "%ld %ld", &pages, &resident);
+  std::fclose(f);
+  return read == 2 ? static_cast<double>(resident) * sysconf(_SC_PAGESIZE) / (1 << 20) : -1;
+}
+
+TEST(AllocatorTuning, FreedWindowsStayResidentUntilTheHeapReleasesThem) {
+  TuneAllocatorForWindows();
+  // 96 MB of 2 MB buffers, then a small block above them that keeps the heap's top in use.
+  std::vector<std::unique_ptr<std::vector<float>>> windows;
+  for (int i = 0; i < 48; ++i)
+    windows.push_back(std::make_unique<std::vector<float>>(512 << 10, 1.0f));
+  auto above = std::make_unique<std::vector<float>>(1024, 2.0f);
+  windows.clear();
+  EXPECT_GE(FreeHeapBytes(), size_t{96} << 20);
+  const double before = ResidentMb();
+  ReleaseFreeHeapMemory();
+  const double after = ResidentMb();
+  EXPECT_GT(before - after, 80.0) << before << " MB -> " << after << " MB";
+  EXPECT_FLOAT_EQ((*above)[1], 2.0f);
 }
 #endif
 

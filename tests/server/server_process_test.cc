@@ -17,8 +17,10 @@
 #include <vector>
 
 #include "grpc/health/v1/health.grpc.pb.h"
+#include "lidarcast/io/wire_format.h"
 #include "lidarcast/network/model_file.h"
 #include "model_test_util.h"
+#include "synthetic_scan.h"
 #include "test_paths.h"
 #include "test_server.h"
 
@@ -56,13 +58,16 @@ pid_t Spawn(const std::vector<std::string>& args, const std::string& stderr_path
 
 class ServerProcess : public testing::TempDirTest {
  protected:
-  void StartServer(const std::vector<std::string>& extra = {}) {
-    const std::string model = (dir() / "small.lcm").string();
-    LoadedModel m;
-    m.metadata = testing::SmallMetadata();
-    m.net = TCNet(m.metadata.network);
-    testing::RandomizeNet(m.net, 3);
-    ASSERT_TRUE(SaveModel(model, m.metadata, m.net).ok());
+  // model: a model file; empty: a small random TCNet.
+  void StartServer(const std::vector<std::string>& extra = {}, std::string model = "") {
+    if (model.empty()) {
+      model = (dir() / "small.lcm").string();
+      LoadedModel m;
+      m.metadata = testing::SmallMetadata();
+      m.net = TCNet(m.metadata.network);
+      testing::RandomizeNet(m.net, 3);
+      ASSERT_TRUE(SaveModel(model, m.metadata, m.net).ok());
+    }
     port_ = FreePort();
     metrics_port_ = FreePort();
     std::vector<std::string> args = {LIDARCAST_SERVER_BINARY,
@@ -70,8 +75,12 @@ class ServerProcess : public testing::TempDirTest {
                                      "--address=127.0.0.1:" + std::to_string(port_),
                                      "--metrics_address=127.0.0.1",
                                      "--metrics_port=" + std::to_string(metrics_port_),
-                                     "--threads=1",
                                      "--drain_grace_s=20"};
+    if (std::find_if(extra.begin(), extra.end(), [](const std::string& a) {
+          return a.rfind("--threads", 0) == 0;
+        }) == extra.end()) {
+      args.push_back("--threads=1");
+    }
     args.insert(args.end(), extra.begin(), extra.end());
     log_ = (dir() / "server.log").string();
     pid_ = Spawn(args, log_);
@@ -419,6 +428,139 @@ TEST_F(ServerProcess, HostileClientsNeitherCrashTheServerNorDisturbACalmSensor) 
     EXPECT_LT(worst, 0.3);
   }
   EXPECT_EQ(Health(), grpc::health::v1::HealthCheckResponse::SERVING);
+  ASSERT_EQ(kill(pid_, SIGTERM), 0);
+  EXPECT_EQ(WaitExit(30), 0) << Log();
+}
+
+// The shipped default at the HDL-64E's full 64 x 2048, on all cores, through hostile clients:
+// its resident memory stays under 400 MB and it still answers a new sensor.
+TEST_F(ServerProcess, HostileClientsOnTheDefaultModelLeaveItsMemoryBounded) {
+  StartServer({"--write_stall_timeout_s=1", "--threads=0"},
+              LIDARCAST_SOURCE_DIR "/models/fusion-hdl64e-64x2048.lcm");
+  const SensorConfig sensor = *SensorPreset("hdl64e");
+  const auto full_scan = [&](const std::string& id, uint64_t sequence) {
+    testing::SyntheticScanOptions o;
+    o.azimuth_steps = sensor.width;
+    o.seed = sequence;
+    PointCloud cloud = testing::SyntheticScan(sensor, o);
+    for (auto& p : cloud.points) p.x() -= 0.5f * static_cast<float>(sequence);
+    v1::Scan scan;
+    scan.set_sensor_id(id);
+    scan.set_sequence(sequence);
+    scan.set_timestamp_us(static_cast<int64_t>(sequence) * 100000);
+    scan.set_encoding(v1::SCAN_ENCODING_POINTS_XYZ_F32);
+    scan.set_data(EncodePoints(cloud, false));
+    return scan;
+  };
+  grpc::ChannelArguments large;  // five predicted clouds of 64 x 2048 points: 6.5 MB
+  large.SetMaxReceiveMessageSize(64 << 20);
+  auto stub = v1::LidarCast::NewStub(grpc::CreateCustomChannel(
+      "127.0.0.1:" + std::to_string(port_), grpc::InsecureChannelCredentials(), large));
+  for (int i = 0; i < 600 && Health() != grpc::health::v1::HealthCheckResponse::SERVING; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_EQ(Health(), grpc::health::v1::HealthCheckResponse::SERVING) << Log();
+  const double idle = ResidentMb(pid_);
+
+  // 1. Cancel churn: 30 streams cancelled with a window computing and more queued.
+  for (int round = 0; round < 30; ++round) {
+    grpc::ClientContext ctx;
+    std::unique_ptr<Stream> s = stub->StreamPredict(&ctx);
+    for (uint64_t i = 1; i <= 7; ++i) {
+      v1::StreamPredictRequest req;
+      *req.mutable_scan() = full_scan("churn-" + std::to_string(round % 5), i);
+      if (!s->Write(req)) break;
+    }
+    ctx.TryCancel();
+    v1::StreamPredictResponse r;
+    while (s->Read(&r)) {
+    }
+    s->Finish();
+  }
+  // 2. Hijack attempts on a stream-owned session while its owner streams.
+  {
+    grpc::ClientContext owner_ctx;
+    std::unique_ptr<Stream> owner = stub->StreamPredict(&owner_ctx);
+    v1::StreamPredictRequest req;
+    *req.mutable_scan() = full_scan("owner-1", 1);
+    ASSERT_TRUE(owner->Write(req));
+    v1::StreamPredictResponse r;
+    ASSERT_TRUE(owner->Read(&r));
+    for (int attempt = 0; attempt < 10; ++attempt) {
+      grpc::ClientContext ctx;
+      v1::PredictNextRequest next;
+      *next.mutable_scan() = full_scan("owner-1", 100 + attempt);
+      v1::PredictNextResponse answer;
+      EXPECT_EQ(stub->PredictNext(&ctx, next, &answer).error_code(),
+                grpc::StatusCode::FAILED_PRECONDITION);
+      grpc::ClientContext close_ctx;
+      v1::CloseSessionRequest close;
+      close.set_sensor_id("owner-1");
+      v1::CloseSessionResponse closed;
+      EXPECT_EQ(stub->CloseSession(&close_ctx, close, &closed).error_code(),
+                grpc::StatusCode::FAILED_PRECONDITION);
+    }
+    owner->WritesDone();
+    while (owner->Read(&r)) {
+    }
+    EXPECT_TRUE(owner->Finish().ok());
+  }
+  // 3. Never-reading streams on channels whose window never grows, each pushing full scans until
+  // the server stops reading from it or cancels it.
+  {
+    grpc::ChannelArguments args;
+    args.SetInt(GRPC_ARG_HTTP2_BDP_PROBE, 0);
+    args.SetInt(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, 4096);
+    std::vector<std::thread> mutes;
+    for (int m = 0; m < 4; ++m) {
+      mutes.emplace_back([&, m] {
+        auto channel = grpc::CreateCustomChannel("127.0.0.1:" + std::to_string(port_),
+                                                 grpc::InsecureChannelCredentials(), args);
+        auto mute_stub = v1::LidarCast::NewStub(channel);
+        grpc::ClientContext ctx;
+        ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+        std::unique_ptr<Stream> s = mute_stub->StreamPredict(&ctx);
+        for (uint64_t i = 1; i <= 30; ++i) {
+          v1::StreamPredictRequest req;
+          *req.mutable_scan() = full_scan("mute-" + std::to_string(m), i);
+          if (!s->Write(req)) break;
+        }
+        ctx.TryCancel();
+        s->Finish();
+      });
+    }
+    for (auto& t : mutes) t.join();
+  }
+  // 4. Sessions opened by PredictNext and abandoned, never closed.
+  for (int a = 0; a < 8; ++a) {
+    for (uint64_t i = 1; i <= 5; ++i) {
+      grpc::ClientContext ctx;
+      v1::PredictNextRequest next;
+      *next.mutable_scan() = full_scan("abandoned-" + std::to_string(a), i);
+      v1::PredictNextResponse answer;
+      const grpc::Status st = stub->PredictNext(&ctx, next, &answer);
+      EXPECT_TRUE(st.ok()) << st.error_message();
+    }
+  }
+  // The burst is over: within a few housekeeping ticks the heap gives its free memory back.
+  const double peak = ResidentMb(pid_);
+  double after = peak;
+  for (int i = 0; i < 100 && after >= 400.0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    after = ResidentMb(pid_);
+  }
+  std::printf("resident: %.0f MB idle, %.0f MB right after the hostile clients, %.0f MB then\n",
+              idle, peak, after);
+  EXPECT_LT(after, 400.0) << "idle " << idle << " MB, right after " << peak << " MB";
+  // A new sensor is still served.
+  v1::PredictNextResponse answer;
+  for (uint64_t i = 1; i <= 5; ++i) {
+    grpc::ClientContext ctx;
+    v1::PredictNextRequest next;
+    *next.mutable_scan() = full_scan("after-1", i);
+    const grpc::Status st = stub->PredictNext(&ctx, next, &answer);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+  }
+  EXPECT_TRUE(answer.has_prediction());
   ASSERT_EQ(kill(pid_, SIGTERM), 0);
   EXPECT_EQ(WaitExit(30), 0) << Log();
 }

@@ -16,4 +16,18 @@ void TuneAllocatorForWindows() {
 #endif
 }
 
+size_t FreeHeapBytes() {
+#if defined(__GLIBC__) && __GLIBC_PREREQ(2, 33)
+  return mallinfo2().fordblks;
+#else
+  return 0;
+#endif
+}
+
+void ReleaseFreeHeapMemory() {
+#if defined(__GLIBC__)
+  malloc_trim(0);
+#endif
+}
+
 }  // namespace lidarcast

@@ -1,6 +1,8 @@
 // How the C library's allocator treats the megabyte buffers of a served window.
 #pragma once
 
+#include <cstddef>
+
 namespace lidarcast {
 
 // By default glibc maps every buffer above a threshold (128 KB, raised as it sees larger ones)
@@ -13,5 +15,15 @@ namespace lidarcast {
 // of each thread took 3 to 6 times as long). Call once, at the start of main, in processes that
 // predict windows. No effect outside glibc.
 void TuneAllocatorForWindows();
+
+// The heap's free bytes (glibc's mallinfo2 fordblks; 0 outside glibc): what a burst of windows
+// left behind for the next ones.
+size_t FreeHeapBytes();
+
+// Gives the heap's free pages back to the system (glibc's malloc_trim; nothing outside glibc).
+// It holds the heap's lock for the milliseconds it runs, so every allocating thread waits: call
+// it rarely, and from a thread of normal priority (one the scheduler would leave waiting while
+// it holds the lock stalls the others longer).
+void ReleaseFreeHeapMemory();
 
 }  // namespace lidarcast

@@ -180,6 +180,7 @@ absl::StatusOr<std::string> ServiceState::ReloadModels() {
     LogEvent(LogLevel::kInfo, "model_repository_changed", {{"changes", changed}});
   }
   metrics_->SetResidentModelVersions(resident);
+  heap_release_.Tick();
   return changed;
 }
 
@@ -228,6 +229,7 @@ ServiceState::ServiceState(ServiceOptions options, ServerMetrics* metrics)
       metrics_(metrics),
       sessions_(options_.max_sessions),
       auth_tokens_(std::make_shared<const TokenTable>(options_.auth_tokens)),
+      heap_release_(options_.heap_release),
       session_log_(options_.session_log_per_s, 5 * options_.session_log_per_s) {
   batcher_ = std::make_unique<Batcher>(options_.batcher, metrics_);
 }
@@ -441,6 +443,7 @@ absl::StatusOr<std::shared_ptr<WorkItem>> ServiceState::SubmitWindow(
     if (session != nullptr) session->ReleaseWindow();
     return s;
   }
+  heap_release_.ScanAccepted();
   return item;
 }
 
@@ -500,6 +503,7 @@ void ServiceState::Housekeep() {
     resident += model->versions->resident();
   }
   metrics_->SetResidentModelVersions(resident);
+  heap_release_.Tick();
   if (options_.write_stall_timeout_ms > 0) {
     const int cancelled = write_watchdog_.CancelStalled(
         Clock::now(), std::chrono::milliseconds(options_.write_stall_timeout_ms));

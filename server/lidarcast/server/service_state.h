@@ -16,6 +16,7 @@
 #include "lidarcast/model/model_metadata.h"
 #include "lidarcast/server/batcher.h"
 #include "lidarcast/server/caller_identity.h"
+#include "lidarcast/server/heap_release.h"
 #include "lidarcast/server/log_rate_limiter.h"
 #include "lidarcast/server/periodic_thread.h"
 #include "lidarcast/server/scan_codec.h"
@@ -69,6 +70,8 @@ struct ServiceOptions {
   // Bearer tokens (--auth_tokens); empty: callers are told apart by their mTLS identity only.
   TokenTable auth_tokens;
   BatcherOptions batcher;
+  // When the memory a burst of windows left free goes back to the system (heap_release.h).
+  HeapReleaseOptions heap_release;
   // Run the network once per batch size up to max_batch_size before serving: oneDNN builds its
   // kernels per shape, and the first call of each size is several times slower.
   bool warm_up = true;
@@ -188,6 +191,7 @@ class ServiceState {
   std::shared_ptr<const TokenTable> auth_tokens_ ABSL_GUARDED_BY(tokens_mutex_);
   WriteWatchdog write_watchdog_;
   std::atomic<int64_t> unwritten_bytes_{0};
+  HeapRelease heap_release_;
   std::unique_ptr<PeriodicThread> housekeeping_;  // started by Create, stopped first
   std::unique_ptr<PeriodicThread> repository_poll_;
   LogRateLimiter session_log_;
