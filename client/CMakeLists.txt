@@ -33,3 +33,7 @@ if(LIDARCAST_BUILD_TOOLS)
     install(TARGETS ${tool} RUNTIME DESTINATION bin)
   endforeach()
 endif()
+
+# The C++ example README.md quotes, built so that it stays true (run by the load-test test).
+add_executable(lidarcast-example-stream examples/stream_a_drive.cc)
+target_link_libraries(lidarcast-example-stream PRIVATE lidarcast_client lidarcast_io lidarcast_warnings)

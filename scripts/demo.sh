@@ -55,8 +55,8 @@ RATE=${DEMO_RATE:-10}
 echo "== The drive streamed through the server at $RATE Hz (the model): per-step Chamfer distance"
 echo "   (m^2) against the real future scans, and latencies"
 "$BUILD/client/lidarcast-client" --target "127.0.0.1:$PORT" --sequence "$OUT/sim/sequences/00" \
-  --rate "$RATE" --out "$OUT/predictions" --encoding range --bev_png "$OUT/bev_tcnet" \
-  --json_out "$OUT/client_tcnet.json" 2>/dev/null
+  --rate "$RATE" --out "$OUT/predictions" --encoding range --bev_png "$OUT/bev_model" \
+  --json_out "$OUT/client_model.json" 2>/dev/null
 echo
 echo "== The same drive, constant-velocity baseline (served by the same server)"
 "$BUILD/client/lidarcast-client" --target "127.0.0.1:$PORT" --sequence "$OUT/sim/sequences/00" \
@@ -94,7 +94,7 @@ if [ "${DEMO_FULL:-0}" = 1 ]; then
 fi
 
 echo "Outputs in $OUT:"
-echo "  bev_tcnet_step1.png, bev_tcnet_step5.png   prediction (blue) against the real scan (red)"
+echo "  bev_model_step1.png, bev_model_step5.png   prediction (blue) against the real scan (red)"
 echo "  bev_cv_step*.png, bev_rt_step*.png         the same for constant velocity, ray tracing"
 echo "  predictions/                               predicted clouds per frame and step (.bin)"
 echo "  client_*.json, loadtest.json, server.log   machine-readable reports and the server's log"

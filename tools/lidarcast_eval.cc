@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -67,6 +68,9 @@ ABSL_FLAG(std::string, out_dir, "eval-out", "Table (Markdown), JSON and pictures
 
 namespace lidarcast {
 namespace {
+
+// The model's answers in the tables and JSON ("model: NAME" above the tables says which model).
+constexpr char kModelMethod[] = "model";
 
 namespace fs = std::filesystem;
 
@@ -395,7 +399,7 @@ absl::Status Run() {
   const auto* reuse_fusion =
       same_size ? dynamic_cast<const FusedPredictor*>(model_prior.get()) : nullptr;
   std::vector<std::string> methods;
-  if (engine) methods.push_back("tcnet");
+  if (engine) methods.push_back(kModelMethod);
   for (const auto& b : baselines) methods.push_back(b);
   std::map<std::string, Stats> stats;
   for (const auto& m : methods) stats[m].full.assign(future, {});
@@ -471,9 +475,9 @@ absl::Status Run() {
         std::memcpy(gt[0][f].data_ptr<float>(), fr.ranges[t + past + f].data(),
                     pixels * sizeof(float));
       }
-      stats["tcnet"].range_loss.push_back(RangeLoss(y.range.cpu(), gt).item<double>());
-      stats["tcnet"].mask_loss.push_back(MaskLoss(y.mask_logits.cpu(), gt).item<double>());
-      outputs["tcnet"] = std::move(o);
+      stats[kModelMethod].range_loss.push_back(RangeLoss(y.range.cpu(), gt).item<double>());
+      stats[kModelMethod].mask_loss.push_back(MaskLoss(y.mask_logits.cpu(), gt).item<double>());
+      outputs[kModelMethod] = std::move(o);
     }
     ReprojectionOptions ro;
     ro.mask_threshold = engine ? engine->metadata().network.mask_threshold : 0.5f;
@@ -504,7 +508,7 @@ absl::Status Run() {
           return;
         }
         const PredictorOutput& o = outputs[methods[i]];
-        const RangeProjector& own = methods[i] == "tcnet" ? projector : truth_projector;
+        const RangeProjector& own = methods[i] == kModelMethod ? projector : truth_projector;
         if (methods[i] == baselines[0] && identity_tree) {
           preds[i] = identity_cloud;
           pixels[i] = identity_pixels;
@@ -529,14 +533,14 @@ absl::Status Run() {
       // another size).
       std::vector<size_t> order;
       for (size_t mi = 0; mi < methods.size(); ++mi) {
-        if (methods[mi] != "tcnet") order.push_back(mi);
+        if (methods[mi] != kModelMethod) order.push_back(mi);
       }
       for (size_t mi = 0; mi < methods.size(); ++mi) {
-        if (methods[mi] == "tcnet") order.push_back(mi);
+        if (methods[mi] == kModelMethod) order.push_back(mi);
       }
       std::vector<PredictionWithCells> shared;
       for (size_t mi : order) {
-        const bool own_grid = methods[mi] != "tcnet" || same_size;
+        const bool own_grid = methods[mi] != kModelMethod || same_size;
         shared.push_back({trees[mi].get(), own_grid ? &pixels[mi] : nullptr});
       }
       std::vector<absl::StatusOr<ChamferResult>> chamfer(methods.size(), ChamferResult{});
@@ -547,7 +551,7 @@ absl::Status Run() {
       for (size_t mi = 0; mi < methods.size(); ++mi) {
         const std::string& m = methods[mi];
         const PredictorOutput& o = outputs[m];
-        const bool model_size = m == "tcnet";
+        const bool model_size = m == kModelMethod;
         const RangeProjector& own = model_size ? projector : truth_projector;
         const PointCloud& pred = preds[mi];
         if (k == 0 && f == future - 1) {
@@ -606,7 +610,9 @@ absl::Status Run() {
       "Chamfer distance [m^2], %lld windows of %s, full-scale clouds, truth and "
       "baselines at %d x %d%s\n\n| method |",
       static_cast<long long>(n), split_name, truth_sensor.height, truth_sensor.width,
-      engine ? absl::StrFormat(", the model at %d x %d", sensor.height, sensor.width)
+      engine ? absl::StrFormat(", the model (%s) at %d x %d",
+                               std::filesystem::path(absl::GetFlag(FLAGS_model)).stem().string(),
+                               sensor.height, sensor.width)
              : std::string());
   for (int f = 0; f < future; ++f) absl::StrAppendFormat(&md, " step %d |", f + 1);
   md += " mean (std) | sampled 32,768 | sampled 65,536 |\n|---|";
@@ -638,11 +644,12 @@ absl::Status Run() {
                           {"std", StdDev(all)},
                           {"sampled_32768_mean", Mean(s.sampled32)},
                           {"sampled_65536_mean", Mean(s.sampled65)}};
-    if (m == "tcnet") row["range_loss"] = Mean(s.range_loss), row["mask_loss"] = Mean(s.mask_loss);
+    if (m == kModelMethod)
+      row["range_loss"] = Mean(s.range_loss), row["mask_loss"] = Mean(s.mask_loss);
     rows.push_back(row);
   }
   // Per drive: the mean over its windows and steps.
-  const std::string model_name = engine ? "tcnet" : "";
+  const std::string model_name = engine ? kModelMethod : "";
   absl::StrAppend(&md, "\nPer drive, mean over steps 1-", future, ":\n\n",
                   GroupTableHeader("drive", methods, false));
   nlohmann::json drives = nlohmann::json::array();
@@ -691,9 +698,11 @@ absl::Status Run() {
                           {"chamfer", chamfer}});
   }
   LIDARCAST_RETURN_IF_ERROR(tools::WriteJsonFile(out / "windows.json", per_window));
-  if (engine)
-    absl::StrAppendFormat(&md, "\nTCNet: L_R %.4f, L_mask %.4f\n", Mean(stats["tcnet"].range_loss),
-                          Mean(stats["tcnet"].mask_loss));
+  if (engine && dynamic_cast<const FusedPredictor*>(model_prior.get()) == nullptr) {
+    absl::StrAppendFormat(&md, "\nTCNet: L_R %.4f, L_mask %.4f\n",
+                          Mean(stats[kModelMethod].range_loss),
+                          Mean(stats[kModelMethod].mask_loss));
+  }
   absl::StrAppendFormat(&md, "\n%.3f s per window, all methods and steps\n", seconds / n);
   std::printf("%s", md.c_str());
   std::FILE* f = std::fopen((out / "table.md").c_str(), "w");

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # lidarcast-loadtest against the real server binary: the report's counts add up (every scan
 # answered once), and an overloaded server answers with deadline misses or RESOURCE_EXHAUSTED
-# instead of crashing. Usage: loadtest_test.sh BUILD_DIR
+# instead of crashing; the C++ example of README.md runs. Usage: loadtest_test.sh BUILD_DIR
 set -euo pipefail
 build=$1
 work=$(mktemp -d)
@@ -57,6 +57,12 @@ assert r["predictions"] > 0 and not r["errors"], r
 assert r["server"]["batches"] > 0, r
 print("normal: sent", r["sent"], "predictions", r["predictions"], "p99 ms", r["latency"]["p99_ms"])
 PY
+
+# The C++ example of README.md: one prediction per scan once the window is full.
+"$build/client/lidarcast-example-stream" "$work/data/sequences/00" "127.0.0.1:$port" \
+  > "$work/example.log" 2>&1 || fail "the C++ example failed"
+[ "$(grep -c '^scan [0-9]*: [0-9]* steps$' "$work/example.log")" -eq 26 ] ||
+  fail "the C++ example: $(cat "$work/example.log")"
 
 # A lossy link: a quarter of the scans lost in bursts; both gap policies answer every scan sent,
 # fill turns gaps into predictions from filled windows, rewarm into warm-ups.

@@ -39,15 +39,15 @@ test $rc -eq 1 -o $rc -eq 2
 # The evaluation: the model and the three baselines on the simulated drive, table, JSON, pictures.
 "$BIN/lidarcast-eval" --model "$T/m.lcm" --dataset "$T/sim" --sequences 00 --samples 2 \
   --out_dir "$T/eval" >/dev/null 2>&1
-for f in table.md eval.json boxplot_chamfer.png bev_tcnet.png strip_ray_tracing.png; do
+for f in table.md eval.json boxplot_chamfer.png bev_model.png strip_ray_tracing.png; do
   test -s "$T/eval/$f"
 done
 grep -q "| constant_velocity |" "$T/eval/table.md"
-grep -q '"method": "tcnet"' "$T/eval/eval.json"
+grep -q '"method": "model"' "$T/eval/eval.json"
 # At the sensor's full resolution: truth and baselines at 64 x 2048, the model's answer as it is.
 "$BIN/lidarcast-eval" --model "$T/m.lcm" --dataset "$T/sim" --sequences 00 --samples 1 \
   --truth_resolution full --out_dir "$T/evalfull" >/dev/null 2>&1
-grep -q "truth and baselines at 64 x 2048, the model at 16 x 128" "$T/evalfull/table.md"
+grep -q "truth and baselines at 64 x 2048, the model (m) at 16 x 128" "$T/evalfull/table.md"
 grep -Eq '"truth_width": ?2048' "$T/evalfull/eval.json"
 set +e
 "$BIN/lidarcast-eval" --model "$T/m.lcm" --dataset "$T/sim" --truth_resolution half 2>"$T/err"; rc=$?
