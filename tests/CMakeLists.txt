@@ -163,6 +163,14 @@ if(LIDARCAST_BUILD_SERVER AND LIDARCAST_BUILD_TOOLS AND LIDARCAST_PYTHON)
   set_tests_properties(deploy_files PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 endif()
 
+if(LIDARCAST_PYTHON)
+  # The docs describe the product (no issue numbers or work-session talk), README's size, and
+  # every relative link and anchor.
+  add_test(NAME docs_check
+           COMMAND ${LIDARCAST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/integration/docs_check.py
+                   ${PROJECT_SOURCE_DIR})
+endif()
+
 if(LIDARCAST_CAN_FUZZ)
   add_subdirectory(fuzz)
 endif()

@@ -271,15 +271,16 @@ class PythonClientTest(unittest.TestCase):
             self.assertEqual(server.stop(), 0)
 
     def test_the_documented_example_runs(self):
-        doc = open(os.path.join(ROOT, "docs", "PYTHON.md")).read()
-        example = re.search(r"```python\n(.*?)```", doc, re.S).group(1)
-        self.assertLessEqual(len(example.strip().splitlines()), 12)
-        env = dict(os.environ, PYTHONPATH=os.path.join(WORK, "pkg"),
-                   LIDARCAST_TARGET=self.server.target, LIDARCAST_SEQUENCE=self.sequence)
-        run = subprocess.run([sys.executable, "-c", example], env=env, capture_output=True,
-                             text=True, timeout=120)
-        self.assertEqual(run.returncode, 0, run.stderr)
-        self.assertIn("step 5", run.stdout)
+        for page in (os.path.join("docs", "PYTHON.md"), "README.md"):
+            doc = open(os.path.join(ROOT, page)).read()
+            example = re.search(r"```python\n(.*?)```", doc, re.S).group(1)
+            self.assertLessEqual(len(example.strip().splitlines()), 12, page)
+            env = dict(os.environ, PYTHONPATH=os.path.join(WORK, "pkg"),
+                       LIDARCAST_TARGET=self.server.target, LIDARCAST_SEQUENCE=self.sequence)
+            run = subprocess.run([sys.executable, "-c", example], env=env, capture_output=True,
+                                 text=True, timeout=120)
+            self.assertEqual(run.returncode, 0, page + ": " + run.stderr)
+            self.assertIn("step 5", run.stdout, page)
 
     def test_offline_pip_install(self):
         # Debian 12's Python is externally managed: pip installs into a virtual environment that
