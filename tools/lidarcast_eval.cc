@@ -12,6 +12,7 @@
 #include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <thread>
 
 #include "absl/flags/flag.h"
@@ -124,8 +125,8 @@ DrivingRegime WindowRegime(const Frames& fr, int first, int frames) {
 }
 
 // The sensor the truth and the baselines are evaluated at.
-absl::StatusOr<SensorConfig> TruthSensor(const SensorConfig& model_sensor) {
-  const std::string mode = absl::GetFlag(FLAGS_truth_resolution);
+absl::StatusOr<SensorConfig> TruthSensor(const SensorConfig& model_sensor,
+                                         const std::string& mode) {
   if (mode == "model") return model_sensor;
   if (mode != "full") {
     return absl::InvalidArgumentError(
@@ -311,332 +312,459 @@ nlohmann::json AppendRegimeTable(const std::vector<WindowRecord>& records,
   return regimes;
 }
 
-absl::Status Run() {
+// What the flags ask for.
+struct EvalOptions {
+  std::string model;
+  std::string dataset;
+  std::string sequences;
+  int samples = 200;
+  int future = 5;
+  bool sampled = false;
+  double mask_threshold = -1;
+  std::string truth_resolution = "model";
+  bool icp = false;
+  std::string odometry = "session";
+  std::string out_dir = "eval-out";
+  DriveOptions drive;
+  SensorConfig sensor;  // --sensor and its size flags, read only without a model
+};
+
+absl::StatusOr<EvalOptions> EvalOptionsFromFlags() {
+  EvalOptions o;
+  o.model = absl::GetFlag(FLAGS_model);
+  o.dataset = absl::GetFlag(FLAGS_dataset);
+  o.sequences = absl::GetFlag(FLAGS_sequences);
+  o.samples = absl::GetFlag(FLAGS_samples);
+  o.future = absl::GetFlag(FLAGS_future);
+  o.sampled = absl::GetFlag(FLAGS_sampled);
+  o.mask_threshold = absl::GetFlag(FLAGS_mask_threshold);
+  o.truth_resolution = absl::GetFlag(FLAGS_truth_resolution);
+  o.icp = absl::GetFlag(FLAGS_icp);
+  o.odometry = absl::GetFlag(FLAGS_odometry);
+  o.out_dir = absl::GetFlag(FLAGS_out_dir);
+  o.drive = tools::DriveOptionsFromFlags();
+  if (o.model.empty()) {
+    LIDARCAST_ASSIGN_OR_RETURN(o.sensor, tools::SensorFromFlags());
+  }
+  return o;
+}
+
+// The model (none: the baselines only) and the sizes the evaluation runs at.
+struct EvalSetup {
   std::unique_ptr<Engine> engine;
-  SensorConfig sensor;
-  int past = 5, future = absl::GetFlag(FLAGS_future);
-  if (!absl::GetFlag(FLAGS_model).empty()) {
-    LIDARCAST_ASSIGN_OR_RETURN(engine, Engine::Load(absl::GetFlag(FLAGS_model)));
-    sensor = engine->metadata().sensor;
-    past = engine->past_frames();
-    future = engine->future_frames();
-  } else {
-    LIDARCAST_ASSIGN_OR_RETURN(sensor, tools::SensorFromFlags());
+  SensorConfig sensor;        // the model's input
+  SensorConfig truth_sensor;  // the truth's and the baselines'
+  bool same_size = true;
+  int past = 5;
+  int future = 5;
+  std::optional<RangeProjector> projector;        // at `sensor`
+  std::optional<RangeProjector> truth_projector;  // at `truth_sensor`
+};
+
+absl::StatusOr<EvalSetup> LoadModelAndSensors(const EvalOptions& options) {
+  EvalSetup s;
+  s.future = options.future;
+  s.sensor = options.sensor;
+  if (!options.model.empty()) {
+    LIDARCAST_ASSIGN_OR_RETURN(s.engine, Engine::Load(options.model));
+    s.sensor = s.engine->metadata().sensor;
+    s.past = s.engine->past_frames();
+    s.future = s.engine->future_frames();
   }
-  LIDARCAST_ASSIGN_OR_RETURN(const SensorConfig truth_sensor, TruthSensor(sensor));
-  const bool same_size = truth_sensor == sensor;
-  LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(sensor));
-  LIDARCAST_ASSIGN_OR_RETURN(RangeProjector truth_projector, RangeProjector::Create(truth_sensor));
+  LIDARCAST_ASSIGN_OR_RETURN(s.truth_sensor, TruthSensor(s.sensor, options.truth_resolution));
+  s.same_size = s.truth_sensor == s.sensor;
+  LIDARCAST_ASSIGN_OR_RETURN(s.projector, RangeProjector::Create(s.sensor));
+  LIDARCAST_ASSIGN_OR_RETURN(s.truth_projector, RangeProjector::Create(s.truth_sensor));
+  return s;
+}
+
+// The drives' scans as range images, where their scans are placed, and the windows over them.
+struct EvalDrives {
   std::vector<Frames> data;
-  std::vector<std::pair<size_t, int>> windows;
+  std::vector<std::pair<size_t, int>> windows;  // (drive, first frame)
   std::string split_name;
-  const std::string odometry_mode = absl::GetFlag(FLAGS_odometry);
-  if (odometry_mode != "session" && odometry_mode != "window" && odometry_mode != "pair") {
-    return absl::InvalidArgumentError(
-        absl::StrCat("--odometry must be session, window or pair, got '", odometry_mode, "'"));
-  }
-  IcpOptions icp;
-  icp.newest_pair_only = odometry_mode == "pair";
   double odometry_seconds = 0;
   int64_t odometry_scans = 0;
-  LIDARCAST_ASSIGN_OR_RETURN(
-      std::vector<ListedDrive> drives_listed,
-      OpenDatasetList(absl::GetFlag(FLAGS_dataset), absl::GetFlag(FLAGS_sequences),
-                      tools::DriveOptionsFromFlags()));
+};
+
+// Every scan of the drive projected at the truth's size (and the model's, with a model).
+absl::Status ProjectScans(const EvalSetup& setup, Frames* fr) {
+  fr->truth_ranges.resize(fr->seq.num_frames());
+  if (setup.engine) fr->ranges.resize(fr->seq.num_frames());
+  std::vector<absl::Status> read(fr->seq.num_frames());
+  RunSideBySide(fr->seq.num_frames(), [&](size_t f) {
+    absl::StatusOr<PointCloud> c = fr->seq.Scan(static_cast<int>(f));
+    if (!c.ok()) {
+      read[f] = c.status();
+      return;
+    }
+    if (setup.engine) fr->ranges[f] = setup.projector->Project(*c, {false}).range;
+    fr->truth_ranges[f] = setup.truth_projector->Project(*c, {false}).range;
+  });
+  for (const absl::Status& st : read) LIDARCAST_RETURN_IF_ERROR(st);
+  return absl::OkStatus();
+}
+
+// The drive's poses and frame motions: from its poses, or its scans' session odometry.
+void PlaceScans(const EvalOptions& options, const EvalSetup& setup, Frames* fr,
+                EvalDrives* drives) {
+  fr->period_s = DrivePeriod(fr->seq);
+  const bool from_scans = !fr->seq.has_poses() || options.icp;
+  std::vector<Pose> odometry;
+  if (!fr->seq.has_poses() || (from_scans && options.odometry == "session")) {
+    const auto odometry_start = std::chrono::steady_clock::now();
+    odometry = SessionOdometry(*fr, *setup.truth_projector);
+    drives->odometry_seconds +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - odometry_start).count();
+    drives->odometry_scans += fr->seq.num_frames();
+  }
+  fr->frame_motions = ConsecutiveMotions(fr->seq.has_poses() ? fr->seq.poses() : odometry);
+  if (!from_scans) {
+    fr->poses = fr->seq.poses();
+  } else if (options.odometry == "session") {
+    fr->poses = odometry;
+  }
+}
+
+absl::StatusOr<EvalDrives> LoadDrives(const EvalOptions& options, const EvalSetup& setup) {
+  LIDARCAST_ASSIGN_OR_RETURN(std::vector<ListedDrive> drives_listed,
+                             OpenDatasetList(options.dataset, options.sequences, options.drive));
+  EvalDrives drives;
   for (ListedDrive& listed : drives_listed) {
     Frames fr{listed.name, listed.root, listed.id, std::move(listed.drive), {}, {}, {}, {}};
-    fr.truth_ranges.resize(fr.seq.num_frames());
-    if (engine) fr.ranges.resize(fr.seq.num_frames());
-    std::vector<absl::Status> read(fr.seq.num_frames());
-    RunSideBySide(fr.seq.num_frames(), [&](size_t f) {
-      absl::StatusOr<PointCloud> c = fr.seq.Scan(static_cast<int>(f));
-      if (!c.ok()) {
-        read[f] = c.status();
-        return;
-      }
-      if (engine) fr.ranges[f] = projector.Project(*c, {false}).range;
-      fr.truth_ranges[f] = truth_projector.Project(*c, {false}).range;
-    });
-    for (const absl::Status& st : read) LIDARCAST_RETURN_IF_ERROR(st);
-    fr.period_s = DrivePeriod(fr.seq);
-    const bool from_scans = !fr.seq.has_poses() || absl::GetFlag(FLAGS_icp);
-    std::vector<Pose> odometry;
-    if (!fr.seq.has_poses() || (from_scans && odometry_mode == "session")) {
-      const auto odometry_start = std::chrono::steady_clock::now();
-      odometry = SessionOdometry(fr, truth_projector);
-      odometry_seconds +=
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - odometry_start).count();
-      odometry_scans += fr.seq.num_frames();
-    }
-    fr.frame_motions = ConsecutiveMotions(fr.seq.has_poses() ? fr.seq.poses() : odometry);
-    if (!from_scans) {
-      fr.poses = fr.seq.poses();
-    } else if (odometry_mode == "session") {
-      fr.poses = odometry;
-    }
-    for (int t = 0; t + past + future <= fr.seq.num_frames(); ++t)
-      windows.emplace_back(data.size(), t);
-    absl::StrAppend(&split_name, split_name.empty() ? "" : ", ", fr.drive);
-    data.push_back(std::move(fr));
+    LIDARCAST_RETURN_IF_ERROR(ProjectScans(setup, &fr));
+    PlaceScans(options, setup, &fr, &drives);
+    for (int t = 0; t + setup.past + setup.future <= fr.seq.num_frames(); ++t)
+      drives.windows.emplace_back(drives.data.size(), t);
+    absl::StrAppend(&drives.split_name, drives.split_name.empty() ? "" : ", ", fr.drive);
+    drives.data.push_back(std::move(fr));
   }
-  if (windows.empty()) return absl::InvalidArgumentError("the split has no complete window");
-  const int64_t n = std::min<int64_t>(windows.size(), std::max(1, absl::GetFlag(FLAGS_samples)));
+  if (drives.windows.empty()) return absl::InvalidArgumentError("the split has no complete window");
+  return drives;
+}
 
-  // The constant-velocity and ray-tracing baselines come from one rendering of the moved past
-  // scans (RenderFusionCandidates: the same images as BaselinePredictor's, one ICP for both).
-  const std::vector<std::string> baselines = {BaselineName(BaselineKind::kIdentity),
-                                              BaselineName(BaselineKind::kConstantVelocity),
-                                              BaselineName(BaselineKind::kRayTracing)};
-  // A model with a prior refines it at its own size: the ray-tracing baseline, or a fusion
-  // model's choice among the baselines' points.
-  std::unique_ptr<Predictor> model_prior;
-  if (engine) {
-    LIDARCAST_ASSIGN_OR_RETURN(model_prior, MakePriorPredictor(engine->metadata()));
+// Ranges as a prediction that keeps every pixel with a range.
+PredictorOutput WithFullMask(std::vector<std::vector<float>> ranges) {
+  PredictorOutput o;
+  for (const auto& r : ranges) {
+    std::vector<float> m(r.size());
+    for (size_t i = 0; i < r.size(); ++i) m[i] = r[i] > 0 ? 1.0f : 0.0f;
+    o.mask_prob.push_back(std::move(m));
   }
-  const bool reuse_ray_tracing =
-      same_size && engine && engine->metadata().network.prior == PriorKind::kRayTracing;
-  // A fusion model at the evaluation's size chooses among the very candidates rendered here.
-  const auto* reuse_fusion =
-      same_size ? dynamic_cast<const FusedPredictor*>(model_prior.get()) : nullptr;
-  std::vector<std::string> methods;
-  if (engine) methods.push_back(kModelMethod);
-  for (const auto& b : baselines) methods.push_back(b);
+  o.ranges = std::move(ranges);
+  return o;
+}
+
+struct EvalResults {
   std::map<std::string, Stats> stats;
-  for (const auto& m : methods) stats[m].full.assign(future, {});
-  const fs::path out = absl::GetFlag(FLAGS_out_dir);
-  std::error_code ec;
-  fs::create_directories(out, ec);
-  const int64_t pixels = static_cast<int64_t>(sensor.height) * sensor.width;
   std::vector<WindowRecord> records;
-  // Consecutive windows share their future frames: each true frame's KD-tree is built once.
-  std::map<std::pair<size_t, int>, std::shared_ptr<const ChamferTarget>> truth_trees;
-  tools::ProgressBar bar("eval", n);
-  const auto start = std::chrono::steady_clock::now();
-  for (int64_t k = 0; k < n; ++k) {
-    const auto [q, t] = windows[k * windows.size() / n];
-    const Frames& fr = data[q];
-    WindowRecord& record = records.emplace_back();
-    record.drive = q;
-    record.first_frame = t;
-    record.regime = WindowRegime(fr, t, past + future);
-    for (const auto& m : methods) record.chamfer[m].assign(future, std::nan(""));
-    PredictorInput in;
-    in.past_ranges.assign(fr.truth_ranges.begin() + t, fr.truth_ranges.begin() + t + past);
-    if (!fr.poses.empty()) in.past_poses.assign(fr.poses.begin() + t, fr.poses.begin() + t + past);
-    std::map<std::string, PredictorOutput> outputs;
-    LIDARCAST_ASSIGN_OR_RETURN(const WindowCandidates candidates,
-                               RenderFusionCandidates(in, truth_projector, future, icp));
-    {
-      auto with_mask = [](std::vector<std::vector<float>> ranges) {
-        PredictorOutput o;
-        for (const auto& r : ranges) {
-          std::vector<float> m(r.size());
-          for (size_t i = 0; i < r.size(); ++i) m[i] = r[i] > 0 ? 1.0f : 0.0f;
-          o.mask_prob.push_back(std::move(m));
-        }
-        o.ranges = std::move(ranges);
-        return o;
-      };
-      std::vector<std::vector<float>> cv, rt;
-      for (const StepCandidates& s : candidates.steps) {
-        cv.push_back(s.constant_velocity);
-        rt.push_back(s.ray_tracing);
-      }
-      outputs[baselines[0]] =
-          with_mask(std::vector<std::vector<float>>(future, in.past_ranges.back()));
-      outputs[baselines[1]] = with_mask(std::move(cv));
-      outputs[baselines[2]] = with_mask(std::move(rt));
-    }
-    if (engine) {
-      PredictorInput model_in = in;
-      model_in.past_ranges.assign(fr.ranges.begin() + t, fr.ranges.begin() + t + past);
-      const torch::Tensor x =
-          StackRangeImages({&model_in.past_ranges}, sensor.height, sensor.width);
-      torch::Tensor prior;
-      if (model_prior) {
-        PredictorOutput computed;
-        if (reuse_fusion != nullptr) {
-          computed = reuse_fusion->Choose(candidates);
-        } else if (!reuse_ray_tracing) {
-          LIDARCAST_ASSIGN_OR_RETURN(computed, PredictPrior(*model_prior, model_in));
-        }
-        prior = StackRangeImages(
-            {reuse_ray_tracing ? &outputs["ray_tracing"].ranges : &computed.ranges}, sensor.height,
-            sensor.width);
-      }
-      LIDARCAST_ASSIGN_OR_RETURN(EnginePrediction y, engine->Predict(x, {}, prior));
-      PredictorOutput o;
-      torch::Tensor gt = torch::empty({1, future, sensor.height, sensor.width});
-      for (int f = 0; f < future; ++f) {
-        const torch::Tensor r = y.range[0][f].cpu().contiguous(),
-                            m = y.mask_prob[0][f].cpu().contiguous();
-        o.ranges.emplace_back(r.data_ptr<float>(), r.data_ptr<float>() + pixels);
-        o.mask_prob.emplace_back(m.data_ptr<float>(), m.data_ptr<float>() + pixels);
-        std::memcpy(gt[0][f].data_ptr<float>(), fr.ranges[t + past + f].data(),
-                    pixels * sizeof(float));
-      }
-      stats[kModelMethod].range_loss.push_back(RangeLoss(y.range.cpu(), gt).item<double>());
-      stats[kModelMethod].mask_loss.push_back(MaskLoss(y.mask_logits.cpu(), gt).item<double>());
-      outputs[kModelMethod] = std::move(o);
-    }
-    ReprojectionOptions ro;
-    ro.mask_threshold = engine ? engine->metadata().network.mask_threshold : 0.5f;
-    if (absl::GetFlag(FLAGS_mask_threshold) > 0)
-      ro.mask_threshold = static_cast<float>(absl::GetFlag(FLAGS_mask_threshold));
-    // The identity's prediction is the newest scan at every step: one cloud and tree a window.
-    PointCloud identity_cloud;
-    std::vector<int32_t> identity_pixels;
-    std::shared_ptr<const ChamferTarget> identity_tree;
-    for (int f = 0; f < future; ++f) {
-      // One KD-tree of the truth per step, shared by every method; the trees of the truth and of
-      // every method's prediction are built side by side (each build is single-threaded).
-      const std::vector<float>& truth_range = fr.truth_ranges[t + past + f];
-      std::vector<PointCloud> preds(methods.size());
-      std::vector<std::vector<int32_t>> pixels(methods.size());
-      std::vector<std::shared_ptr<const ChamferTarget>> trees(methods.size() + 1);
-      const std::pair<size_t, int> truth_key(q, t + past + f);
-      for (auto it = truth_trees.begin(); it != truth_trees.end();) {
-        it = it->first.first != q || it->first.second < t + past ? truth_trees.erase(it) : ++it;
-      }
-      if (auto it = truth_trees.find(truth_key); it != truth_trees.end()) trees.back() = it->second;
-      RunSideBySide(methods.size() + 1, [&](size_t i) {
-        if (i == methods.size()) {
-          if (!trees[i]) {
-            trees[i] =
-                std::make_shared<ChamferTarget>(truth_projector.Reproject(truth_range).points);
-          }
-          return;
-        }
-        const PredictorOutput& o = outputs[methods[i]];
-        const RangeProjector& own = methods[i] == kModelMethod ? projector : truth_projector;
-        if (methods[i] == baselines[0] && identity_tree) {
-          preds[i] = identity_cloud;
-          pixels[i] = identity_pixels;
-          trees[i] = identity_tree;
-          return;
-        }
-        preds[i] = own.Reproject(o.ranges[f], o.mask_prob[f], ro, &pixels[i]);
-        trees[i] = std::make_shared<ChamferTarget>(preds[i].points);
-      });
-      for (size_t i = 0; i < methods.size(); ++i) {
-        if (methods[i] == baselines[0] && !identity_tree) {
-          identity_cloud = preds[i];
-          identity_pixels = pixels[i];
-          identity_tree = trees[i];
-        }
-      }
-      truth_trees[truth_key] = trees.back();
-      const ChamferTarget& truth = *trees.back();
-      // Every method's Chamfer distance, exact, sharing the distances of points that methods
-      // share (the fusion model's points are the baselines'; ray tracing keeps many of constant
-      // velocity's): the model last, cells are pixels of the truth's grid (none for a model at
-      // another size).
-      std::vector<size_t> order;
-      for (size_t mi = 0; mi < methods.size(); ++mi) {
-        if (methods[mi] != kModelMethod) order.push_back(mi);
-      }
-      for (size_t mi = 0; mi < methods.size(); ++mi) {
-        if (methods[mi] == kModelMethod) order.push_back(mi);
-      }
-      std::vector<PredictionWithCells> shared;
-      for (size_t mi : order) {
-        const bool own_grid = methods[mi] != kModelMethod || same_size;
-        shared.push_back({trees[mi].get(), own_grid ? &pixels[mi] : nullptr});
-      }
-      std::vector<absl::StatusOr<ChamferResult>> chamfer(methods.size(), ChamferResult{});
-      {
-        std::vector<absl::StatusOr<ChamferResult>> ordered = ChamferDistances(shared, truth);
-        for (size_t j = 0; j < order.size(); ++j) chamfer[order[j]] = std::move(ordered[j]);
-      }
-      for (size_t mi = 0; mi < methods.size(); ++mi) {
-        const std::string& m = methods[mi];
-        const PredictorOutput& o = outputs[m];
-        const bool model_size = m == kModelMethod;
-        const RangeProjector& own = model_size ? projector : truth_projector;
-        const PointCloud& pred = preds[mi];
-        if (k == 0 && f == future - 1) {
-          BirdsEyeOptions bev;
-          bev.title = absl::StrCat(m, ", step ", f + 1, " (window ", t, ")");
-          bev.prediction_label = m;
-          LIDARCAST_RETURN_IF_ERROR(
-              WritePng(out / ("bev_" + m + ".png"),
-                       RenderBirdsEye(PointCloud{truth.points(), {}}, &pred, bev)));
-          const std::vector<float>& own_truth = model_size ? fr.ranges[t + past + f] : truth_range;
-          const int64_t own_pixels = static_cast<int64_t>(own.height()) * own.width();
-          RangeRenderOptions rr;
-          rr.max_range = static_cast<float>(sensor.max_range_m);
-          std::vector<float> masked(own_pixels), gt_mask(own_pixels), pred_mask(own_pixels);
-          for (int64_t i = 0; i < own_pixels; ++i) {
-            const bool kept = o.mask_prob[f][i] >= ro.mask_threshold;
-            masked[i] = kept ? o.ranges[f][i] : -1.0f;
-            gt_mask[i] = own_truth[i] > 0 ? rr.max_range : 0.1f;
-            pred_mask[i] = kept ? rr.max_range : 0.1f;
-          }
-          // Strip: true range, masked prediction, predicted range, true mask, predicted mask.
-          std::vector<float> strip;
-          for (const std::vector<float>* img : std::initializer_list<const std::vector<float>*>{
-                   &own_truth, &masked, &o.ranges[f], &gt_mask, &pred_mask})
-            strip.insert(strip.end(), img->begin(), img->end());
-          LIDARCAST_RETURN_IF_ERROR(
-              WritePng(out / ("strip_" + m + ".png"),
-                       RenderRangeImage(strip, 5 * own.height(), own.width(), rr)));
-        }
-        if (pred.points.empty()) continue;
-        const absl::StatusOr<ChamferResult>& c = chamfer[mi];
-        if (!c.ok()) continue;
-        stats[m].full[f].push_back(c->distance);
-        record.chamfer[m][f] = c->distance;
-        if (absl::GetFlag(FLAGS_sampled)) {
-          // Clouds no larger than the sample are taken whole: the full result is the answer.
-          auto sampled = [&](int64_t n) {
-            const bool whole = static_cast<int64_t>(pred.size()) <= n &&
-                               static_cast<int64_t>(truth.points().size()) <= n;
-            return whole ? c->distance
-                         : SampledChamferDistance(pred.points, truth.points(), n, k)->distance;
-          };
-          stats[m].sampled32.push_back(sampled(32768));
-          stats[m].sampled65.push_back(sampled(65536));
-        }
-      }
-    }
-    bar.Update(k + 1);
-  }
-  bar.Finish();
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  LIDARCAST_RETURN_IF_ERROR(WritePng(out / "boxplot_chamfer.png", BoxPlot(methods, stats, future)));
+  double seconds = 0;
+};
 
-  std::string md = absl::StrFormat(
+// The windows' predictions by every method and their Chamfer distances against the truth, and
+// the pictures of the first window.
+class WindowEvaluator {
+ public:
+  WindowEvaluator(const EvalOptions& options, const EvalSetup& setup, const EvalDrives& drives,
+                  std::vector<std::string> methods, std::vector<std::string> baselines,
+                  const Predictor* model_prior, IcpOptions icp)
+      : options_(options),
+        setup_(setup),
+        drives_(drives),
+        methods_(std::move(methods)),
+        baselines_(std::move(baselines)),
+        model_prior_(model_prior),
+        icp_(icp),
+        out_(options.out_dir),
+        pixels_(static_cast<int64_t>(setup.sensor.height) * setup.sensor.width) {
+    reuse_ray_tracing_ = setup.same_size && setup.engine &&
+                         setup.engine->metadata().network.prior == PriorKind::kRayTracing;
+    // A fusion model at the evaluation's size chooses among the very candidates rendered here.
+    reuse_fusion_ = setup.same_size ? dynamic_cast<const FusedPredictor*>(model_prior) : nullptr;
+    ro_.mask_threshold = setup.engine ? setup.engine->metadata().network.mask_threshold : 0.5f;
+    if (options.mask_threshold > 0) ro_.mask_threshold = static_cast<float>(options.mask_threshold);
+    for (const auto& m : methods_) results_.stats[m].full.assign(setup.future, {});
+  }
+
+  // Window k of the n spread evenly over the split.
+  absl::Status EvaluateWindow(int64_t k, int64_t n);
+
+  EvalResults& results() { return results_; }
+
+ private:
+  // The newest scan at every step: one cloud and tree a window.
+  struct IdentityCache {
+    PointCloud cloud;
+    std::vector<int32_t> pixels;
+    std::shared_ptr<const ChamferTarget> tree;
+  };
+
+  absl::StatusOr<PredictorOutput> PredictWithModel(const Frames& fr, int t,
+                                                   const PredictorInput& in,
+                                                   const WindowCandidates& candidates,
+                                                   const PredictorOutput& ray_tracing);
+  absl::Status ScoreStep(int64_t k, size_t q, int t, int f,
+                         const std::map<std::string, PredictorOutput>& outputs,
+                         IdentityCache* identity, WindowRecord* record);
+  absl::Status WritePictures(size_t mi, int t, int f, const PredictorOutput& o,
+                             const PointCloud& pred, const ChamferTarget& truth,
+                             const std::vector<float>& own_truth);
+
+  const EvalOptions& options_;
+  const EvalSetup& setup_;
+  const EvalDrives& drives_;
+  const std::vector<std::string> methods_;
+  const std::vector<std::string> baselines_;
+  const Predictor* const model_prior_;
+  const IcpOptions icp_;
+  const fs::path out_;
+  const int64_t pixels_;  // of the model's range image
+  bool reuse_ray_tracing_ = false;
+  const FusedPredictor* reuse_fusion_ = nullptr;
+  ReprojectionOptions ro_;
+  // Consecutive windows share their future frames: each true frame's KD-tree is built once.
+  std::map<std::pair<size_t, int>, std::shared_ptr<const ChamferTarget>> truth_trees_;
+  EvalResults results_;
+};
+
+absl::Status WindowEvaluator::EvaluateWindow(int64_t k, int64_t n) {
+  const auto [q, t] = drives_.windows[k * drives_.windows.size() / n];
+  const Frames& fr = drives_.data[q];
+  const int past = setup_.past, future = setup_.future;
+  WindowRecord& record = results_.records.emplace_back();
+  record.drive = q;
+  record.first_frame = t;
+  record.regime = WindowRegime(fr, t, past + future);
+  for (const auto& m : methods_) record.chamfer[m].assign(future, std::nan(""));
+  PredictorInput in;
+  in.past_ranges.assign(fr.truth_ranges.begin() + t, fr.truth_ranges.begin() + t + past);
+  if (!fr.poses.empty()) in.past_poses.assign(fr.poses.begin() + t, fr.poses.begin() + t + past);
+  std::map<std::string, PredictorOutput> outputs;
+  LIDARCAST_ASSIGN_OR_RETURN(const WindowCandidates candidates,
+                             RenderFusionCandidates(in, *setup_.truth_projector, future, icp_));
+  {
+    std::vector<std::vector<float>> cv, rt;
+    for (const StepCandidates& s : candidates.steps) {
+      cv.push_back(s.constant_velocity);
+      rt.push_back(s.ray_tracing);
+    }
+    outputs[baselines_[0]] =
+        WithFullMask(std::vector<std::vector<float>>(future, in.past_ranges.back()));
+    outputs[baselines_[1]] = WithFullMask(std::move(cv));
+    outputs[baselines_[2]] = WithFullMask(std::move(rt));
+  }
+  if (setup_.engine) {
+    LIDARCAST_ASSIGN_OR_RETURN(outputs[kModelMethod],
+                               PredictWithModel(fr, t, in, candidates, outputs["ray_tracing"]));
+  }
+  IdentityCache identity;
+  for (int f = 0; f < future; ++f) {
+    LIDARCAST_RETURN_IF_ERROR(ScoreStep(k, q, t, f, outputs, &identity, &record));
+  }
+  return absl::OkStatus();
+}
+
+// The model's prediction of the window; its range and mask losses go to the model's stats.
+absl::StatusOr<PredictorOutput> WindowEvaluator::PredictWithModel(
+    const Frames& fr, int t, const PredictorInput& in, const WindowCandidates& candidates,
+    const PredictorOutput& ray_tracing) {
+  const SensorConfig& sensor = setup_.sensor;
+  const int past = setup_.past, future = setup_.future;
+  PredictorInput model_in = in;
+  model_in.past_ranges.assign(fr.ranges.begin() + t, fr.ranges.begin() + t + past);
+  const torch::Tensor x = StackRangeImages({&model_in.past_ranges}, sensor.height, sensor.width);
+  torch::Tensor prior;
+  if (model_prior_) {
+    PredictorOutput computed;
+    if (reuse_fusion_ != nullptr) {
+      computed = reuse_fusion_->Choose(candidates);
+    } else if (!reuse_ray_tracing_) {
+      LIDARCAST_ASSIGN_OR_RETURN(computed, PredictPrior(*model_prior_, model_in));
+    }
+    prior = StackRangeImages({reuse_ray_tracing_ ? &ray_tracing.ranges : &computed.ranges},
+                             sensor.height, sensor.width);
+  }
+  LIDARCAST_ASSIGN_OR_RETURN(EnginePrediction y, setup_.engine->Predict(x, {}, prior));
+  PredictorOutput o;
+  torch::Tensor gt = torch::empty({1, future, sensor.height, sensor.width});
+  for (int f = 0; f < future; ++f) {
+    const torch::Tensor r = y.range[0][f].cpu().contiguous(),
+                        m = y.mask_prob[0][f].cpu().contiguous();
+    o.ranges.emplace_back(r.data_ptr<float>(), r.data_ptr<float>() + pixels_);
+    o.mask_prob.emplace_back(m.data_ptr<float>(), m.data_ptr<float>() + pixels_);
+    std::memcpy(gt[0][f].data_ptr<float>(), fr.ranges[t + past + f].data(),
+                pixels_ * sizeof(float));
+  }
+  Stats& model_stats = results_.stats[kModelMethod];
+  model_stats.range_loss.push_back(RangeLoss(y.range.cpu(), gt).item<double>());
+  model_stats.mask_loss.push_back(MaskLoss(y.mask_logits.cpu(), gt).item<double>());
+  return o;
+}
+
+// Step f of window k (drive q from frame t): every method's cloud, its Chamfer distance to the
+// truth's, and the pictures of the first window's last step.
+absl::Status WindowEvaluator::ScoreStep(int64_t k, size_t q, int t, int f,
+                                        const std::map<std::string, PredictorOutput>& outputs,
+                                        IdentityCache* identity, WindowRecord* record) {
+  const Frames& fr = drives_.data[q];
+  const int past = setup_.past;
+  const RangeProjector& projector = *setup_.projector;
+  const RangeProjector& truth_projector = *setup_.truth_projector;
+  // One KD-tree of the truth per step, shared by every method; the trees of the truth and of
+  // every method's prediction are built side by side (each build is single-threaded).
+  const std::vector<float>& truth_range = fr.truth_ranges[t + past + f];
+  std::vector<PointCloud> preds(methods_.size());
+  std::vector<std::vector<int32_t>> pixels(methods_.size());
+  std::vector<std::shared_ptr<const ChamferTarget>> trees(methods_.size() + 1);
+  const std::pair<size_t, int> truth_key(q, t + past + f);
+  for (auto it = truth_trees_.begin(); it != truth_trees_.end();) {
+    it = it->first.first != q || it->first.second < t + past ? truth_trees_.erase(it) : ++it;
+  }
+  if (auto it = truth_trees_.find(truth_key); it != truth_trees_.end()) trees.back() = it->second;
+  RunSideBySide(methods_.size() + 1, [&](size_t i) {
+    if (i == methods_.size()) {
+      if (!trees[i]) {
+        trees[i] = std::make_shared<ChamferTarget>(truth_projector.Reproject(truth_range).points);
+      }
+      return;
+    }
+    const PredictorOutput& o = outputs.at(methods_[i]);
+    const RangeProjector& own = methods_[i] == kModelMethod ? projector : truth_projector;
+    if (methods_[i] == baselines_[0] && identity->tree) {
+      preds[i] = identity->cloud;
+      pixels[i] = identity->pixels;
+      trees[i] = identity->tree;
+      return;
+    }
+    preds[i] = own.Reproject(o.ranges[f], o.mask_prob[f], ro_, &pixels[i]);
+    trees[i] = std::make_shared<ChamferTarget>(preds[i].points);
+  });
+  for (size_t i = 0; i < methods_.size(); ++i) {
+    if (methods_[i] == baselines_[0] && !identity->tree) {
+      identity->cloud = preds[i];
+      identity->pixels = pixels[i];
+      identity->tree = trees[i];
+    }
+  }
+  truth_trees_[truth_key] = trees.back();
+  const ChamferTarget& truth = *trees.back();
+  // Every method's Chamfer distance, exact, sharing the distances of points that methods
+  // share (the fusion model's points are the baselines'; ray tracing keeps many of constant
+  // velocity's): the model last, cells are pixels of the truth's grid (none for a model at
+  // another size).
+  std::vector<size_t> order;
+  for (size_t mi = 0; mi < methods_.size(); ++mi) {
+    if (methods_[mi] != kModelMethod) order.push_back(mi);
+  }
+  for (size_t mi = 0; mi < methods_.size(); ++mi) {
+    if (methods_[mi] == kModelMethod) order.push_back(mi);
+  }
+  std::vector<PredictionWithCells> shared;
+  for (size_t mi : order) {
+    const bool own_grid = methods_[mi] != kModelMethod || setup_.same_size;
+    shared.push_back({trees[mi].get(), own_grid ? &pixels[mi] : nullptr});
+  }
+  std::vector<absl::StatusOr<ChamferResult>> chamfer(methods_.size(), ChamferResult{});
+  {
+    std::vector<absl::StatusOr<ChamferResult>> ordered = ChamferDistances(shared, truth);
+    for (size_t j = 0; j < order.size(); ++j) chamfer[order[j]] = std::move(ordered[j]);
+  }
+  for (size_t mi = 0; mi < methods_.size(); ++mi) {
+    const std::string& m = methods_[mi];
+    const PointCloud& pred = preds[mi];
+    if (k == 0 && f == setup_.future - 1) {
+      const std::vector<float>& own_truth =
+          m == kModelMethod ? fr.ranges[t + past + f] : truth_range;
+      LIDARCAST_RETURN_IF_ERROR(WritePictures(mi, t, f, outputs.at(m), pred, truth, own_truth));
+    }
+    if (pred.points.empty()) continue;
+    const absl::StatusOr<ChamferResult>& c = chamfer[mi];
+    if (!c.ok()) continue;
+    Stats& s = results_.stats[m];
+    s.full[f].push_back(c->distance);
+    record->chamfer[m][f] = c->distance;
+    if (options_.sampled) {
+      // Clouds no larger than the sample are taken whole: the full result is the answer.
+      auto sampled = [&](int64_t n) {
+        const bool whole = static_cast<int64_t>(pred.size()) <= n &&
+                           static_cast<int64_t>(truth.points().size()) <= n;
+        return whole ? c->distance
+                     : SampledChamferDistance(pred.points, truth.points(), n, k)->distance;
+      };
+      s.sampled32.push_back(sampled(32768));
+      s.sampled65.push_back(sampled(65536));
+    }
+  }
+  return absl::OkStatus();
+}
+
+// bev_METHOD.png and strip_METHOD.png of method mi's prediction at step f of window t.
+absl::Status WindowEvaluator::WritePictures(size_t mi, int t, int f, const PredictorOutput& o,
+                                            const PointCloud& pred, const ChamferTarget& truth,
+                                            const std::vector<float>& own_truth) {
+  const std::string& m = methods_[mi];
+  const RangeProjector& own = m == kModelMethod ? *setup_.projector : *setup_.truth_projector;
+  BirdsEyeOptions bev;
+  bev.title = absl::StrCat(m, ", step ", f + 1, " (window ", t, ")");
+  bev.prediction_label = m;
+  LIDARCAST_RETURN_IF_ERROR(WritePng(out_ / ("bev_" + m + ".png"),
+                                     RenderBirdsEye(PointCloud{truth.points(), {}}, &pred, bev)));
+  const int64_t own_pixels = static_cast<int64_t>(own.height()) * own.width();
+  RangeRenderOptions rr;
+  rr.max_range = static_cast<float>(setup_.sensor.max_range_m);
+  std::vector<float> masked(own_pixels), gt_mask(own_pixels), pred_mask(own_pixels);
+  for (int64_t i = 0; i < own_pixels; ++i) {
+    const bool kept = o.mask_prob[f][i] >= ro_.mask_threshold;
+    masked[i] = kept ? o.ranges[f][i] : -1.0f;
+    gt_mask[i] = own_truth[i] > 0 ? rr.max_range : 0.1f;
+    pred_mask[i] = kept ? rr.max_range : 0.1f;
+  }
+  // Strip: true range, masked prediction, predicted range, true mask, predicted mask.
+  std::vector<float> strip;
+  for (const std::vector<float>* img : std::initializer_list<const std::vector<float>*>{
+           &own_truth, &masked, &o.ranges[f], &gt_mask, &pred_mask})
+    strip.insert(strip.end(), img->begin(), img->end());
+  return WritePng(out_ / ("strip_" + m + ".png"),
+                  RenderRangeImage(strip, 5 * own.height(), own.width(), rr));
+}
+
+// The table of the methods' Chamfer distance per step (Table 1's layout); JSON: a row per method.
+nlohmann::json AppendMethodTable(const EvalOptions& options, const EvalSetup& setup,
+                                 const std::string& split_name, int64_t n,
+                                 const std::vector<std::string>& methods,
+                                 const std::map<std::string, Stats>& stats, std::string* md) {
+  const int future = setup.future;
+  *md = absl::StrFormat(
       "Chamfer distance [m^2], %lld windows of %s, full-scale clouds, truth and "
       "baselines at %d x %d%s\n\n| method |",
-      static_cast<long long>(n), split_name, truth_sensor.height, truth_sensor.width,
-      engine ? absl::StrFormat(", the model (%s) at %d x %d",
-                               std::filesystem::path(absl::GetFlag(FLAGS_model)).stem().string(),
-                               sensor.height, sensor.width)
-             : std::string());
-  for (int f = 0; f < future; ++f) absl::StrAppendFormat(&md, " step %d |", f + 1);
-  md += " mean (std) | sampled 32,768 | sampled 65,536 |\n|---|";
-  for (int f = 0; f < future + 3; ++f) md += "---|";
-  md += "\n";
+      static_cast<long long>(n), split_name, setup.truth_sensor.height, setup.truth_sensor.width,
+      setup.engine ? absl::StrFormat(", the model (%s) at %d x %d",
+                                     std::filesystem::path(options.model).stem().string(),
+                                     setup.sensor.height, setup.sensor.width)
+                   : std::string());
+  for (int f = 0; f < future; ++f) absl::StrAppendFormat(md, " step %d |", f + 1);
+  *md += " mean (std) | sampled 32,768 | sampled 65,536 |\n|---|";
+  for (int f = 0; f < future + 3; ++f) *md += "---|";
+  *md += "\n";
   nlohmann::json rows = nlohmann::json::array();
   for (const auto& m : methods) {
-    const Stats& s = stats[m];
+    const Stats& s = stats.at(m);
     std::vector<double> all;
     nlohmann::json steps = nlohmann::json::array();
-    absl::StrAppend(&md, "| ", m, " |");
+    absl::StrAppend(md, "| ", m, " |");
     for (int f = 0; f < future; ++f) {
       all.insert(all.end(), s.full[f].begin(), s.full[f].end());
-      absl::StrAppendFormat(&md, " %.3f |", Mean(s.full[f]));
+      absl::StrAppendFormat(md, " %.3f |", Mean(s.full[f]));
       steps.push_back({{"step", f + 1},
                        {"mean", Mean(s.full[f])},
                        {"std", StdDev(s.full[f])},
                        {"samples", s.full[f].size()}});
     }
-    if (absl::GetFlag(FLAGS_sampled)) {
-      absl::StrAppendFormat(&md, " %.3f (%.3f) | %.3f | %.3f |\n", Mean(all), StdDev(all),
+    if (options.sampled) {
+      absl::StrAppendFormat(md, " %.3f (%.3f) | %.3f | %.3f |\n", Mean(all), StdDev(all),
                             Mean(s.sampled32), Mean(s.sampled65));
     } else {
-      absl::StrAppendFormat(&md, " %.3f (%.3f) | - | - |\n", Mean(all), StdDev(all));
+      absl::StrAppendFormat(md, " %.3f (%.3f) | - | - |\n", Mean(all), StdDev(all));
     }
     nlohmann::json row = {{"method", m},
                           {"steps", steps},
@@ -648,9 +776,15 @@ absl::Status Run() {
       row["range_loss"] = Mean(s.range_loss), row["mask_loss"] = Mean(s.mask_loss);
     rows.push_back(row);
   }
-  // Per drive: the mean over its windows and steps.
-  const std::string model_name = engine ? kModelMethod : "";
-  absl::StrAppend(&md, "\nPer drive, mean over steps 1-", future, ":\n\n",
+  return rows;
+}
+
+// Per drive: the mean over its windows and steps; JSON: one object per drive.
+nlohmann::json AppendDriveTable(const std::vector<Frames>& data,
+                                const std::vector<WindowRecord>& records,
+                                const std::vector<std::string>& methods, int future,
+                                std::string* md) {
+  absl::StrAppend(md, "\nPer drive, mean over steps 1-", future, ":\n\n",
                   GroupTableHeader("drive", methods, false));
   nlohmann::json drives = nlohmann::json::array();
   for (size_t q = 0; q < data.size(); ++q) {
@@ -660,15 +794,15 @@ absl::Status Run() {
     }
     if (in.empty()) continue;
     const std::map<std::string, double> values = MeansOver(in);
-    absl::StrAppendFormat(&md, "| %s | %d |", data[q].drive, in.size());
+    absl::StrAppendFormat(md, "| %s | %d |", data[q].drive, in.size());
     nlohmann::json means = nlohmann::json::object();
     for (const auto& m : methods) {
       const auto it = values.find(m);
       const double v = it == values.end() ? 0.0 : it->second;
-      absl::StrAppendFormat(&md, " %.3f |", v);
+      absl::StrAppendFormat(md, " %.3f |", v);
       means[m] = v;
     }
-    md += "\n";
+    *md += "\n";
     drives.push_back({{"drive", data[q].drive},
                       {"dataset", data[q].root},
                       {"sequence", data[q].id},
@@ -676,7 +810,12 @@ absl::Status Run() {
                       {"with_poses", !data[q].poses.empty()},
                       {"mean", means}});
   }
-  const nlohmann::json regimes = AppendRegimeTable(records, methods, model_name, future, &md);
+  return drives;
+}
+
+// windows.json: each window's drive, regime and Chamfer distance per method and step.
+nlohmann::json WindowsJson(const std::vector<Frames>& data,
+                           const std::vector<WindowRecord>& records) {
   nlohmann::json per_window = nlohmann::json::array();
   for (const WindowRecord& r : records) {
     nlohmann::json chamfer = nlohmann::json::object();
@@ -697,29 +836,91 @@ absl::Status Run() {
                             {"yaw_rate_rad_s", r.regime.yaw_rate_rad_s}}},
                           {"chamfer", chamfer}});
   }
-  LIDARCAST_RETURN_IF_ERROR(tools::WriteJsonFile(out / "windows.json", per_window));
-  if (engine && dynamic_cast<const FusedPredictor*>(model_prior.get()) == nullptr) {
+  return per_window;
+}
+
+// table.md (printed too), windows.json and eval.json.
+absl::Status WriteReport(const EvalOptions& options, const EvalSetup& setup,
+                         const EvalDrives& drives, const std::vector<std::string>& methods,
+                         const Predictor* model_prior, int64_t n, const EvalResults& results) {
+  const fs::path out = options.out_dir;
+  std::string md;
+  const nlohmann::json rows =
+      AppendMethodTable(options, setup, drives.split_name, n, methods, results.stats, &md);
+  const std::string model_name = setup.engine ? kModelMethod : "";
+  const nlohmann::json drive_rows =
+      AppendDriveTable(drives.data, results.records, methods, setup.future, &md);
+  const nlohmann::json regimes =
+      AppendRegimeTable(results.records, methods, model_name, setup.future, &md);
+  LIDARCAST_RETURN_IF_ERROR(
+      tools::WriteJsonFile(out / "windows.json", WindowsJson(drives.data, results.records)));
+  if (setup.engine && dynamic_cast<const FusedPredictor*>(model_prior) == nullptr) {
     absl::StrAppendFormat(&md, "\nTCNet: L_R %.4f, L_mask %.4f\n",
-                          Mean(stats[kModelMethod].range_loss),
-                          Mean(stats[kModelMethod].mask_loss));
+                          Mean(results.stats.at(kModelMethod).range_loss),
+                          Mean(results.stats.at(kModelMethod).mask_loss));
   }
-  absl::StrAppendFormat(&md, "\n%.3f s per window, all methods and steps\n", seconds / n);
+  absl::StrAppendFormat(&md, "\n%.3f s per window, all methods and steps\n", results.seconds / n);
   std::printf("%s", md.c_str());
   std::FILE* f = std::fopen((out / "table.md").c_str(), "w");
   if (f != nullptr) std::fputs(md.c_str(), f), std::fclose(f);
   return tools::WriteJsonFile(
       out / "eval.json",
-      {{"model", absl::GetFlag(FLAGS_model)},
-       {"sequences", split_name},
-       {"drives", drives},
+      {{"model", options.model},
+       {"sequences", drives.split_name},
+       {"drives", drive_rows},
        {"regimes", regimes},
        {"windows", n},
-       {"truth_height", truth_sensor.height},
-       {"truth_width", truth_sensor.width},
-       {"seconds_per_window", seconds / n},
-       {"odometry", odometry_mode},
-       {"odometry_seconds_per_scan", odometry_scans > 0 ? odometry_seconds / odometry_scans : 0.0},
+       {"truth_height", setup.truth_sensor.height},
+       {"truth_width", setup.truth_sensor.width},
+       {"seconds_per_window", results.seconds / n},
+       {"odometry", options.odometry},
+       {"odometry_seconds_per_scan",
+        drives.odometry_scans > 0 ? drives.odometry_seconds / drives.odometry_scans : 0.0},
        {"methods", rows}});
+}
+
+absl::Status Run() {
+  LIDARCAST_ASSIGN_OR_RETURN(const EvalOptions options, EvalOptionsFromFlags());
+  LIDARCAST_ASSIGN_OR_RETURN(const EvalSetup setup, LoadModelAndSensors(options));
+  if (options.odometry != "session" && options.odometry != "window" && options.odometry != "pair") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--odometry must be session, window or pair, got '", options.odometry, "'"));
+  }
+  IcpOptions icp;
+  icp.newest_pair_only = options.odometry == "pair";
+  LIDARCAST_ASSIGN_OR_RETURN(const EvalDrives drives, LoadDrives(options, setup));
+  const int64_t n = std::min<int64_t>(drives.windows.size(), std::max(1, options.samples));
+
+  // The constant-velocity and ray-tracing baselines come from one rendering of the moved past
+  // scans (RenderFusionCandidates: the same images as BaselinePredictor's, one ICP for both).
+  std::vector<std::string> baselines = {BaselineName(BaselineKind::kIdentity),
+                                        BaselineName(BaselineKind::kConstantVelocity),
+                                        BaselineName(BaselineKind::kRayTracing)};
+  // A model with a prior refines it at its own size: the ray-tracing baseline, or a fusion
+  // model's choice among the baselines' points.
+  std::unique_ptr<Predictor> model_prior;
+  if (setup.engine) {
+    LIDARCAST_ASSIGN_OR_RETURN(model_prior, MakePriorPredictor(setup.engine->metadata()));
+  }
+  std::vector<std::string> methods;
+  if (setup.engine) methods.push_back(kModelMethod);
+  for (const auto& b : baselines) methods.push_back(b);
+  std::error_code ec;
+  fs::create_directories(options.out_dir, ec);
+  WindowEvaluator evaluator(options, setup, drives, methods, std::move(baselines),
+                            model_prior.get(), icp);
+  tools::ProgressBar bar("eval", n);
+  const auto start = std::chrono::steady_clock::now();
+  for (int64_t k = 0; k < n; ++k) {
+    LIDARCAST_RETURN_IF_ERROR(evaluator.EvaluateWindow(k, n));
+    bar.Update(k + 1);
+  }
+  bar.Finish();
+  EvalResults& results = evaluator.results();
+  results.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  LIDARCAST_RETURN_IF_ERROR(WritePng(fs::path(options.out_dir) / "boxplot_chamfer.png",
+                                     BoxPlot(methods, results.stats, setup.future)));
+  return WriteReport(options, setup, drives, methods, model_prior.get(), n, results);
 }
 
 }  // namespace
