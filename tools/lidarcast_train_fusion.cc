@@ -238,44 +238,89 @@ std::string RegimeTable(const std::vector<FusionWindowResult>& pooled, bool pose
   return md;
 }
 
-absl::Status Run() {
-  // Debian's LibTorch counts one core on some CPUs: all of them, unless OMP_NUM_THREADS says.
-  if (std::getenv("OMP_NUM_THREADS") == nullptr) {
-    torch::set_num_threads(internal::ResolveThreads(0));
-  }
-  LIDARCAST_ASSIGN_OR_RETURN(const std::vector<DriveSpec> specs,
-                             ParseDrives(absl::GetFlag(FLAGS_drives)));
-  LIDARCAST_ASSIGN_OR_RETURN(const SensorConfig sensor, tools::SensorFromFlags());
-  LIDARCAST_ASSIGN_OR_RETURN(const RangeProjector projector, RangeProjector::Create(sensor));
-  FusionExampleOptions eo;
+// What the flags ask for (the sensor's: sensor_flags.h).
+struct TrainFusionOptions {
+  std::string drives;
+  std::string out = "fusion.lcm";
+  std::string out_dir = "fusion-out";
+  bool lodo = true;
+  std::string hidden = "32,32";
+  int iterations = 600;
+  int batch = 8192;
+  double lr = 3e-3;
+  double empty_cost = 1.0;
+  double empty_cost_relative = 0.0;
+  int lodo_windows = 0;
+  double max_distance = 4.0;
+  int max_windows = 8;
+  int pixels_per_step = 8192;
+  int constant_velocity_steps = 0;
+  double constant_velocity_below = 0;
+  int seed = 1;
+  std::string data_note;
+};
+
+TrainFusionOptions TrainFusionOptionsFromFlags() {
+  TrainFusionOptions o;
+  o.drives = absl::GetFlag(FLAGS_drives);
+  o.out = absl::GetFlag(FLAGS_out);
+  o.out_dir = absl::GetFlag(FLAGS_out_dir);
+  o.lodo = absl::GetFlag(FLAGS_lodo);
+  o.hidden = absl::GetFlag(FLAGS_hidden);
+  o.iterations = absl::GetFlag(FLAGS_iterations);
+  o.batch = absl::GetFlag(FLAGS_batch);
+  o.lr = absl::GetFlag(FLAGS_lr);
+  o.empty_cost = absl::GetFlag(FLAGS_empty_cost);
+  o.empty_cost_relative = absl::GetFlag(FLAGS_empty_cost_relative);
+  o.lodo_windows = absl::GetFlag(FLAGS_lodo_windows);
+  o.max_distance = absl::GetFlag(FLAGS_max_distance);
+  o.max_windows = absl::GetFlag(FLAGS_max_windows);
+  o.pixels_per_step = absl::GetFlag(FLAGS_pixels_per_step);
+  o.constant_velocity_steps = absl::GetFlag(FLAGS_constant_velocity_steps);
+  o.constant_velocity_below = absl::GetFlag(FLAGS_constant_velocity_below);
+  o.seed = absl::GetFlag(FLAGS_seed);
+  o.data_note = absl::GetFlag(FLAGS_data_note);
+  return o;
+}
+
+// The examples' and the selector's training settings, checked.
+struct TrainingSettings {
+  FusionExampleOptions examples;
+  SelectorTrainingOptions selector;
+  int cv_steps = 0;
+  float cv_below = 0;
+};
+
+absl::StatusOr<TrainingSettings> TrainingSettingsFrom(const TrainFusionOptions& options) {
+  TrainingSettings t;
+  FusionExampleOptions& eo = t.examples;
   eo.past_frames = kPast;
   eo.future_frames = kFuture;
-  eo.max_windows = absl::GetFlag(FLAGS_max_windows);
-  eo.pixels_per_step = absl::GetFlag(FLAGS_pixels_per_step);
-  eo.max_distance_m = static_cast<float>(absl::GetFlag(FLAGS_max_distance));
-  eo.seed = static_cast<uint64_t>(absl::GetFlag(FLAGS_seed));
-  eo.empty_cost_m2 = static_cast<float>(absl::GetFlag(FLAGS_empty_cost));
-  eo.empty_cost_relative = static_cast<float>(absl::GetFlag(FLAGS_empty_cost_relative));
-  const int lodo_windows = absl::GetFlag(FLAGS_lodo_windows);
+  eo.max_windows = options.max_windows;
+  eo.pixels_per_step = options.pixels_per_step;
+  eo.max_distance_m = static_cast<float>(options.max_distance);
+  eo.seed = static_cast<uint64_t>(options.seed);
+  eo.empty_cost_m2 = static_cast<float>(options.empty_cost);
+  eo.empty_cost_relative = static_cast<float>(options.empty_cost_relative);
   if (eo.pixels_per_step < 1 || eo.max_windows < 1 || !(eo.max_distance_m > 0) ||
-      eo.empty_cost_relative < 0 || lodo_windows < 0) {
+      eo.empty_cost_relative < 0 || options.lodo_windows < 0) {
     return absl::InvalidArgumentError(
         "--pixels_per_step, --max_windows and --max_distance must be positive, "
         "--empty_cost_relative and --lodo_windows not negative");
   }
-  SelectorTrainingOptions so;
-  LIDARCAST_ASSIGN_OR_RETURN(so.hidden, ParseHidden(absl::GetFlag(FLAGS_hidden)));
-  so.iterations = absl::GetFlag(FLAGS_iterations);
-  so.batch = absl::GetFlag(FLAGS_batch);
-  so.learning_rate = absl::GetFlag(FLAGS_lr);
+  SelectorTrainingOptions& so = t.selector;
+  LIDARCAST_ASSIGN_OR_RETURN(so.hidden, ParseHidden(options.hidden));
+  so.iterations = options.iterations;
+  so.batch = options.batch;
+  so.learning_rate = options.lr;
   so.seed = eo.seed;
-  const int cv_steps = absl::GetFlag(FLAGS_constant_velocity_steps);
-  if (cv_steps < 0 || cv_steps > kMaxConstantVelocitySteps) {
+  t.cv_steps = options.constant_velocity_steps;
+  if (t.cv_steps < 0 || t.cv_steps > kMaxConstantVelocitySteps) {
     return absl::InvalidArgumentError(
         absl::StrCat("--constant_velocity_steps must lie in [0, ", kMaxConstantVelocitySteps, "]"));
   }
-  const float cv_below = static_cast<float>(absl::GetFlag(FLAGS_constant_velocity_below));
-  if (!(cv_below >= 0.0f && cv_below <= kMaxConstantVelocityBelowM)) {
+  t.cv_below = static_cast<float>(options.constant_velocity_below);
+  if (!(t.cv_below >= 0.0f && t.cv_below <= kMaxConstantVelocityBelowM)) {
     return absl::InvalidArgumentError(absl::StrCat("--constant_velocity_below must lie in [0, ",
                                                    kMaxConstantVelocityBelowM, "]"));
   }
@@ -283,94 +328,119 @@ absl::Status Run() {
     return absl::InvalidArgumentError(
         "--iterations, --batch, --lr and --empty_cost must be positive");
   }
-  const auto start = std::chrono::steady_clock::now();
+  return t;
+}
+
+// The drives and each one's training examples.
+struct LoadedDrives {
   std::vector<FusionDrive> drives;
   std::vector<FusionExamples> examples;
-  {
-    tools::ProgressBar bar("drives", static_cast<int64_t>(specs.size()));
-    for (const DriveSpec& s : specs) {
-      LIDARCAST_ASSIGN_OR_RETURN(FusionDrive d, LoadFusionDrive(s.name, s.dir, projector));
-      if (static_cast<int>(d.ranges.size()) < kPast + kFuture) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("drive ", s.name, " has fewer than ", kPast + kFuture, " frames"));
-      }
-      LIDARCAST_ASSIGN_OR_RETURN(FusionExamples e, CollectFusionExamples(d, projector, eo));
-      drives.push_back(std::move(d));
-      examples.push_back(std::move(e));
-      bar.Update(static_cast<int64_t>(drives.size()), s.name);
+};
+
+absl::StatusOr<LoadedDrives> LoadDrives(const std::vector<DriveSpec>& specs,
+                                        const RangeProjector& projector,
+                                        const FusionExampleOptions& eo) {
+  LoadedDrives loaded;
+  tools::ProgressBar bar("drives", static_cast<int64_t>(specs.size()));
+  for (const DriveSpec& s : specs) {
+    LIDARCAST_ASSIGN_OR_RETURN(FusionDrive d, LoadFusionDrive(s.name, s.dir, projector));
+    if (static_cast<int>(d.ranges.size()) < kPast + kFuture) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("drive ", s.name, " has fewer than ", kPast + kFuture, " frames"));
     }
-    bar.Finish();
+    LIDARCAST_ASSIGN_OR_RETURN(FusionExamples e, CollectFusionExamples(d, projector, eo));
+    loaded.drives.push_back(std::move(d));
+    loaded.examples.push_back(std::move(e));
+    bar.Update(static_cast<int64_t>(loaded.drives.size()), s.name);
   }
-  const fs::path out_dir = absl::GetFlag(FLAGS_out_dir);
-  std::error_code ec;
-  fs::create_directories(out_dir, ec);
-  nlohmann::json report = {{"drives", nlohmann::json::array()}};
-  std::string md;
-  if (absl::GetFlag(FLAGS_lodo)) {
-    std::vector<DriveSummary> rows;
-    std::vector<FusionWindowResult> pooled[2];
-    nlohmann::json windows = nlohmann::json::array();
-    int total = 0;
-    for (const FusionDrive& d : drives) {
-      int n = static_cast<int>(d.ranges.size()) - kPast - kFuture + 1;
-      if (lodo_windows > 0) n = std::min(n, lodo_windows);
-      total += d.poses.empty() ? n : 2 * n;
-    }
-    tools::ProgressBar bar("leave-one-drive-out", total);
-    int done = 0;
-    for (size_t held = 0; held < drives.size(); ++held) {
-      std::vector<const FusionExamples*> train;
-      for (size_t i = 0; i < drives.size(); ++i) {
-        if (i != held) train.push_back(&examples[i]);
-      }
-      LIDARCAST_ASSIGN_OR_RETURN(FusionSelector selector, TrainFusionSelector(train, so));
-      selector.constant_velocity_steps = cv_steps;
-      selector.constant_velocity_below_m = cv_below;
-      for (bool posed : {true, false}) {
-        if (posed && drives[held].poses.empty()) continue;
-        LIDARCAST_ASSIGN_OR_RETURN(
-            std::vector<FusionWindowResult> r,
-            EvaluateFusion(drives[held], projector, selector, posed, kPast, kFuture, lodo_windows,
-                           [&] { bar.Update(++done, drives[held].name); }));
-        for (const FusionWindowResult& w : r) {
-          nlohmann::json row = {{"drive", drives[held].name},
-                                {"first_frame", w.first_frame},
-                                {"with_poses", posed},
-                                {"regime", w.regime.Labels()},
-                                {"speed_mps", w.regime.speed_mps}};
-          for (int m = 0; m < kFusionMethods; ++m) row[FusionMethodName(m)] = w.chamfer[m];
-          windows.push_back(row);
-        }
-        rows.push_back(Summarize(drives[held].name, posed, r));
-        pooled[posed ? 1 : 0].insert(pooled[posed ? 1 : 0].end(), r.begin(), r.end());
-      }
-    }
-    bar.Finish();
-    md = absl::StrFormat(
-        "## Leave-one-drive-out, mean Chamfer distance [m^2] over steps 1-%d at %d x %d\n\nEach "
-        "drive measured with the selector trained on all the others.\n",
-        kFuture, sensor.height, sensor.width);
-    md += Table(rows, true, pooled[1], &report);
-    md += RegimeTable(pooled[1], true, &report);
-    md += Table(rows, false, pooled[0], &report);
-    md += RegimeTable(pooled[0], false, &report);
-    for (const DriveSummary& r : rows) {
-      nlohmann::json j = {{"drive", r.drive}, {"with_poses", r.with_poses}, {"windows", r.windows}};
-      for (int m = 0; m < kFusionMethods; ++m) {
-        j[FusionMethodName(m)] = {{"mean", r.mean[m]}, {"steps", r.step_mean[m]}};
-      }
-      report["drives"].push_back(j);
-    }
-    report["windows"] = windows;
-    std::printf("%s", md.c_str());
+  bar.Finish();
+  return loaded;
+}
+
+// Every held-out drive's windows, measured with the selector trained on the other drives.
+struct LodoResults {
+  std::vector<DriveSummary> rows;
+  std::vector<FusionWindowResult> pooled[2];  // [with poses]
+  nlohmann::json windows = nlohmann::json::array();
+};
+
+absl::StatusOr<LodoResults> MeasureLeaveOneDriveOut(const LoadedDrives& loaded,
+                                                    const RangeProjector& projector,
+                                                    const TrainingSettings& settings,
+                                                    int lodo_windows) {
+  const std::vector<FusionDrive>& drives = loaded.drives;
+  LodoResults results;
+  int total = 0;
+  for (const FusionDrive& d : drives) {
+    int n = static_cast<int>(d.ranges.size()) - kPast - kFuture + 1;
+    if (lodo_windows > 0) n = std::min(n, lodo_windows);
+    total += d.poses.empty() ? n : 2 * n;
   }
-  std::vector<const FusionExamples*> all;
-  int64_t rows = 0;
-  for (const FusionExamples& e : examples) all.push_back(&e), rows += e.rows;
-  LIDARCAST_ASSIGN_OR_RETURN(FusionSelector selector, TrainFusionSelector(all, so));
-  selector.empty_cost_m2 = eo.empty_cost_m2;
-  selector.constant_velocity_steps = cv_steps;
-  selector.constant_velocity_below_m = cv_below;
+  tools::ProgressBar bar("leave-one-drive-out", total);
+  int done = 0;
+  for (size_t held = 0; held < drives.size(); ++held) {
+    std::vector<const FusionExamples*> train;
+    for (size_t i = 0; i < drives.size(); ++i) {
+      if (i != held) train.push_back(&loaded.examples[i]);
+    }
+    LIDARCAST_ASSIGN_OR_RETURN(FusionSelector selector,
+                               TrainFusionSelector(train, settings.selector));
+    selector.constant_velocity_steps = settings.cv_steps;
+    selector.constant_velocity_below_m = settings.cv_below;
+    for (bool posed : {true, false}) {
+      if (posed && drives[held].poses.empty()) continue;
+      LIDARCAST_ASSIGN_OR_RETURN(
+          std::vector<FusionWindowResult> r,
+          EvaluateFusion(drives[held], projector, selector, posed, kPast, kFuture, lodo_windows,
+                         [&] { bar.Update(++done, drives[held].name); }));
+      for (const FusionWindowResult& w : r) {
+        nlohmann::json row = {{"drive", drives[held].name},
+                              {"first_frame", w.first_frame},
+                              {"with_poses", posed},
+                              {"regime", w.regime.Labels()},
+                              {"speed_mps", w.regime.speed_mps}};
+        for (int m = 0; m < kFusionMethods; ++m) row[FusionMethodName(m)] = w.chamfer[m];
+        results.windows.push_back(row);
+      }
+      results.rows.push_back(Summarize(drives[held].name, posed, r));
+      std::vector<FusionWindowResult>& pooled = results.pooled[posed ? 1 : 0];
+      pooled.insert(pooled.end(), r.begin(), r.end());
+    }
+  }
+  bar.Finish();
+  return results;
+}
+
+// lodo.md's tables (returned, and printed) and their JSON in `report`.
+std::string LodoReport(const LodoResults& results, const SensorConfig& sensor,
+                       nlohmann::json* report) {
+  std::string md = absl::StrFormat(
+      "## Leave-one-drive-out, mean Chamfer distance [m^2] over steps 1-%d at %d x %d\n\nEach "
+      "drive measured with the selector trained on all the others.\n",
+      kFuture, sensor.height, sensor.width);
+  md += Table(results.rows, true, results.pooled[1], report);
+  md += RegimeTable(results.pooled[1], true, report);
+  md += Table(results.rows, false, results.pooled[0], report);
+  md += RegimeTable(results.pooled[0], false, report);
+  for (const DriveSummary& r : results.rows) {
+    nlohmann::json j = {{"drive", r.drive}, {"with_poses", r.with_poses}, {"windows", r.windows}};
+    for (int m = 0; m < kFusionMethods; ++m) {
+      j[FusionMethodName(m)] = {{"mean", r.mean[m]}, {"steps", r.step_mean[m]}};
+    }
+    (*report)["drives"].push_back(j);
+  }
+  (*report)["windows"] = results.windows;
+  std::printf("%s", md.c_str());
+  return md;
+}
+
+// The model file's metadata: the selector, its sensor and where it came from.
+ModelMetadata FusionModelMetadata(const TrainFusionOptions& options,
+                                  const std::vector<DriveSpec>& specs, const SensorConfig& sensor,
+                                  const TrainingSettings& settings, const FusionSelector& selector,
+                                  int64_t rows) {
+  const FusionExampleOptions& eo = settings.examples;
+  const SelectorTrainingOptions& so = settings.selector;
   ModelMetadata m;
   m.network = RefinerConfig(sensor);
   m.sensor = sensor;
@@ -378,9 +448,8 @@ absl::Status Run() {
   std::string names;
   for (const DriveSpec& s : specs) absl::StrAppend(&names, names.empty() ? "" : ", ", s.name);
   m.provenance.data =
-      absl::StrCat(absl::GetFlag(FLAGS_data_note).empty() ? std::string("real drives")
-                                                          : absl::GetFlag(FLAGS_data_note),
-                   ": ", names, " (", rows, " sampled pixels)");
+      absl::StrCat(options.data_note.empty() ? std::string("real drives") : options.data_note, ": ",
+                   names, " (", rows, " sampled pixels)");
   m.provenance.losses =
       absl::StrFormat("expected squared distance, empty pixel %.2f m^2 + %.2f x the frame's mean",
                       eo.empty_cost_m2, eo.empty_cost_relative);
@@ -390,24 +459,66 @@ absl::Status Run() {
       "in the first %d frames, and alone where the newest motion is under %.2f m; the TCNet "
       "stage's output layer is zero (the answer is the "
       "selector's choice)",
-      absl::GetFlag(FLAGS_hidden), so.iterations, so.batch, so.learning_rate,
-      absl::GetFlag(FLAGS_seed), cv_steps, cv_below);
+      options.hidden, so.iterations, so.batch, so.learning_rate, options.seed, settings.cv_steps,
+      settings.cv_below);
+  return m;
+}
+
+// The model file: the metadata and a TCNet stage whose output layer is zero.
+absl::Status WriteFusionModel(const ModelMetadata& m, int seed, const std::string& path) {
   try {
-    torch::manual_seed(static_cast<uint64_t>(absl::GetFlag(FLAGS_seed)));
+    torch::manual_seed(static_cast<uint64_t>(seed));
     TCNet net(m.network);
     torch::NoGradGuard no_grad;
     net->output_layer->conv->weight.zero_();
     if (net->output_layer->conv->bias.defined()) net->output_layer->conv->bias.zero_();
-    LIDARCAST_RETURN_IF_ERROR(SaveModel(absl::GetFlag(FLAGS_out), m, net));
+    LIDARCAST_RETURN_IF_ERROR(SaveModel(path, m, net));
   } catch (const c10::Error& e) {
     return absl::InternalError(absl::StrCat("writing the model: ", e.what_without_backtrace()));
   }
+  return absl::OkStatus();
+}
+
+absl::Status Run() {
+  // Debian's LibTorch counts one core on some CPUs: all of them, unless OMP_NUM_THREADS says.
+  if (std::getenv("OMP_NUM_THREADS") == nullptr) {
+    torch::set_num_threads(internal::ResolveThreads(0));
+  }
+  const TrainFusionOptions options = TrainFusionOptionsFromFlags();
+  LIDARCAST_ASSIGN_OR_RETURN(const std::vector<DriveSpec> specs, ParseDrives(options.drives));
+  LIDARCAST_ASSIGN_OR_RETURN(const SensorConfig sensor, tools::SensorFromFlags());
+  LIDARCAST_ASSIGN_OR_RETURN(const RangeProjector projector, RangeProjector::Create(sensor));
+  LIDARCAST_ASSIGN_OR_RETURN(const TrainingSettings settings, TrainingSettingsFrom(options));
+  const auto start = std::chrono::steady_clock::now();
+  LIDARCAST_ASSIGN_OR_RETURN(const LoadedDrives loaded,
+                             LoadDrives(specs, projector, settings.examples));
+  const fs::path out_dir = options.out_dir;
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  nlohmann::json report = {{"drives", nlohmann::json::array()}};
+  std::string md;
+  if (options.lodo) {
+    LIDARCAST_ASSIGN_OR_RETURN(
+        const LodoResults lodo,
+        MeasureLeaveOneDriveOut(loaded, projector, settings, options.lodo_windows));
+    md = LodoReport(lodo, sensor, &report);
+  }
+  std::vector<const FusionExamples*> all;
+  int64_t rows = 0;
+  for (const FusionExamples& e : loaded.examples) all.push_back(&e), rows += e.rows;
+  LIDARCAST_ASSIGN_OR_RETURN(FusionSelector selector, TrainFusionSelector(all, settings.selector));
+  selector.empty_cost_m2 = settings.examples.empty_cost_m2;
+  selector.constant_velocity_steps = settings.cv_steps;
+  selector.constant_velocity_below_m = settings.cv_below;
+  LIDARCAST_RETURN_IF_ERROR(
+      WriteFusionModel(FusionModelMetadata(options, specs, sensor, settings, selector, rows),
+                       options.seed, options.out));
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::printf("\nwrote %s (selector: %lld parameters, %lld training pixels), %.0f s\n",
-              absl::GetFlag(FLAGS_out).c_str(), static_cast<long long>(selector.ParameterCount()),
+              options.out.c_str(), static_cast<long long>(selector.ParameterCount()),
               static_cast<long long>(rows), seconds);
-  report["model"] = absl::GetFlag(FLAGS_out);
+  report["model"] = options.out;
   report["training_pixels"] = rows;
   report["seconds"] = seconds;
   if (!md.empty()) {
