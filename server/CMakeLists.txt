@@ -11,6 +11,7 @@ lidarcast_library(lidarcast_server ${CMAKE_CURRENT_SOURCE_DIR}/lidarcast/server 
   lidarcast/server/prediction_service.cc
   lidarcast/server/scan_codec.cc
   lidarcast/server/scan_gap.cc
+  lidarcast/server/sensor_mismatch.cc
   lidarcast/server/sensor_session.cc
   lidarcast/server/served_models.cc
   lidarcast/server/server_metrics.cc

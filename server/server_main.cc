@@ -67,6 +67,10 @@ ABSL_FLAG(int, max_sessions, 1024, "Sensor sessions held at most");
 ABSL_FLAG(bool, session_odometry, true,
           "Each session registers its scans as they arrive (its sensor's own odometry) and places "
           "windows without the client's poses by it; false: each such window is registered alone");
+ABSL_FLAG(std::string, sensor_mismatch, "warn",
+          "Scans unlike the model's sensor (points outside its vertical field of view or range, "
+          "more points than pixels): warn (answered with a warning on the Prediction, counted, "
+          "logged once per session), refuse (FAILED_PRECONDITION) or off");
 ABSL_FLAG(int, session_idle_timeout_s, 300, "PredictNext sessions idle this long are closed");
 ABSL_FLAG(int, stream_scan_timeout_ms, 1000,
           "A stream scan not computed within this time gets DEADLINE_EXCEEDED (0: never)");
@@ -177,6 +181,8 @@ absl::StatusOr<ServiceOptions> OptionsFromFlags() {
       static_cast<size_t>(std::max(1, absl::GetFlag(FLAGS_max_points_per_scan)));
   o.max_sessions = std::max(1, absl::GetFlag(FLAGS_max_sessions));
   o.session_odometry = absl::GetFlag(FLAGS_session_odometry);
+  LIDARCAST_ASSIGN_OR_RETURN(o.sensor_mismatch.mode,
+                             ParseSensorMismatchMode(absl::GetFlag(FLAGS_sensor_mismatch)));
   o.session_idle_timeout_s = std::max(1, absl::GetFlag(FLAGS_session_idle_timeout_s));
   o.stream_scan_timeout_ms = std::max(0, absl::GetFlag(FLAGS_stream_scan_timeout_ms));
   // GPUs batch for throughput: a millisecond of waiting is 1% of a 10 Hz sensor's period and
@@ -201,139 +207,179 @@ absl::StatusOr<ServiceOptions> OptionsFromFlags() {
   return o;
 }
 
+// The flags this binary reads itself: the engine's, the listener's and the drain's (the
+// service's: OptionsFromFlags; TLS: Credentials).
+struct ServerMainOptions {
+  std::string log_level = "info";
+  std::string device = "cpu";
+  int threads = 0;
+  bool cuda_graphs = true;
+  bool baselines_only = false;
+  std::string address = "0.0.0.0:50051";
+  std::string metrics_address = "0.0.0.0";
+  int metrics_port = 9464;
+  int max_message_bytes = 32 << 20;
+  int max_concurrent_streams = 100;
+  int keepalive_time_ms = 30000;
+  int keepalive_timeout_ms = 10000;
+  int max_connection_age_s = 0;
+  int resource_quota_mb = 0;
+  double drain_grace_s = 10;
+  std::string auth_tokens;
+};
+
+ServerMainOptions ServerMainOptionsFromFlags() {
+  ServerMainOptions o;
+  o.log_level = absl::GetFlag(FLAGS_log_level);
+  o.device = absl::GetFlag(FLAGS_device);
+  o.threads = absl::GetFlag(FLAGS_threads);
+  o.cuda_graphs = absl::GetFlag(FLAGS_cuda_graphs);
+  o.baselines_only = absl::GetFlag(FLAGS_baselines_only);
+  o.address = absl::GetFlag(FLAGS_address);
+  o.metrics_address = absl::GetFlag(FLAGS_metrics_address);
+  o.metrics_port = absl::GetFlag(FLAGS_metrics_port);
+  o.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);
+  o.max_concurrent_streams = absl::GetFlag(FLAGS_max_concurrent_streams);
+  o.keepalive_time_ms = absl::GetFlag(FLAGS_keepalive_time_ms);
+  o.keepalive_timeout_ms = absl::GetFlag(FLAGS_keepalive_timeout_ms);
+  o.max_connection_age_s = absl::GetFlag(FLAGS_max_connection_age_s);
+  o.resource_quota_mb = absl::GetFlag(FLAGS_resource_quota_mb);
+  o.drain_grace_s = absl::GetFlag(FLAGS_drain_grace_s);
+  o.auth_tokens = absl::GetFlag(FLAGS_auth_tokens);
+  return o;
+}
+
 int Fail(const absl::Status& status) {
   LogEvent(LogLevel::kError, "startup_failed", {{"error", status.ToString()}});
   return 1;
 }
 
-int Run() {
-  // SIGTERM and SIGINT are taken by sigwait below; every thread started later inherits the mask.
+// SIGTERM, SIGINT and SIGHUP, blocked here so that WaitForDrainSignal takes them by sigwait;
+// every thread started later inherits the mask.
+sigset_t BlockServerSignals() {
   sigset_t signals;
   sigemptyset(&signals);
   sigaddset(&signals, SIGTERM);
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  return signals;
+}
 
-  LogLevel level;
-  if (!ParseLogLevel(absl::GetFlag(FLAGS_log_level), &level)) {
-    return Fail(absl::InvalidArgumentError("--log_level is debug, info, warning or error"));
-  }
-  SetMinLogLevel(level);
-  absl::StatusOr<ServiceOptions> parsed_options = OptionsFromFlags();
-  if (!parsed_options.ok()) return Fail(parsed_options.status());
-  ServiceOptions options = std::move(*parsed_options);
-  std::unique_ptr<Engine> engine;
-  ModelMetadata metadata;
+EngineOptions EngineOptionsFor(const ServerMainOptions& flags, const ServiceOptions& options) {
   EngineOptions eo;
-  eo.device = absl::GetFlag(FLAGS_device);
+  eo.device = flags.device;
   eo.precision = options.precision;
-  eo.threads = absl::GetFlag(FLAGS_threads);
+  eo.threads = flags.threads;
   eo.cuda_streams = options.batcher.workers;
-  eo.cuda_graphs = absl::GetFlag(FLAGS_cuda_graphs);
+  eo.cuda_graphs = flags.cuda_graphs;
   eo.max_batch_size = options.batcher.max_batch_size;
   for (int64_t b : CapturedBatchSizes(eo.max_batch_size)) {
     eo.warm_batch_sizes.push_back(static_cast<int>(b));
   }
+  return eo;
+}
+
+// What the service serves: an engine loaded here, a repository's loader, or (--baselines_only)
+// the model file's metadata alone.
+struct ServedModel {
+  std::unique_ptr<Engine> engine;
+  ModelMetadata metadata;
   ModelLoader loader;
-  const bool repository = !options.repository.dir.empty();
-  if (repository) {
-    if (absl::GetFlag(FLAGS_baselines_only)) {
-      return Fail(absl::InvalidArgumentError("--baselines_only serves no repository"));
+  bool repository = false;
+};
+
+absl::StatusOr<ServedModel> LoadServedModel(const ServerMainOptions& flags, const EngineOptions& eo,
+                                            ServiceOptions* options) {
+  ServedModel served;
+  served.repository = !options->repository.dir.empty();
+  if (served.repository) {
+    if (flags.baselines_only) {
+      return absl::InvalidArgumentError("--baselines_only serves no repository");
     }
-    absl::StatusOr<ModelMetadata> m = PeekRepositoryMetadata(options.repository);
-    if (!m.ok()) return Fail(m.status());
-    metadata = *m;
-    loader = [eo](const std::string& path) -> absl::StatusOr<std::unique_ptr<Engine>> {
+    LIDARCAST_ASSIGN_OR_RETURN(served.metadata, PeekRepositoryMetadata(options->repository));
+    served.loader = [eo](const std::string& path) -> absl::StatusOr<std::unique_ptr<Engine>> {
       LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<Engine> e, Engine::Load(path, eo));
       if (const std::string error = e->cuda_graph_error(); !error.empty()) {
         LogEvent(LogLevel::kWarning, "cuda_graphs_off", {{"error", error}, {"model", path}});
       }
       return e;
     };
-  } else if (absl::GetFlag(FLAGS_baselines_only)) {
-    absl::StatusOr<ModelMetadata> m = ReadModelMetadata(options.model_path);
-    if (!m.ok()) return Fail(m.status());
-    metadata = *m;
+  } else if (flags.baselines_only) {
+    LIDARCAST_ASSIGN_OR_RETURN(served.metadata, ReadModelMetadata(options->model_path));
   } else {
-    absl::StatusOr<std::unique_ptr<Engine>> e = Engine::Load(options.model_path, eo);
-    if (!e.ok()) return Fail(e.status());
-    engine = std::move(*e);
-    if (const std::string error = engine->cuda_graph_error(); !error.empty()) {
+    LIDARCAST_ASSIGN_OR_RETURN(served.engine, Engine::Load(options->model_path, eo));
+    if (const std::string error = served.engine->cuda_graph_error(); !error.empty()) {
       LogEvent(LogLevel::kWarning, "cuda_graphs_off", {{"error", error}});
     }
-    metadata = engine->metadata();
-    options.precision = engine->precision();
+    served.metadata = served.engine->metadata();
+    options->precision = served.engine->precision();
   }
-  ModelLabels labels{options.model_path,
-                     metadata.sensor.name,
-                     repository ? eo.device
-                     : engine   ? engine->device()
-                                : "none",
-                     options.precision,
-                     metadata.network.past_frames,
-                     metadata.network.future_frames()};
-  ServerMetrics metrics(labels);
-  absl::StatusOr<std::unique_ptr<ServiceState>> state =
-      ServiceState::Create(options, engine.get(), metadata, &metrics, std::move(loader));
-  if (!state.ok()) return Fail(state.status());
-  const Engine* serving = (*state)->engine();
-  PredictionService service(state->get());
+  return served;
+}
 
+// The Prometheus /metrics endpoint, or none with --metrics_port 0.
+absl::StatusOr<std::unique_ptr<prometheus::Exposer>> StartMetricsEndpoint(
+    const ServerMainOptions& flags, ServerMetrics* metrics) {
   std::unique_ptr<prometheus::Exposer> exposer;
-  if (const int port = absl::GetFlag(FLAGS_metrics_port); port > 0) {
+  if (const int port = flags.metrics_port; port > 0) {
     try {
-      exposer = std::make_unique<prometheus::Exposer>(
-          absl::StrCat(absl::GetFlag(FLAGS_metrics_address), ":", port));
+      exposer =
+          std::make_unique<prometheus::Exposer>(absl::StrCat(flags.metrics_address, ":", port));
     } catch (const std::exception& e) {
-      return Fail(absl::UnavailableError(absl::StrCat("metrics port ", port, ": ", e.what())));
+      return absl::UnavailableError(absl::StrCat("metrics port ", port, ": ", e.what()));
     }
-    exposer->RegisterCollectable(metrics.registry());
+    exposer->RegisterCollectable(metrics->registry());
   }
-  absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials = Credentials();
-  if (!credentials.ok()) return Fail(credentials.status());
+  return exposer;
+}
 
+// The gRPC server on --address with the connection flags; `quota` must outlive it.
+absl::StatusOr<std::unique_ptr<grpc::Server>> StartGrpcServer(
+    const ServerMainOptions& flags, const std::shared_ptr<grpc::ServerCredentials>& credentials,
+    PredictionService* service, std::optional<grpc::ResourceQuota>* quota, int* bound_port) {
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  int bound_port = 0;
-  builder.AddListeningPort(absl::GetFlag(FLAGS_address), *credentials, &bound_port);
-  builder.SetMaxReceiveMessageSize(absl::GetFlag(FLAGS_max_message_bytes));
-  builder.SetMaxSendMessageSize(absl::GetFlag(FLAGS_max_message_bytes));
-  if (const int n = absl::GetFlag(FLAGS_max_concurrent_streams); n > 0) {
+  builder.AddListeningPort(flags.address, credentials, bound_port);
+  builder.SetMaxReceiveMessageSize(flags.max_message_bytes);
+  builder.SetMaxSendMessageSize(flags.max_message_bytes);
+  if (const int n = flags.max_concurrent_streams; n > 0) {
     builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS, n);
   }
-  if (const int ms = absl::GetFlag(FLAGS_keepalive_time_ms); ms > 0) {
+  if (const int ms = flags.keepalive_time_ms; ms > 0) {
     builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, ms);
     builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS,
-                               std::max(1, absl::GetFlag(FLAGS_keepalive_timeout_ms)));
+                               std::max(1, flags.keepalive_timeout_ms));
     builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
   }
   // Clients' keepalive pings (the client library's: 30 s) are welcome down to 10 s apart; by
   // default gRPC counts pings more often than every 5 minutes without data as abuse.
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
-  if (const int s = absl::GetFlag(FLAGS_max_connection_age_s); s > 0) {
+  if (const int s = flags.max_connection_age_s; s > 0) {
     builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_MS, s * 1000);
     builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS,
-                               static_cast<int>(absl::GetFlag(FLAGS_drain_grace_s) * 1000));
+                               static_cast<int>(flags.drain_grace_s * 1000));
   }
-  std::optional<grpc::ResourceQuota> quota;
-  if (const int mb = absl::GetFlag(FLAGS_resource_quota_mb); mb > 0) {
-    quota.emplace("lidarcast-server");
-    quota->Resize(static_cast<size_t>(mb) << 20);
-    builder.SetResourceQuota(*quota);
+  if (const int mb = flags.resource_quota_mb; mb > 0) {
+    quota->emplace("lidarcast-server");
+    (*quota)->Resize(static_cast<size_t>(mb) << 20);
+    builder.SetResourceQuota(**quota);
   }
-  builder.RegisterService(&service);
+  builder.RegisterService(service);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
-  if (server == nullptr || bound_port == 0) {
-    return Fail(
-        absl::UnavailableError(absl::StrCat("cannot listen on ", absl::GetFlag(FLAGS_address))));
+  if (server == nullptr || *bound_port == 0) {
+    return absl::UnavailableError(absl::StrCat("cannot listen on ", flags.address));
   }
-  server->GetHealthCheckService()->SetServingStatus(true);
+  return server;
+}
+
+void LogServing(const ServerMainOptions& flags, const ServiceOptions& options,
+                const ModelMetadata& metadata, const Engine* serving, int bound_port) {
   LogEvent(LogLevel::kInfo, "serving",
-           {{"address", absl::GetFlag(FLAGS_address)},
+           {{"address", flags.address},
             {"port", std::to_string(bound_port)},
-            {"metrics_port", std::to_string(absl::GetFlag(FLAGS_metrics_port))},
+            {"metrics_port", std::to_string(flags.metrics_port)},
             {"model", options.model_path},
             {"device", serving ? serving->device() : "none"},
             {"device_name", serving ? serving->device_name() : "none"},
@@ -344,41 +390,94 @@ int Run() {
             {"max_queue_delay_us", std::to_string(options.batcher.max_queue_delay_us)},
             {"sensor", absl::StrCat(metadata.sensor.name, " ", metadata.sensor.height, "x",
                                     metadata.sensor.width)}});
+}
 
-  int signal_number = 0;
-  // SIGHUP scans the model repository and re-reads the token file (a bad one is refused and
-  // the tokens in use stay). A new version's load and warm-up run here, in the background:
-  // this thread has nothing else to do but wait for signals and drain.
-  RunThisThreadInTheBackground();
-  while (sigwait(&signals, &signal_number) == 0 && signal_number == SIGHUP) {
-    if (repository) {
-      absl::StatusOr<std::string> changed = (*state)->ReloadModels();
-      LogEvent(changed.ok() ? LogLevel::kInfo : LogLevel::kError, "model_repository_scanned",
-               {{"changes", changed.ok() ? *changed : changed.status().ToString()}});
-    }
-    const std::string path = absl::GetFlag(FLAGS_auth_tokens);
-    if (path.empty()) continue;
-    absl::StatusOr<TokenTable> tokens = ReadTokenFile(path);
-    if (tokens.ok() && tokens->empty()) {
-      tokens = absl::InvalidArgumentError(path + " has no token (that would turn tokens off)");
-    }
-    if (!tokens.ok()) {
-      LogEvent(LogLevel::kError, "tokens_not_reloaded", {{"error", tokens.status().ToString()}});
-      continue;
-    }
-    (*state)->ReplaceAuthTokens(std::move(*tokens));
-    LogEvent(LogLevel::kInfo, "tokens_reloaded", {{"file", path}});
+// SIGHUP: scans the model repository and re-reads the token file (a bad one is refused and the
+// tokens in use stay).
+void ReloadOnHangup(const ServerMainOptions& flags, bool repository, ServiceState* state) {
+  if (repository) {
+    absl::StatusOr<std::string> changed = state->ReloadModels();
+    LogEvent(changed.ok() ? LogLevel::kInfo : LogLevel::kError, "model_repository_scanned",
+             {{"changes", changed.ok() ? *changed : changed.status().ToString()}});
   }
+  const std::string& path = flags.auth_tokens;
+  if (path.empty()) return;
+  absl::StatusOr<TokenTable> tokens = ReadTokenFile(path);
+  if (tokens.ok() && tokens->empty()) {
+    tokens = absl::InvalidArgumentError(path + " has no token (that would turn tokens off)");
+  }
+  if (!tokens.ok()) {
+    LogEvent(LogLevel::kError, "tokens_not_reloaded", {{"error", tokens.status().ToString()}});
+    return;
+  }
+  state->ReplaceAuthTokens(std::move(*tokens));
+  LogEvent(LogLevel::kInfo, "tokens_reloaded", {{"file", path}});
+}
+
+// Refuses new calls, lets in-flight ones finish within --drain_grace_s, then cancels them.
+void Drain(const ServerMainOptions& flags, int signal_number, grpc::Server* server,
+           ServiceState* state) {
   LogEvent(LogLevel::kInfo, "draining",
            {{"signal", signal_number == SIGTERM ? "SIGTERM" : "SIGINT"},
-            {"grace_s", absl::StrCat(absl::GetFlag(FLAGS_drain_grace_s))}});
+            {"grace_s", absl::StrCat(flags.drain_grace_s)}});
   server->GetHealthCheckService()->SetServingStatus(false);
-  const auto grace =
-      std::chrono::system_clock::now() +
-      std::chrono::milliseconds(static_cast<int64_t>(absl::GetFlag(FLAGS_drain_grace_s) * 1000));
-  server->Shutdown(grace);  // refuses new calls, lets in-flight ones finish, then cancels
-  (*state)->batcher().Stop();
+  const auto grace = std::chrono::system_clock::now() +
+                     std::chrono::milliseconds(static_cast<int64_t>(flags.drain_grace_s * 1000));
+  server->Shutdown(grace);
+  state->batcher().Stop();
   LogEvent(LogLevel::kInfo, "stopped", {});
+}
+
+int Run() {
+  sigset_t signals = BlockServerSignals();
+  const ServerMainOptions flags = ServerMainOptionsFromFlags();
+  LogLevel level;
+  if (!ParseLogLevel(flags.log_level, &level)) {
+    return Fail(absl::InvalidArgumentError("--log_level is debug, info, warning or error"));
+  }
+  SetMinLogLevel(level);
+  absl::StatusOr<ServiceOptions> parsed_options = OptionsFromFlags();
+  if (!parsed_options.ok()) return Fail(parsed_options.status());
+  ServiceOptions options = std::move(*parsed_options);
+  const EngineOptions eo = EngineOptionsFor(flags, options);
+  absl::StatusOr<ServedModel> served = LoadServedModel(flags, eo, &options);
+  if (!served.ok()) return Fail(served.status());
+  const ModelMetadata& metadata = served->metadata;
+  ModelLabels labels{options.model_path,
+                     metadata.sensor.name,
+                     served->repository ? eo.device
+                     : served->engine   ? served->engine->device()
+                                        : "none",
+                     options.precision,
+                     metadata.network.past_frames,
+                     metadata.network.future_frames()};
+  ServerMetrics metrics(labels);
+  absl::StatusOr<std::unique_ptr<ServiceState>> state = ServiceState::Create(
+      options, served->engine.get(), metadata, &metrics, std::move(served->loader));
+  if (!state.ok()) return Fail(state.status());
+  const Engine* serving = (*state)->engine();
+  PredictionService service(state->get());
+  absl::StatusOr<std::unique_ptr<prometheus::Exposer>> exposer =
+      StartMetricsEndpoint(flags, &metrics);
+  if (!exposer.ok()) return Fail(exposer.status());
+  absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials = Credentials();
+  if (!credentials.ok()) return Fail(credentials.status());
+  std::optional<grpc::ResourceQuota> quota;
+  int bound_port = 0;
+  absl::StatusOr<std::unique_ptr<grpc::Server>> server =
+      StartGrpcServer(flags, *credentials, &service, &quota, &bound_port);
+  if (!server.ok()) return Fail(server.status());
+  (*server)->GetHealthCheckService()->SetServingStatus(true);
+  LogServing(flags, options, metadata, serving, bound_port);
+
+  int signal_number = 0;
+  // A new version's load and warm-up (SIGHUP) run here, in the background: this thread has
+  // nothing else to do but wait for signals and drain.
+  RunThisThreadInTheBackground();
+  while (sigwait(&signals, &signal_number) == 0 && signal_number == SIGHUP) {
+    ReloadOnHangup(flags, served->repository, state->get());
+  }
+  Drain(flags, signal_number, server->get(), state->get());
   return 0;
 }
 

@@ -32,6 +32,7 @@ gtest_discover_tests(lidarcast_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOU
 
 add_executable(lidarcast_sim_tests sim/baselines_test.cc sim/fusion_test.cc sim/odometry_test.cc
                                    sim/precision_test.cc
+                                   sim/scan_fit_test.cc
                                    sim/simulator_test.cc
                                    sim/trainer_test.cc)
 target_link_libraries(lidarcast_sim_tests PRIVATE lidarcast_sim lidarcast_train lidarcast_test_support
@@ -98,6 +99,7 @@ if(LIDARCAST_BUILD_SERVER)
     server/model_versions_test.cc
     server/scan_gap_test.cc
     server/heap_release_test.cc
+    server/sensor_mismatch_test.cc
     server/session_store_test.cc
     server/stream_test.cc
   )

@@ -87,6 +87,9 @@ class Prediction:
     proto: object
     model: str = ""        # the network's model and version that computed it
     model_version: int = 0
+    # How the answered scan differs from the model's sensor, as (reason, message) pairs: the
+    # server's warning that this answer may be wrong. Empty when the scan fits.
+    sensor_mismatch: list = dataclasses.field(default_factory=list)
 
 
 @dataclasses.dataclass
@@ -202,7 +205,8 @@ class Client:
                 frames.append(geometry.decode_points(frame.data))
         return Prediction(prediction.sensor_id, prediction.sequence, prediction.timestamp_us,
                           prediction.predictor, frames, stamps, ranges, prediction.filled_inputs,
-                          prediction, prediction.model, prediction.model_version)
+                          prediction, prediction.model, prediction.model_version,
+                          [(m.reason, m.message) for m in prediction.sensor_mismatch])
 
     @staticmethod
     def _options(predictor, encoding, gap_policy, period_us=None, model=None, model_version=0,

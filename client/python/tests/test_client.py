@@ -178,6 +178,20 @@ class PythonClientTest(unittest.TestCase):
             with self.assertRaises(ValueError):
                 c.predict_next("py-bad", 1, np.zeros((10, 5), np.float32))
 
+    def test_another_sensors_scans_come_with_the_servers_warning(self):
+        with self.client() as c:
+            window = [(points, None, None) for points in self.scans[:5]]
+            self.assertEqual(c.predict("py-fits", window, predictor="identity").sensor_mismatch, [])
+            # Every point lifted to 45 degrees up: far above the model's vertical field of view.
+            lifted = []
+            for points in self.scans[:5]:
+                up = points.copy()
+                up[:, 2] = np.hypot(points[:, 0], points[:, 1])
+                lifted.append((up, None, None))
+            p = c.predict("py-other-sensor", lifted, predictor="identity")
+            self.assertEqual([reason for reason, _ in p.sensor_mismatch], ["vertical_fov"])
+            self.assertIn("vertical field of view", p.sensor_mismatch[0][1])
+
     def test_a_gap_rewarms_or_fills(self):
         with self.client() as c:
             for policy in ("rewarm", "fill"):

@@ -10,6 +10,7 @@ lidarcast_library(lidarcast_geometry ${CMAKE_CURRENT_SOURCE_DIR} lidarcast/geome
   range_image.cc
   range_projector.cc
   scan_odometry.cc
+  scan_fit.cc
   scan_statistics.cc
   sensor_config.cc
   voxel_map.cc

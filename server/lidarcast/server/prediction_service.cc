@@ -11,7 +11,11 @@ namespace lidarcast::server {
 namespace {
 
 ScanMeta MetaOf(const v1::Scan& scan) {
-  return {scan.sensor_id(), scan.sequence(), scan.timestamp_us()};
+  ScanMeta meta;
+  meta.sensor_id = scan.sensor_id();
+  meta.sequence = scan.sequence();
+  meta.timestamp_us = scan.timestamp_us();
+  return meta;
 }
 
 // Whether `identity` may feed or close `session` through the unary calls.
@@ -123,6 +127,7 @@ absl::Status PredictionService::StartPredictNext(grpc::CallbackServerContext* co
                      "'; close it (CloseSession) before sending scans for another model"));
   }
   if (created) state_->SessionOpened(*session, "PredictNext");
+  state_->LogSensorMismatch(*session, scan);
   PredictorInput window;
   LIDARCAST_ASSIGN_OR_RETURN(
       AcceptedScan accepted,
@@ -137,6 +142,7 @@ absl::Status PredictionService::StartPredictNext(grpc::CallbackServerContext* co
   const uint64_t sequence = request->scan().sequence();
   ScanMeta meta = MetaOf(request->scan());
   meta.filled_inputs = accepted.filled_inputs;
+  meta.sensor_mismatch = std::move(scan.mismatches);
   absl::StatusOr<std::shared_ptr<WorkItem>> item = state_->SubmitWindow(
       std::move(window), session->settings(), std::move(meta), start,
       SteadyDeadline(context->deadline()), [context] { return context->IsCancelled(); },
@@ -162,6 +168,7 @@ absl::StatusOr<PredictorInput> PredictionService::DecodeWindow(const v1::Predict
                                                    " scans, not ", request.scans_size()));
   }
   PredictorInput window;
+  std::vector<SensorMismatch> mismatches;  // the newest scan's, answered with the window
   for (int i = 0; i < past; ++i) {
     const v1::Scan& scan = request.scans(i);
     if (i > 0 && scan.sensor_id() != request.scans(0).sensor_id()) {
@@ -190,9 +197,11 @@ absl::StatusOr<PredictorInput> PredictionService::DecodeWindow(const v1::Predict
     }
     window.past_ranges.push_back(std::move(decoded->ranges));
     if (decoded->pose) window.past_poses.push_back(*decoded->pose);
+    if (i == past - 1) mismatches = std::move(decoded->mismatches);
   }
   if (static_cast<int>(window.past_poses.size()) != past) window.past_poses.clear();
   *last = MetaOf(request.scans(past - 1));
+  last->sensor_mismatch = std::move(mismatches);
   return window;
 }
 

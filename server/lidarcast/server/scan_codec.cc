@@ -50,9 +50,10 @@ absl::StatusOr<Pose> DecodePose(const v1::Pose& pose) {
 
 absl::StatusOr<std::vector<float>> ProjectPoints(absl::string_view data, bool with_intensity,
                                                  const RangeProjector& projector, size_t max_points,
-                                                 int64_t* count) {
+                                                 int64_t* count, ScanFit* fit) {
   LIDARCAST_ASSIGN_OR_RETURN(PointCloud cloud, DecodePoints(data, with_intensity, max_points));
   *count = static_cast<int64_t>(cloud.size());
+  *fit = MeasureScanFit(cloud, projector.config());
   ProjectionOptions options;
   options.with_attributes = false;
   RangeImage image = projector.Project(cloud, options);
@@ -86,7 +87,7 @@ absl::StatusOr<DecodedScan> DecodeScan(const v1::Scan& scan, const RangeProjecto
     case v1::SCAN_ENCODING_POINTS_XYZ_F32:
     case v1::SCAN_ENCODING_POINTS_XYZI_F32:
       ranges = ProjectPoints(scan.data(), scan.encoding() == v1::SCAN_ENCODING_POINTS_XYZI_F32,
-                             projector, max_points, &out.points);
+                             projector, max_points, &out.points, &out.fit);
       break;
     case v1::SCAN_ENCODING_RANGE_IMAGE_U16:
       ranges = DecodeRangeImageU16(scan.data(), pixels);
@@ -145,6 +146,11 @@ void EncodePrediction(const PredictorOutput& output, const ScanMeta& meta,
   out->set_timestamp_us(meta.timestamp_us);
   out->set_period_us(meta.period_us);
   out->set_filled_inputs(meta.filled_inputs);
+  for (const SensorMismatch& m : meta.sensor_mismatch) {
+    v1::SensorMismatch* w = out->add_sensor_mismatch();
+    w->set_reason(m.reason);
+    w->set_message(m.message);
+  }
   out->set_predictor(predictor);
   out->set_encoding(encoding);
   ReprojectionOptions ro;

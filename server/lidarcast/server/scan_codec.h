@@ -10,7 +10,9 @@
 #include "absl/status/statusor.h"
 #include "lidarcast/geometry/pose.h"
 #include "lidarcast/geometry/range_projector.h"
+#include "lidarcast/geometry/scan_fit.h"
 #include "lidarcast/predict/predictor.h"
+#include "lidarcast/server/sensor_mismatch.h"
 #include "lidarcast/server/sensor_session.h"
 #include "lidarcast/v1/lidarcast.pb.h"
 
@@ -21,7 +23,9 @@ inline constexpr int kMaxSensorIdLength = 128;
 struct DecodedScan {
   std::vector<float> ranges;  // the model's H * W in the wire's 2 mm steps, -1 invalid
   std::optional<Pose> pose;
-  int64_t points = 0;  // points in the scan (0 for range-image encodings)
+  int64_t points = 0;                      // points in the scan (0 for range-image encodings)
+  ScanFit fit;                             // against the model's sensor (points encodings only)
+  std::vector<SensorMismatch> mismatches;  // filled by the caller's judgement of fit
 };
 
 absl::Status ValidateSensorId(const std::string& sensor_id);
@@ -38,6 +42,7 @@ struct ScanMeta {
   int64_t timestamp_us = 0;
   int64_t period_us = 100000;  // the session's: predicted frames are this far apart
   int filled_inputs = 0;       // scans of the window that stood in for lost ones
+  std::vector<SensorMismatch> sensor_mismatch;  // of the answered scan
 };
 
 // The answer to an accepted scan whose window is not complete yet (and the gap that restarted

@@ -75,6 +75,9 @@ class SensorSession {
 
   const std::string& sensor_id() const { return sensor_id_; }
   const SessionSettings& settings() const { return settings_; }
+  // True the first time it is called: the session's first scan unlike its model's sensor, the
+  // one that is logged.
+  bool FirstSensorMismatch() { return !sensor_mismatch_seen_.exchange(true); }
 
   // Appends a scan's ranges (-1 invalid) if its sequence number is above the last accepted one;
   // otherwise the session is left unchanged and the status says why. A gap before the scan
@@ -150,6 +153,7 @@ class SensorSession {
   PredictorInput WindowLocked(int* filled) const;
 
   const std::string sensor_id_;
+  std::atomic<bool> sensor_mismatch_seen_{false};
   const int past_frames_;
   const int pixels_;
   const SessionSettings settings_;

@@ -27,6 +27,12 @@ ServerMetrics::ServerMetrics(const ModelLabels& model)
                     .Name("lidarcast_inference_seconds")
                     .Help("Predictor time per batch")
                     .Register(*registry_);
+  sensor_mismatch_ = &prometheus::BuildCounter()
+                          .Name("lidarcast_sensor_mismatch_total")
+                          .Help(
+                              "Scans unlike their model's sensor, by model and reason "
+                              "(vertical_fov, range, density)")
+                          .Register(*registry_);
   dropped_ = &prometheus::BuildCounter()
                   .Name("lidarcast_dropped_total")
                   .Help(
@@ -168,6 +174,17 @@ void ServerMetrics::RecordModelPrediction(const std::string& model, int64_t vers
 void ServerMetrics::RecordGap(bool restarted, int64_t missing) {
   (restarted ? gaps_rewarmed_ : gaps_filled_)->Increment();
   if (missing > 0) missing_scans_->Increment(static_cast<double>(missing));
+}
+
+void ServerMetrics::RecordSensorMismatch(const std::string& model, const std::string& reason) {
+  prometheus::Counter* c;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto& slot = mismatches_[{model, reason}];
+    if (slot == nullptr) slot = &sensor_mismatch_->Add({{"model", model}, {"reason", reason}});
+    c = slot;
+  }
+  c->Increment();
 }
 
 void ServerMetrics::RecordDropped(const std::string& reason) {

@@ -39,6 +39,8 @@ class ServerMetrics {
                                             "candidates", "choice",       "encode"};
   void RecordStage(const std::string& stage, double seconds);
   void RecordDropped(const std::string& reason);
+  // A scan unlike its model's sensor (sensor_mismatch.h), one count per reason.
+  void RecordSensorMismatch(const std::string& model, const std::string& reason);
   // A gap between a session's scans: `missing` scans lost, the window restarted or filled.
   void RecordGap(bool restarted, int64_t missing);
   void SetActiveSessions(double n) { active_sessions_->Set(n); }
@@ -65,12 +67,14 @@ class ServerMetrics {
   prometheus::Gauge* queue_depth_;
   prometheus::Gauge* resident_versions_;
   prometheus::Family<prometheus::Counter>* model_predictions_;
+  prometheus::Family<prometheus::Counter>* sensor_mismatch_;
   std::mutex mutex_;  // guards the lazily added label combinations below
   std::map<std::pair<std::string, std::string>, prometheus::Counter*> request_counters_;
   std::map<std::string, prometheus::Histogram*> latency_by_rpc_;
   std::map<std::string, prometheus::Histogram*> inference_by_predictor_;
   std::map<std::string, prometheus::Counter*> dropped_by_reason_;
   std::map<std::pair<std::string, int64_t>, prometheus::Counter*> predictions_by_version_;
+  std::map<std::pair<std::string, std::string>, prometheus::Counter*> mismatches_;
 };
 
 }  // namespace lidarcast::server

@@ -343,8 +343,30 @@ absl::StatusOr<DecodedScan> ServiceState::Decode(const v1::Scan& scan,
   absl::StatusOr<DecodedScan> decoded =
       DecodeScan(scan, served_[settings.model_index]->projector, options_.max_points_per_scan);
   metrics_->RecordStage("decode", std::chrono::duration<double>(Clock::now() - start).count());
-  if (decoded.ok() && decoded->points > 0) metrics_->RecordPointsPerScan(decoded->points);
+  if (!decoded.ok()) return decoded;
+  if (decoded->points > 0) metrics_->RecordPointsPerScan(decoded->points);
+  const ServedModel& model = *served_[settings.model_index];
+  decoded->mismatches =
+      FindSensorMismatches(decoded->fit, model.projector.config(), options_.sensor_mismatch);
+  for (const SensorMismatch& m : decoded->mismatches) {
+    metrics_->RecordSensorMismatch(model.name, m.reason);
+  }
+  if (!decoded->mismatches.empty() &&
+      options_.sensor_mismatch.mode == SensorMismatchMode::kRefuse) {
+    return absl::FailedPreconditionError(
+        DescribeSensorMismatches(decoded->mismatches, model.name, model.projector.config()));
+  }
   return decoded;
+}
+
+void ServiceState::LogSensorMismatch(SensorSession& session, const DecodedScan& scan) {
+  if (scan.mismatches.empty() || !session.FirstSensorMismatch()) return;
+  const ServedModel& model = *served_[session.settings().model_index];
+  LogEvent(
+      LogLevel::kWarning, "sensor_mismatch",
+      {{"sensor_id", session.sensor_id()},
+       {"model", model.name},
+       {"what", DescribeSensorMismatches(scan.mismatches, model.name, model.projector.config())}});
 }
 
 void ServiceState::RecordAccepted(const AcceptedScan& accepted) {

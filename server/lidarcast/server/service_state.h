@@ -20,6 +20,7 @@
 #include "lidarcast/server/log_rate_limiter.h"
 #include "lidarcast/server/periodic_thread.h"
 #include "lidarcast/server/scan_codec.h"
+#include "lidarcast/server/sensor_mismatch.h"
 #include "lidarcast/server/served_models.h"
 #include "lidarcast/server/server_metrics.h"
 #include "lidarcast/server/session_store.h"
@@ -72,6 +73,8 @@ struct ServiceOptions {
   BatcherOptions batcher;
   // When the memory a burst of windows left free goes back to the system (heap_release.h).
   HeapReleaseOptions heap_release;
+  // Scans unlike their model's sensor: flagged, refused or not checked (sensor_mismatch.h).
+  SensorMismatchOptions sensor_mismatch;
   // Run the network once per batch size up to max_batch_size before serving: oneDNN builds its
   // kernels per shape, and the first call of each size is several times slower.
   bool warm_up = true;
@@ -138,7 +141,12 @@ class ServiceState {
   // A new token table for calls from now on (SIGHUP); sessions keep their owners.
   void ReplaceAuthTokens(TokenTable tokens) ABSL_LOCKS_EXCLUDED(tokens_mutex_);
   // A scan of a session of settings.model_index's model, into that model's range image.
+  // The scan as the settings' model sees it; its mismatches with the model's sensor counted, and
+  // in SensorMismatchMode::kRefuse a FAILED_PRECONDITION naming them.
   absl::StatusOr<DecodedScan> Decode(const v1::Scan& scan, const SessionSettings& settings);
+  // Logs a session's first scan unlike its model's sensor (once per session: `session` says
+  // whether it was the first).
+  void LogSensorMismatch(SensorSession& session, const DecodedScan& scan);
   // Records what a session's Accept found and spent (its gap, registration, window).
   void RecordAccepted(const AcceptedScan& accepted);
   std::shared_ptr<SensorSession> NewSession(const std::string& sensor_id,

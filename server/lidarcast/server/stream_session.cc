@@ -72,6 +72,7 @@ absl::Status StreamSession::HandleScan(uint64_t slot, Clock::time_point accepted
     AnswerError(slot, scan.sequence(), s, accepted);
     return absl::OkStatus();
   }
+  state_->LogSensorMismatch(*session_, *decoded);
   PredictorInput window;
   absl::StatusOr<AcceptedScan> result = session_->Accept(scan.sequence(), scan.timestamp_us(),
                                                          decoded->ranges, decoded->pose, &window);
@@ -83,7 +84,8 @@ absl::Status StreamSession::HandleScan(uint64_t slot, Clock::time_point accepted
     FillWarmingUp(scan.sequence(), *result, r.mutable_warming_up());
     Answer(slot, std::move(r), absl::StatusCode::kOk, accepted);
   } else {
-    SubmitWindow(slot, std::move(window), scan, result->filled_inputs, accepted);
+    SubmitWindow(slot, std::move(window), scan, result->filled_inputs,
+                 std::move(decoded->mismatches), accepted);
   }
   return absl::OkStatus();
 }
@@ -107,7 +109,8 @@ absl::Status StreamSession::EnsureSession(const v1::Scan& scan) {
 }
 
 void StreamSession::SubmitWindow(uint64_t slot, PredictorInput window, const v1::Scan& scan,
-                                 int filled_inputs, Clock::time_point accepted) {
+                                 int filled_inputs, std::vector<SensorMismatch> mismatches,
+                                 Clock::time_point accepted) {
   Clock::time_point deadline = SteadyDeadline(context_->deadline());
   if (state_->options().stream_scan_timeout_ms > 0) {
     deadline = std::min(
@@ -151,7 +154,8 @@ void StreamSession::SubmitWindow(uint64_t slot, PredictorInput window, const v1:
   }
   absl::StatusOr<std::shared_ptr<WorkItem>> item = state_->SubmitWindow(
       std::move(window), settings_,
-      {scan.sensor_id(), sequence, scan.timestamp_us(), settings_.period_us, filled_inputs},
+      {scan.sensor_id(), sequence, scan.timestamp_us(), settings_.period_us, filled_inputs,
+       std::move(mismatches)},
       accepted, deadline, [this] { return cancelled_.load(); },
       [this, slot, sequence, accepted](absl::StatusOr<v1::Prediction> p) {
         if (p.ok()) {

@@ -35,7 +35,7 @@ class StreamSession final
   absl::Status HandleScan(uint64_t slot, Clock::time_point accepted);
   absl::Status EnsureSession(const v1::Scan& scan);
   void SubmitWindow(uint64_t slot, PredictorInput window, const v1::Scan& scan, int filled_inputs,
-                    Clock::time_point accepted);
+                    std::vector<SensorMismatch> mismatches, Clock::time_point accepted);
   void AnswerError(uint64_t slot, uint64_t sequence, const absl::Status& status,
                    Clock::time_point accepted);
   void Answer(uint64_t slot, v1::StreamPredictResponse response, absl::StatusCode code,
