@@ -33,6 +33,7 @@ gtest_discover_tests(lidarcast_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOU
 add_executable(lidarcast_sim_tests sim/baselines_test.cc sim/fusion_test.cc sim/odometry_test.cc
                                    sim/precision_test.cc
                                    sim/scan_fit_test.cc
+                                   sim/sensor_fit_test.cc
                                    sim/simulator_test.cc
                                    sim/trainer_test.cc)
 target_link_libraries(lidarcast_sim_tests PRIVATE lidarcast_sim lidarcast_train lidarcast_test_support

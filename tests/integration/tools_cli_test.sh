@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The tools from the command line. lidarcast-model: init a small untrained model, simulate a short drive
-# at its image size, predict from a folder of scans and from an .npy, write PLY clouds, and
-# refuse bad input with an error instead of a crash.
+# at its image size, fit its sensor back from the scans, predict from a folder of scans and from an
+# .npy, write PLY clouds, and refuse bad input with an error instead of a crash.
 set -euo pipefail
 BIN=$1
 T=$(mktemp -d)
@@ -14,6 +14,12 @@ grep -q '"past_frames": 5' "$T/info.json"
   --ply_dir "$T/ply" --horizon 7 | grep -q "(2, 7, 16, 128)"
 test "$(ls "$T/ply" | wc -l)" -eq 7
 head -c 200 "$T/ply/future_01.ply" | grep -q "format binary_little_endian"
+# lidarcast-fit-sensor: the simulated drive's 16 x 128 geometry back from its scans.
+"$BIN/lidarcast-fit-sensor" --dataset "$T/sim/sequences/00" --frames 5 --out "$T/fit.json" \
+  --out_dir "$T/fit" >/dev/null 2>&1
+grep -q '"height": 16' "$T/fit.json" && grep -q '"width": 128' "$T/fit.json"
+grep -q '"fov_up_deg": 3.0' "$T/fit.json" && grep -q '"fov_down_deg": -25.0' "$T/fit.json"
+test -s "$T/fit/range.png" && test -s "$T/fit/fit.json" && grep -q "keep a pixel" "$T/fit/fit.md"
 # The prediction's first P frames as a window: an .npy input of the same shape.
 PY=python3
 [ -x /usr/bin/python3 ] && PY=/usr/bin/python3

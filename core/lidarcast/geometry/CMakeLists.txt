@@ -11,6 +11,7 @@ lidarcast_library(lidarcast_geometry ${CMAKE_CURRENT_SOURCE_DIR} lidarcast/geome
   range_projector.cc
   scan_odometry.cc
   scan_fit.cc
+  sensor_fit.cc
   scan_statistics.cc
   sensor_config.cc
   voxel_map.cc
