@@ -95,6 +95,8 @@ struct Online {
   std::map<int, std::vector<double>> chamfer_filled_by_step;  // windows with filled inputs
   std::vector<double> latency, server_total, inference;
   std::map<std::string, int> errors;
+  std::map<std::string, int> sensor_mismatch;  // answers the server flagged, by reason
+  std::string answered_by;                     // the answers' predictor (NAME/VERSION for a model)
   int predictions = 0, warming = 0;
   int dropped = 0, filled_predictions = 0, rewarms = 0;  // --drop_rate
   std::vector<Clock::time_point> sent;                   // per frame
@@ -171,6 +173,13 @@ void EvaluateAnswer(const AnswerContext& ctx, const StreamAnswer& a, Online* onl
   }
   ++online->predictions;
   const v1::Prediction& p = a.response.prediction();
+  if (online->answered_by.empty()) online->answered_by = p.predictor();
+  for (const v1::SensorMismatch& m : p.sensor_mismatch()) {
+    if (online->sensor_mismatch[m.reason()]++ == 0) {
+      std::fprintf(stderr, "warning: the server says scan %d does not fit its model's sensor: %s\n",
+                   frame, m.message().c_str());
+    }
+  }
   const bool filled = p.filled_inputs() > 0;
   if (filled) ++online->filled_predictions;
   online->server_total.push_back(p.timings().total_seconds());
@@ -315,22 +324,25 @@ absl::Status ReportSummary(const ClientToolOptions& options, const std::string& 
                            absl::Status closed, Online* online) {
   std::lock_guard<std::mutex> lock(online->mutex);
   const char* gap_policy = session.gap_policy() == v1::GAP_POLICY_FILL ? "fill" : "rewarm";
-  nlohmann::json summary = {{"target", target},
-                            {"sequence", options.sequence},
-                            {"predictor", session.predictor()},
-                            {"frames", frames},
-                            {"answered", online->answered.load()},
-                            {"predictions", online->predictions},
-                            {"warming_up", online->warming},
-                            {"dropped", online->dropped},
-                            {"gap_policy", gap_policy},
-                            {"predictions_filled_window", online->filled_predictions},
-                            {"rewarms_after_gap", online->rewarms},
-                            {"errors", online->errors},
-                            {"seconds", seconds},
-                            {"latency", ToJson(Summarize(online->latency))},
-                            {"server_total", ToJson(Summarize(online->server_total))},
-                            {"inference", ToJson(Summarize(online->inference))}};
+  nlohmann::json summary = {
+      {"target", target},
+      {"sequence", options.sequence},
+      {"predictor", online->answered_by.empty() ? session.predictor() : online->answered_by},
+      {"requested_predictor", session.predictor()},
+      {"sensor_mismatch", online->sensor_mismatch},
+      {"frames", frames},
+      {"answered", online->answered.load()},
+      {"predictions", online->predictions},
+      {"warming_up", online->warming},
+      {"dropped", online->dropped},
+      {"gap_policy", gap_policy},
+      {"predictions_filled_window", online->filled_predictions},
+      {"rewarms_after_gap", online->rewarms},
+      {"errors", online->errors},
+      {"seconds", seconds},
+      {"latency", ToJson(Summarize(online->latency))},
+      {"server_total", ToJson(Summarize(online->server_total))},
+      {"inference", ToJson(Summarize(online->inference))}};
   PrintChamfer(online->chamfer_by_step, "windows of sent scans only", "chamfer", &summary);
   PrintChamfer(online->chamfer_filled_by_step, "windows with filled inputs (--gap_policy fill)",
                "chamfer_filled_window", &summary);
@@ -341,6 +353,10 @@ absl::Status ReportSummary(const ClientToolOptions& options, const std::string& 
   std::printf("latency  p50 %.1f ms  p99 %.1f ms  max %.1f ms (send to answer)\n", lat.p50 * 1e3,
               lat.p99 * 1e3, lat.max * 1e3);
   for (const auto& [what, n] : online->errors) std::printf("  error x%d: %s\n", n, what.c_str());
+  for (const auto& [reason, n] : online->sensor_mismatch) {
+    std::printf("  answers flagged unlike the model's sensor (%s) x%d: they may be wrong\n",
+                reason.c_str(), n);
+  }
   if (online->dropped > 0) {
     std::printf(
         "dropped %d scans (gap policy %s): %d predictions from filled windows, %d "

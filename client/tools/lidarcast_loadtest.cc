@@ -107,6 +107,8 @@ struct Tally {
   // warm-ups of a window that restarted after a gap.
   int64_t dropped = 0, predictions_full = 0, predictions_filled = 0, rewarms = 0;
   std::map<std::string, int64_t> errors;  // by status code name
+  std::string answered_by;                // the answers' predictor (NAME/VERSION for a model)
+  int64_t sensor_mismatch = 0;            // answers flagged unlike the model's sensor
   std::vector<double> latency;            // predictions scheduled after the warm-up
   Clock::time_point start;                // of the run, for the samples' times
   std::vector<LoadSample> samples;        // every answer, for --report
@@ -190,6 +192,8 @@ void Record(Tally& t, int sensor, const v1::StreamPredictResponse& r, Clock::tim
   ++t.predictions;
   ++st.predictions;
   ++(r.prediction().filled_inputs() > 0 ? t.predictions_filled : t.predictions_full);
+  if (t.answered_by.empty()) t.answered_by = r.prediction().predictor();
+  if (r.prediction().sensor_mismatch_size() > 0) ++t.sensor_mismatch;
   st.gap = 0;
   if (scheduled < measure_from) return;
   const double latency = std::chrono::duration<double>(received - scheduled).count();
@@ -445,7 +449,9 @@ Run SummarizeRun(const LoadContext& ctx, const MetricSums& before,
       {"sensors", sensors},
       {"rate_hz", options.rate},
       {"mode", ctx.unary ? "unary" : "stream"},
-      {"predictor", ctx.session->predictor()},
+      {"predictor", tally->answered_by.empty() ? ctx.session->predictor() : tally->answered_by},
+      {"requested_predictor", ctx.session->predictor()},
+      {"predictions_unlike_the_sensor", tally->sensor_mismatch},
       {"offered_predictions_per_s", sensors * options.rate},
       {"achieved_predictions_per_s", tally->measured_predictions / measured_s},
       {"sent", tally->sent},

@@ -69,7 +69,7 @@ TEST(Service, PredictNextWarmsUpThenPredictsWhatTheEngineGivesOffline) {
   const v1::Prediction& p = r.prediction();
   EXPECT_EQ(p.sensor_id(), "car-1");
   EXPECT_EQ(p.sequence(), 104u);
-  EXPECT_EQ(p.predictor(), "tcnet");
+  EXPECT_EQ(p.predictor(), "model/1");  // the network's answer, named after its model and version
   ASSERT_EQ(p.frames_size(), 5);
   EXPECT_GT(p.timings().inference_seconds(), 0.0);
   EXPECT_GE(p.timings().total_seconds(), p.timings().inference_seconds());

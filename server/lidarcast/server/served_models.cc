@@ -87,7 +87,8 @@ absl::StatusOr<std::unique_ptr<ServedModels>> ServedModels::Fixed(const std::str
   v->version = 1;
   v->path = path;
   v->queue = "tcnet";
-  v->predictor = "tcnet";
+  // Named after what made the answer, as a repository's versions are: NAME/1.
+  v->predictor = absl::StrCat(v->name.empty() ? "model" : v->name, "/1");
   v->metadata = engine->metadata();
   v->batching = batching;
   v->engine = engine;

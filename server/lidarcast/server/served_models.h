@@ -71,7 +71,7 @@ absl::StatusOr<ModelMetadata> PeekRepositoryMetadata(const RepositoryOptions& op
 class ServedModels {
  public:
   // The one model file (--model): version 1 of a model named after the file, engine borrowed,
-  // its windows in the queue "tcnet" and its answers' predictor "tcnet".
+  // its windows in the queue "tcnet" and its answers' predictor "NAME/1".
   static absl::StatusOr<std::unique_ptr<ServedModels>> Fixed(const std::string& path,
                                                              const Engine* engine,
                                                              QueueOptions batching,
