@@ -12,17 +12,23 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "lidarcast/base/status_macros.h"
+#include "lidarcast/cli/drive_flags.h"
 #include "lidarcast/cli/json_output.h"
 #include "lidarcast/cli/progress_bar.h"
 #include "lidarcast/cli/sensor_flags.h"
 #include "lidarcast/cli/tool_main.h"
+#include "lidarcast/drive/recorded_drive.h"
 #include "lidarcast/geometry/range_projector.h"
 #include "lidarcast/io/kitti_sequence.h"
 #include "lidarcast/io/npy.h"
 
-ABSL_FLAG(std::string, dataset, "", "Dataset root holding sequences/NN/velodyne (required)");
+ABSL_FLAG(std::string, dataset, "",
+          "A dataset root holding sequences/NN/velodyne, or one recorded drive (a KITTI sequence "
+          "folder, a folder of PCD or PLY files, a ROS bag) (required)");
 ABSL_FLAG(std::string, sequences, "", "Sequences to process, e.g. 00-10 (default: all present)");
-ABSL_FLAG(std::string, out, "", "Root of the processed layout (default: <dataset>/sequences)");
+ABSL_FLAG(std::string, out, "",
+          "Root of the processed layout (default: <dataset>/sequences for a root, "
+          "<dataset>.processed for one drive)");
 ABSL_FLAG(int, threads, 0, "Worker threads (0: all cores)");
 ABSL_FLAG(std::string, json_out, "", "Summary JSON (default <out>/preprocess_summary.json)");
 
@@ -32,7 +38,7 @@ namespace {
 namespace fs = std::filesystem;
 
 struct Job {
-  const KittiSequence* sequence;
+  const RecordedDrive* sequence;
   int frame;
   fs::path processed;  // <out>/<NN>/processed
 };
@@ -86,24 +92,22 @@ absl::Status Run() {
   if (dataset.empty()) return absl::InvalidArgumentError("--dataset is required (see --help)");
   LIDARCAST_ASSIGN_OR_RETURN(SensorConfig sensor, tools::SensorFromFlags());
   LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(sensor));
+  const bool root = fs::is_directory(dataset / "sequences");
   std::vector<std::string> ids;
-  if (absl::GetFlag(FLAGS_sequences).empty()) {
+  if (root && absl::GetFlag(FLAGS_sequences).empty()) {
     LIDARCAST_ASSIGN_OR_RETURN(ids, ListSequences(dataset));
-  } else {
+  } else if (!absl::GetFlag(FLAGS_sequences).empty()) {
     LIDARCAST_ASSIGN_OR_RETURN(ids, ParseSequenceList(absl::GetFlag(FLAGS_sequences)));
   }
   fs::path out = absl::GetFlag(FLAGS_out);
-  if (out.empty()) out = dataset / "sequences";
-
-  std::vector<KittiSequence> sequences;
-  for (const std::string& id : ids) {
-    LIDARCAST_ASSIGN_OR_RETURN(KittiSequence seq, KittiSequence::Open(dataset, id));
-    sequences.push_back(std::move(seq));
-  }
+  if (out.empty()) out = root ? dataset / "sequences" : fs::path(dataset.string() + ".processed");
+  LIDARCAST_ASSIGN_OR_RETURN(std::vector<NamedDrive> sequences,
+                             OpenDrives(dataset, ids, tools::DriveOptionsFromFlags()));
   std::vector<Job> jobs;
   nlohmann::json per_sequence = nlohmann::json::array();
-  for (const KittiSequence& seq : sequences) {
-    const fs::path processed = out / seq.id() / "processed";
+  for (const NamedDrive& named : sequences) {
+    const RecordedDrive& seq = named.drive;
+    const fs::path processed = out / named.id / "processed";
     for (const char* sub : {"range", "xyz", "intensity"}) {
       std::error_code ec;
       fs::create_directories(processed / sub, ec);
@@ -113,7 +117,7 @@ absl::Status Run() {
     }
     for (int f = 0; f < seq.num_frames(); ++f) jobs.push_back({&seq, f, processed});
     per_sequence.push_back(
-        {{"sequence", seq.id()}, {"frames", seq.num_frames()}, {"processed", processed.string()}});
+        {{"sequence", named.id}, {"frames", seq.num_frames()}, {"processed", processed.string()}});
   }
   const auto start = std::chrono::steady_clock::now();
   LIDARCAST_RETURN_IF_ERROR(RunJobs(projector, jobs));
@@ -142,9 +146,11 @@ absl::Status Run() {
 int main(int argc, char** argv) {
   lidarcast::tools::InitTool(
       argc, argv,
-      "Project every scan of a KITTI-layout dataset into the reference implementation's\n"
-      "processed layout: <out>/<NN>/processed/{range,xyz,intensity}/NNNNNN.npy, float32,\n"
-      "shapes (H, W), (H, W, 3), (H, W), -1 where no point fell.\n"
-      "  lidarcast-preprocess --dataset DIR [--sequences 00-10] [--sensor hdl64e] [--out DIR]");
+      "Project every scan of a KITTI-layout dataset, or of one recorded drive, into the reference\n"
+      "implementation's processed layout: <out>/<NN>/processed/{range,xyz,intensity}/NNNNNN.npy,\n"
+      "float32, shapes (H, W), (H, W, 3), (H, W), -1 where no point fell (NN: the sequence, or\n"
+      "the drive's file or folder name).\n"
+      "  lidarcast-preprocess --dataset DIR [--sequences 00-10] [--sensor hdl64e] [--out DIR]\n" +
+          std::string(lidarcast::tools::DriveInputsHelp()));
   return lidarcast::tools::ExitWith(lidarcast::Run());
 }

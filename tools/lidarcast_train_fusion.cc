@@ -21,6 +21,7 @@
 #include "lidarcast/base/file_util.h"
 #include "lidarcast/base/parallel_for.h"
 #include "lidarcast/base/status_macros.h"
+#include "lidarcast/cli/drive_flags.h"
 #include "lidarcast/cli/json_output.h"
 #include "lidarcast/cli/progress_bar.h"
 #include "lidarcast/cli/sensor_flags.h"
@@ -30,8 +31,9 @@
 #include "lidarcast/train/fusion_training.h"
 
 ABSL_FLAG(std::string, drives, "",
-          "Drives, comma-separated NAME=SEQUENCE_DIR (the folder holding velodyne/; poses.txt and "
-          "calib.txt are used where present). Required.");
+          "Drives, comma-separated NAME=DRIVE: a KITTI sequence folder (velodyne/; poses.txt and "
+          "calib.txt are used where present), a folder of PCD or PLY files or a ROS bag (--topic, "
+          "--pose_topic). Required.");
 ABSL_FLAG(std::string, out, "fusion.lcm", "Model file written after training on every drive");
 ABSL_FLAG(std::string, out_dir, "fusion-out", "Leave-one-drive-out table (Markdown) and JSON");
 ABSL_FLAG(bool, lodo, true, "Measure leave-one-drive-out first (one selector per held-out drive)");
@@ -343,7 +345,9 @@ absl::StatusOr<LoadedDrives> LoadDrives(const std::vector<DriveSpec>& specs,
   LoadedDrives loaded;
   tools::ProgressBar bar("drives", static_cast<int64_t>(specs.size()));
   for (const DriveSpec& s : specs) {
-    LIDARCAST_ASSIGN_OR_RETURN(FusionDrive d, LoadFusionDrive(s.name, s.dir, projector));
+    LIDARCAST_ASSIGN_OR_RETURN(const RecordedDrive recorded,
+                               OpenRecordedDrive(s.dir, tools::DriveOptionsFromFlags()));
+    LIDARCAST_ASSIGN_OR_RETURN(FusionDrive d, LoadFusionDrive(s.name, recorded, projector));
     if (static_cast<int>(d.ranges.size()) < kPast + kFuture) {
       return absl::InvalidArgumentError(
           absl::StrCat("drive ", s.name, " has fewer than ", kPast + kFuture, " frames"));
@@ -538,7 +542,8 @@ int main(int argc, char** argv) {
       "chooses the constant-velocity point, the ray-tracing point or the newest scan's point, or\n"
       "leaves the pixel empty. Measures it leave-one-drive-out against both baselines (poses and\n"
       "ICP), then trains on every drive.\n"
-      "  lidarcast-train-fusion --drives NAME=SEQ_DIR,NAME=SEQ_DIR,... [--out M] [--out_dir D]\n"
-      "Writes the model, D/lodo.md (per-drive tables) and D/lodo.json (per window and step).");
+      "  lidarcast-train-fusion --drives NAME=DRIVE,NAME=DRIVE,... [--out M] [--out_dir D]\n"
+      "Writes the model, D/lodo.md (per-drive tables) and D/lodo.json (per window and step).\n" +
+          std::string(lidarcast::tools::DriveInputsHelp()));
   return lidarcast::tools::ExitWith(lidarcast::Run());
 }

@@ -92,6 +92,15 @@ grep -Eq '"first_frame": ?0' "$T/fusion/lodo.json"
   --out_dir "$T/evalfusion" >/dev/null 2>&1
 grep -q "| sim/01 |" "$T/evalfusion/table.md" && grep -q "| sim2/00 |" "$T/evalfusion/table.md"
 grep -Eq '"drive": ?"sim2/00"' "$T/evalfusion/windows.json"
+# The same training from a folder of PLY files (the second drive re-projected by lidarcast-project).
+bins=$(ls "$T/sim2/sequences/00/velodyne/"*.bin | paste -sd, -)
+"$BIN/lidarcast-project" --input "$bins" --sensor hdl64e --sensor_height 16 --sensor_width 128 \
+  --ply --png=false --npy=false --out_dir "$T/sim2ply" >/dev/null 2>&1
+test "$(ls "$T/sim2ply/"*.ply | wc -l)" -eq 11
+"$BIN/lidarcast-train-fusion" --drives "a=$T/sim/sequences/01,b=$T/sim2ply" --lodo=false \
+  --sensor hdl64e --sensor_height 16 --sensor_width 128 --iterations 5 --pixels_per_step 200 \
+  --out "$T/fusion_ply.lcm" --out_dir "$T/fusion_ply" >/dev/null 2>&1
+test -s "$T/fusion_ply.lcm"
 # Per driving regime: a table row and a JSON entry per label, each window labelled.
 grep -q "| cruising |" "$T/evalfusion/table.md" && grep -q "| standing |" "$T/evalfusion/table.md"
 grep -Eq '"regime": ?"turning"' "$T/evalfusion/eval.json"
@@ -129,4 +138,8 @@ done
 test "$(stat -c %s "$T/sim/sequences/00/processed/range/000004.npy")" -eq $((128 + 16 * 128 * 4))
 test "$(stat -c %s "$T/sim/sequences/00/processed/xyz/000004.npy")" -eq $((128 + 16 * 128 * 12))
 grep -q '"frames": 11' "$T/sim/sequences/preprocess_summary.json"
+# ... and of one recorded drive, a folder of PLY files.
+"$BIN/lidarcast-preprocess" --dataset "$T/sim2ply" --sensor hdl64e --sensor_height 16 \
+  --sensor_width 128 --out "$T/pre_ply" >/dev/null 2>&1
+test "$(ls "$T/pre_ply/sim2ply/processed/range" | wc -l)" -eq 11
 echo "tools CLI ok"

@@ -36,7 +36,8 @@ class FusionTest : public testing::TempDirTest {
     ASSERT_TRUE(sim::SimulateSequence(c, dir() / "sequences" / "00").ok());
     sensor_ = c.sensor;
     projector_ = std::make_unique<RangeProjector>(*RangeProjector::Create(sensor_));
-    absl::StatusOr<FusionDrive> d = LoadFusionDrive("sim", dir() / "sequences" / "00", *projector_);
+    absl::StatusOr<FusionDrive> d =
+        LoadFusionDrive("sim", *OpenRecordedDrive(dir() / "sequences" / "00"), *projector_);
     ASSERT_TRUE(d.ok()) << d.status();
     drive_ = *std::move(d);
     ASSERT_EQ(drive_.ranges.size(), 12u);

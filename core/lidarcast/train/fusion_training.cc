@@ -41,17 +41,15 @@ PredictorInput WindowInput(const FusionDrive& drive, int t, int past, bool with_
 
 }  // namespace
 
-absl::StatusOr<FusionDrive> LoadFusionDrive(const std::string& name,
-                                            const std::filesystem::path& sequence_dir,
+absl::StatusOr<FusionDrive> LoadFusionDrive(const std::string& name, const RecordedDrive& recorded,
                                             const RangeProjector& projector) {
-  LIDARCAST_ASSIGN_OR_RETURN(KittiSequence seq, KittiSequence::Open(sequence_dir));
   FusionDrive drive;
   drive.name = name;
-  drive.ranges.resize(seq.num_frames());
-  std::vector<absl::Status> errors(seq.num_frames());
-  internal::ParallelFor(seq.num_frames(), 0, 1, [&](int64_t begin, int64_t end, int) {
+  drive.ranges.resize(recorded.num_frames());
+  std::vector<absl::Status> errors(recorded.num_frames());
+  internal::ParallelFor(recorded.num_frames(), 0, 1, [&](int64_t begin, int64_t end, int) {
     for (int64_t f = begin; f < end; ++f) {
-      absl::StatusOr<PointCloud> c = seq.Scan(static_cast<int>(f));
+      absl::StatusOr<PointCloud> c = recorded.Scan(static_cast<int>(f));
       if (!c.ok()) {
         errors[f] = c.status();
         continue;
@@ -62,10 +60,12 @@ absl::StatusOr<FusionDrive> LoadFusionDrive(const std::string& name,
     }
   });
   for (const absl::Status& s : errors) LIDARCAST_RETURN_IF_ERROR(s);
-  if (seq.has_poses()) drive.poses = seq.lidar_poses();
+  if (recorded.has_poses()) drive.poses = recorded.poses();
   std::vector<double> steps;
-  for (size_t f = 1; f < seq.times().size(); ++f) {
-    if (seq.times()[f] > seq.times()[f - 1]) steps.push_back(seq.times()[f] - seq.times()[f - 1]);
+  const std::vector<int64_t>& stamps = recorded.timestamps_us();
+  for (size_t f = 1; f < stamps.size(); ++f) {
+    if (stamps[f] > stamps[f - 1])
+      steps.push_back(1e-6 * static_cast<double>(stamps[f] - stamps[f - 1]));
   }
   if (!steps.empty()) {
     std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());

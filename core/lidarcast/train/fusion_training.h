@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "lidarcast/drive/recorded_drive.h"
 #include "lidarcast/geometry/driving_regime.h"
 #include "lidarcast/geometry/pose.h"
 #include "lidarcast/geometry/range_projector.h"
@@ -20,7 +21,7 @@
 
 namespace lidarcast {
 
-// One drive: every frame of a KITTI-layout sequence at the sensor's full size.
+// One drive: every frame at the sensor's full size.
 struct FusionDrive {
   std::string name;
   std::vector<std::vector<float>> ranges;
@@ -31,8 +32,8 @@ struct FusionDrive {
   double period_s = 0.1;  // the median step of times.txt, else 10 Hz
 };
 
-absl::StatusOr<FusionDrive> LoadFusionDrive(const std::string& name,
-                                            const std::filesystem::path& sequence_dir,
+// Every scan of a recorded drive (a KITTI sequence, a PCD or PLY folder, a ROS bag).
+absl::StatusOr<FusionDrive> LoadFusionDrive(const std::string& name, const RecordedDrive& recorded,
                                             const RangeProjector& projector);
 
 struct FusionExampleOptions {
