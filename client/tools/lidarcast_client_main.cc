@@ -287,7 +287,7 @@ absl::Status SendScans(const ClientToolOptions& options, const DriveToStream& dr
                               : static_cast<int64_t>(i) * period_us;
     v1::Scan scan = MakeScan(options.sensor_id, static_cast<uint64_t>(i), stamp, drive.scans[i]);
     if (i < static_cast<int>(drive.poses.size())) SetScanPose(drive.poses[i], &scan);
-    absl::Status pushed = stream->Push(std::move(scan));
+    absl::Status pushed = stream->Push(scan);
     if (absl::IsResourceExhausted(pushed)) {
       // The server is behind and this stream holds its most unanswered scans: the scan is
       // dropped, as a sensor's newest data would be.

@@ -59,6 +59,7 @@ std::vector<double> BeamElevations(const std::vector<double>& elevations_deg) {
   }
   peaks = std::move(beams);
   std::vector<double> heights;
+  heights.reserve(peaks.size());
   for (const auto& p : peaks) heights.push_back(p.first);
   const double min_count = 0.01 * Median(heights);
   std::vector<double> out;
@@ -108,6 +109,7 @@ std::vector<std::vector<const Eigen::Vector3f*>> Rings(const PointCloud& scan) {
   for (auto& r : rings) {
     if (r.size() < 50) continue;
     std::vector<double> e;
+    e.reserve(r.size());
     for (const Eigen::Vector3f* p : r) e.push_back(std::atan2(p->z(), std::hypot(p->x(), p->y())));
     const double median = Median(std::move(e)) / kDegree;
     if (!full.empty() && std::abs(median - elevations.back()) < 0.5 * kMinBeamGapDeg) {
