@@ -12,6 +12,7 @@
 #include <atomic>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <thread>
 #include <vector>
@@ -255,6 +256,51 @@ double ResidentMb(pid_t pid) {
   return -1;
 }
 
+// `rounds` streams, each writing `scans` requests (make(round, i), i from 1) and cancelled with
+// their windows queued or computing.
+void CancelChurn(v1::LidarCast::Stub& stub, int rounds, int scans,
+                 const std::function<v1::StreamPredictRequest(int, uint64_t)>& make) {
+  for (int round = 0; round < rounds; ++round) {
+    grpc::ClientContext ctx;
+    std::unique_ptr<Stream> s = stub.StreamPredict(&ctx);
+    for (uint64_t i = 1; i <= static_cast<uint64_t>(scans); ++i) {
+      if (!s->Write(make(round, i))) break;
+    }
+    ctx.TryCancel();
+    v1::StreamPredictResponse r;
+    while (s->Read(&r)) {
+    }
+    s->Finish();
+  }
+}
+
+// `streams` clients on channels whose window never grows, each writing up to `scans` requests
+// (make(stream, i)) and never reading an answer: the server stops reading from them or cancels
+// them.
+void NeverReadingStreams(int port, int streams, int scans,
+                         const std::function<v1::StreamPredictRequest(int, uint64_t)>& make) {
+  grpc::ChannelArguments args;
+  args.SetInt(GRPC_ARG_HTTP2_BDP_PROBE, 0);
+  args.SetInt(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, 4096);
+  std::vector<std::thread> mutes;
+  for (int m = 0; m < streams; ++m) {
+    mutes.emplace_back([&, m] {
+      auto channel = grpc::CreateCustomChannel("127.0.0.1:" + std::to_string(port),
+                                               grpc::InsecureChannelCredentials(), args);
+      auto mute_stub = v1::LidarCast::NewStub(channel);
+      grpc::ClientContext ctx;
+      ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+      std::unique_ptr<Stream> s = mute_stub->StreamPredict(&ctx);
+      for (uint64_t i = 1; i <= static_cast<uint64_t>(scans); ++i) {
+        if (!s->Write(make(m, i))) break;  // the server cancelled the stream
+      }
+      ctx.TryCancel();  // never read a single answer
+      s->Finish();
+    });
+  }
+  for (auto& t : mutes) t.join();
+}
+
 // One calm sensor streams at 10 Hz through everything a hostile or broken client can do to the
 // real binary; every one of its scans is answered, in order and in time, and the server lives.
 TEST_F(ServerProcess, HostileClientsNeitherCrashTheServerNorDisturbACalmSensor) {
@@ -301,20 +347,11 @@ TEST_F(ServerProcess, HostileClientsNeitherCrashTheServerNorDisturbACalmSensor) 
 
   const auto deadline = [] { return std::chrono::system_clock::now() + std::chrono::seconds(10); };
   // 1. Cancel churn: 120 streams cancelled with windows queued or computing.
-  for (int round = 0; round < 120; ++round) {
-    grpc::ClientContext ctx;
-    std::unique_ptr<Stream> s = stub->StreamPredict(&ctx);
-    for (uint64_t i = 1; i <= 6; ++i) {
-      v1::StreamPredictRequest req;
-      *req.mutable_scan() = testing::PointScan(sensor, "churn-" + std::to_string(round % 7), i);
-      if (!s->Write(req)) break;
-    }
-    ctx.TryCancel();
-    v1::StreamPredictResponse r;
-    while (s->Read(&r)) {
-    }
-    s->Finish();
-  }
+  CancelChurn(*stub, 120, 6, [&](int round, uint64_t i) {
+    v1::StreamPredictRequest req;
+    *req.mutable_scan() = testing::PointScan(sensor, "churn-" + std::to_string(round % 7), i);
+    return req;
+  });
   // 2. Hijack attempts on the calm sensor's stream-owned session.
   {
     grpc::ClientContext ctx;
@@ -370,31 +407,12 @@ TEST_F(ServerProcess, HostileClientsNeitherCrashTheServerNorDisturbACalmSensor) 
   // them (or cancels them after --write_stall_timeout_s; tests/server/hostile_client_test.cc pins
   // that) and its memory stays bounded.
   const double rss_before = ResidentMb(pid_);
-  {
-    grpc::ChannelArguments args;
-    args.SetInt(GRPC_ARG_HTTP2_BDP_PROBE, 0);
-    args.SetInt(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, 4096);
-    std::vector<std::thread> mutes;
-    for (int m = 0; m < 4; ++m) {
-      mutes.emplace_back([&, m] {
-        auto channel = grpc::CreateCustomChannel("127.0.0.1:" + std::to_string(port_),
-                                                 grpc::InsecureChannelCredentials(), args);
-        auto mute_stub = v1::LidarCast::NewStub(channel);
-        grpc::ClientContext ctx;
-        ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
-        std::unique_ptr<Stream> s = mute_stub->StreamPredict(&ctx);
-        for (uint64_t i = 1; i <= 60; ++i) {
-          v1::StreamPredictRequest req;
-          req.mutable_options()->set_predictor("identity");
-          *req.mutable_scan() = testing::PointScan(sensor, "mute-" + std::to_string(m), i);
-          if (!s->Write(req)) break;  // the server cancelled the stream
-        }
-        ctx.TryCancel();  // never read a single answer
-        s->Finish();
-      });
-    }
-    for (auto& t : mutes) t.join();
-  }
+  NeverReadingStreams(port_, 4, 60, [&](int m, uint64_t i) {
+    v1::StreamPredictRequest req;
+    req.mutable_options()->set_predictor("identity");
+    *req.mutable_scan() = testing::PointScan(sensor, "mute-" + std::to_string(m), i);
+    return req;
+  });
   EXPECT_LT(ResidentMb(pid_) - rss_before, 100) << "before " << rss_before << " MB";
   // 5. A greedy sensor at 10x its share beside the calm one, for 3 s.
   {
@@ -462,20 +480,11 @@ TEST_F(ServerProcess, HostileClientsOnTheDefaultModelLeaveItsMemoryBounded) {
   const double idle = ResidentMb(pid_);
 
   // 1. Cancel churn: 30 streams cancelled with a window computing and more queued.
-  for (int round = 0; round < 30; ++round) {
-    grpc::ClientContext ctx;
-    std::unique_ptr<Stream> s = stub->StreamPredict(&ctx);
-    for (uint64_t i = 1; i <= 7; ++i) {
-      v1::StreamPredictRequest req;
-      *req.mutable_scan() = full_scan("churn-" + std::to_string(round % 5), i);
-      if (!s->Write(req)) break;
-    }
-    ctx.TryCancel();
-    v1::StreamPredictResponse r;
-    while (s->Read(&r)) {
-    }
-    s->Finish();
-  }
+  CancelChurn(*stub, 30, 7, [&](int round, uint64_t i) {
+    v1::StreamPredictRequest req;
+    *req.mutable_scan() = full_scan("churn-" + std::to_string(round % 5), i);
+    return req;
+  });
   // 2. Hijack attempts on a stream-owned session while its owner streams.
   {
     grpc::ClientContext owner_ctx;
@@ -504,32 +513,12 @@ TEST_F(ServerProcess, HostileClientsOnTheDefaultModelLeaveItsMemoryBounded) {
     }
     EXPECT_TRUE(owner->Finish().ok());
   }
-  // 3. Never-reading streams on channels whose window never grows, each pushing full scans until
-  // the server stops reading from it or cancels it.
-  {
-    grpc::ChannelArguments args;
-    args.SetInt(GRPC_ARG_HTTP2_BDP_PROBE, 0);
-    args.SetInt(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, 4096);
-    std::vector<std::thread> mutes;
-    for (int m = 0; m < 4; ++m) {
-      mutes.emplace_back([&, m] {
-        auto channel = grpc::CreateCustomChannel("127.0.0.1:" + std::to_string(port_),
-                                                 grpc::InsecureChannelCredentials(), args);
-        auto mute_stub = v1::LidarCast::NewStub(channel);
-        grpc::ClientContext ctx;
-        ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
-        std::unique_ptr<Stream> s = mute_stub->StreamPredict(&ctx);
-        for (uint64_t i = 1; i <= 30; ++i) {
-          v1::StreamPredictRequest req;
-          *req.mutable_scan() = full_scan("mute-" + std::to_string(m), i);
-          if (!s->Write(req)) break;
-        }
-        ctx.TryCancel();
-        s->Finish();
-      });
-    }
-    for (auto& t : mutes) t.join();
-  }
+  // 3. Never-reading streams of full scans on channels whose window never grows.
+  NeverReadingStreams(port_, 4, 30, [&](int m, uint64_t i) {
+    v1::StreamPredictRequest req;
+    *req.mutable_scan() = full_scan("mute-" + std::to_string(m), i);
+    return req;
+  });
   // 4. Sessions opened by PredictNext and abandoned, never closed.
   for (int a = 0; a < 8; ++a) {
     for (uint64_t i = 1; i <= 5; ++i) {
