@@ -152,6 +152,10 @@ if(LIDARCAST_BUILD_SERVER AND LIDARCAST_BUILD_TOOLS)
 endif()
 
 if(LIDARCAST_BUILD_SERVER AND LIDARCAST_BUILD_TOOLS)
+  # Bring your own sensor: fit, train, evaluate, serve beside the default, choose by sensor.
+  add_test(NAME own_sensor
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/own_sensor_test.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(own_sensor PROPERTIES TIMEOUT 600)
   add_test(NAME tls_integration
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/tls_test.sh ${PROJECT_BINARY_DIR})
   set_tests_properties(tls_integration PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)

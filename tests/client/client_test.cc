@@ -10,6 +10,7 @@
 #include "lidarcast/client/sensor_stream.h"
 #include "lidarcast/geometry/chamfer.h"
 #include "lidarcast/geometry/pose.h"
+#include "lidarcast/io/wire_format.h"
 #include "synthetic_scan.h"
 #include "test_server.h"
 
@@ -54,6 +55,34 @@ TEST(Client, UnaryCallsAndModelInfo) {
   ASSERT_TRUE(p.ok()) << p.status();
   EXPECT_EQ(p->frames_size(), 5);
   EXPECT_EQ(c->CloseSession("nobody").code(), absl::StatusCode::kNotFound);
+}
+
+TEST(Client, RangeAnswersAreReprojectedWithTheSensorOfTheModelThatMadeThem) {
+  v1::ModelInfo info;  // the default model 16 x 128; a second one of an 8 x 64 sensor
+  info.mutable_sensor()->set_name("small");
+  info.mutable_sensor()->set_height(16);
+  info.mutable_sensor()->set_width(128);
+  info.mutable_sensor()->set_fov_up_deg(3);
+  info.mutable_sensor()->set_fov_down_deg(-25);
+  info.mutable_sensor()->set_max_range_m(85);
+  v1::ModelVersionStatus* other = info.add_versions();
+  other->set_name("eight");
+  *other->mutable_sensor() = info.sensor();
+  other->mutable_sensor()->set_name("eight-beams");
+  other->mutable_sensor()->set_height(8);
+  other->mutable_sensor()->set_width(64);
+  v1::Prediction p;
+  p.set_encoding(v1::PREDICTION_ENCODING_RANGE_IMAGE_U16);
+  p.set_model("eight");
+  *p.add_frames()->mutable_data() =
+      EncodeRangeImageU16(std::vector<uint16_t>(8 * 64, QuantizeRange(10.0f)));
+  EXPECT_EQ(client::SensorOfAnswer(p, info).height, 8);
+  absl::StatusOr<std::vector<PointCloud>> clouds = client::PredictionClouds(p, info);
+  ASSERT_TRUE(clouds.ok()) << clouds.status();
+  EXPECT_EQ((*clouds)[0].size(), 8u * 64u);
+  p.set_model("");  // the default model's geometry: the image is the wrong size for it
+  EXPECT_EQ(client::SensorOfAnswer(p, info).height, 16);
+  EXPECT_FALSE(client::PredictionClouds(p, info).ok());
 }
 
 TEST(Client, UnavailableServersAreRetriedThenReported) {

@@ -153,23 +153,40 @@ absl::Status Client::CloseSession(const std::string& sensor_id) {
   }));
 }
 
-SensorConfig SensorFromModelInfo(const v1::ModelInfo& model) {
+namespace {
+
+SensorConfig SensorFromGeometry(const v1::SensorGeometry& g) {
   SensorConfig sensor;
-  sensor.name = model.sensor().name();
-  sensor.height = model.sensor().height();
-  sensor.width = model.sensor().width();
-  sensor.fov_up_deg = model.sensor().fov_up_deg();
-  sensor.fov_down_deg = model.sensor().fov_down_deg();
-  sensor.min_range_m = model.sensor().min_range_m();
-  sensor.max_range_m = model.sensor().max_range_m();
+  sensor.name = g.name();
+  sensor.height = g.height();
+  sensor.width = g.width();
+  sensor.fov_up_deg = g.fov_up_deg();
+  sensor.fov_down_deg = g.fov_down_deg();
+  sensor.min_range_m = g.min_range_m();
+  sensor.max_range_m = g.max_range_m();
   return sensor;
+}
+
+}  // namespace
+
+SensorConfig SensorFromModelInfo(const v1::ModelInfo& model) {
+  return SensorFromGeometry(model.sensor());
+}
+
+SensorConfig SensorOfAnswer(const v1::Prediction& prediction, const v1::ModelInfo& model) {
+  for (const v1::ModelVersionStatus& v : model.versions()) {
+    if (!prediction.model().empty() && v.name() == prediction.model() && v.has_sensor()) {
+      return SensorFromGeometry(v.sensor());
+    }
+  }
+  return SensorFromModelInfo(model);
 }
 
 absl::StatusOr<std::vector<PointCloud>> PredictionClouds(const v1::Prediction& prediction,
                                                          const v1::ModelInfo& model) {
   std::vector<PointCloud> clouds;
   if (prediction.encoding() == v1::PREDICTION_ENCODING_RANGE_IMAGE_U16) {
-    const SensorConfig sensor = SensorFromModelInfo(model);
+    const SensorConfig sensor = SensorOfAnswer(prediction, model);
     LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(sensor));
     for (const auto& frame : prediction.frames()) {
       LIDARCAST_ASSIGN_OR_RETURN(std::vector<float> range,

@@ -82,6 +82,9 @@ using v1::kSensorIdHeader;
 
 // The sensor geometry a ModelInfo describes.
 SensorConfig SensorFromModelInfo(const v1::ModelInfo& model);
+// The sensor of the model that made an answer (Prediction.model among ModelInfo's versions: a
+// server that serves models of several sensors), else the default model's.
+SensorConfig SensorOfAnswer(const v1::Prediction& prediction, const v1::ModelInfo& model);
 
 // The predicted clouds of a Prediction, one per step: packed points as they are, compact range
 // images re-projected with the model's sensor geometry from ModelInfo.

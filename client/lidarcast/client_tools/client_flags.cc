@@ -16,6 +16,12 @@ ABSL_FLAG(std::string, auth_token_file, "",
           "File holding the bearer token to send (servers run with --auth_tokens)");
 ABSL_FLAG(int, deadline_ms, 10000, "Deadline of each unary call");
 ABSL_FLAG(std::string, predictor, "tcnet", "tcnet, constant_velocity, ray_tracing or identity");
+ABSL_FLAG(std::string, model, "",
+          "The model of the server's repository to serve this sensor, by name (empty: by "
+          "--model_for_sensor, else the server's default)");
+ABSL_FLAG(std::string, model_for_sensor, "",
+          "Without --model: the model for this sensor name (its SensorGeometry.name, e.g. a "
+          "fitted sensor's); NOT_FOUND when the server serves none");
 ABSL_FLAG(bool, send_poses, true,
           "Attach the drive's poses (poses.txt, a bag's --pose_topic) to the scans, as a vehicle's "
           "odometry would: "
@@ -56,6 +62,8 @@ absl::StatusOr<ClientOptions> ClientOptionsFromFlags() {
 absl::StatusOr<v1::SessionOptions> SessionOptionsFromFlags() {
   v1::SessionOptions s;
   s.set_predictor(absl::GetFlag(FLAGS_predictor));
+  s.set_model(absl::GetFlag(FLAGS_model));
+  s.set_sensor(absl::GetFlag(FLAGS_model_for_sensor));
   const std::string encoding = absl::GetFlag(FLAGS_encoding);
   if (encoding == "points") {
     s.set_prediction_encoding(v1::PREDICTION_ENCODING_POINTS_F32);
