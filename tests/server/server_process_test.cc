@@ -453,6 +453,9 @@ TEST_F(ServerProcess, HostileClientsNeitherCrashTheServerNorDisturbACalmSensor) 
 // The shipped default at the HDL-64E's full 64 x 2048, on all cores, through hostile clients:
 // its resident memory stays under 400 MB and it still answers a new sensor.
 TEST_F(ServerProcess, HostileClientsOnTheDefaultModelLeaveItsMemoryBounded) {
+  // Resident memory is the Release build's: a sanitizer's allocator keeps shadow memory and a
+  // quarantine of its own (and the full-resolution windows run many times slower).
+  if (std::getenv("LIDARCAST_SANITIZER") != nullptr) GTEST_SKIP() << "a sanitizer build";
   StartServer({"--write_stall_timeout_s=1", "--threads=0"},
               LIDARCAST_SOURCE_DIR "/models/fusion-hdl64e-64x2048.lcm");
   const SensorConfig sensor = *SensorPreset("hdl64e");
