@@ -123,5 +123,17 @@ TEST(SensorMismatch, RefusedWithWhatDiffersWhenTheServerRefuses) {
   EXPECT_TRUE(Next(s, ScanOf(s.sensor(), "fits", 1, false), &r).ok());
 }
 
+TEST(SensorMismatch, NotMeasuredWhenTheServerIsToldNotTo) {
+  server::ServiceOptions options;
+  options.sensor_mismatch.mode = SensorMismatchMode::kOff;
+  testing::TestServer s(options);
+  v1::PredictNextResponse r;
+  for (uint64_t i = 1; i <= 5; ++i)
+    ASSERT_TRUE(Next(s, ScanOf(s.sensor(), "wide", i, true), &r).ok());
+  ASSERT_TRUE(r.has_prediction());
+  EXPECT_EQ(r.prediction().sensor_mismatch_size(), 0);
+  EXPECT_EQ(s.Metric("lidarcast_sensor_mismatch_total"), -1);
+}
+
 }  // namespace
 }  // namespace lidarcast

@@ -21,6 +21,12 @@ double Median(std::vector<double> v) {
   return *mid;
 }
 
+double ElevationDeg(const Eigen::Vector3f& p) {
+  return std::atan2(p.z(), std::hypot(p.x(), p.y())) / kDegree;
+}
+
+double AzimuthDeg(const Eigen::Vector3f& p) { return std::atan2(p.y(), p.x()) / kDegree; }
+
 // The elevation histogram's peaks, top first: local maxima of the smoothed counts, at least
 // kMinBeamGapDeg apart, holding at least a hundredth of the median peak's points.
 std::vector<double> BeamElevations(const std::vector<double>& elevations_deg) {
@@ -97,7 +103,7 @@ std::vector<std::vector<const Eigen::Vector3f*>> Rings(const PointCloud& scan) {
   double last = NAN;
   for (const Eigen::Vector3f& p : scan.points) {
     if (!p.allFinite() || p.norm() < kMinRangeM) continue;
-    const double azimuth = std::atan2(p.y(), p.x()) / kDegree;
+    const double azimuth = AzimuthDeg(p);
     if (std::isfinite(last) && std::abs(azimuth - last) > 180.0) rings.emplace_back();
     rings.back().push_back(&p);
     last = azimuth;
@@ -110,8 +116,8 @@ std::vector<std::vector<const Eigen::Vector3f*>> Rings(const PointCloud& scan) {
     if (r.size() < 50) continue;
     std::vector<double> e;
     e.reserve(r.size());
-    for (const Eigen::Vector3f* p : r) e.push_back(std::atan2(p->z(), std::hypot(p->x(), p->y())));
-    const double median = Median(std::move(e)) / kDegree;
+    for (const Eigen::Vector3f* p : r) e.push_back(ElevationDeg(*p));
+    const double median = Median(std::move(e));
     if (!full.empty() && std::abs(median - elevations.back()) < 0.5 * kMinBeamGapDeg) {
       full.back().insert(full.back().end(), r.begin(), r.end());
       continue;
@@ -122,12 +128,6 @@ std::vector<std::vector<const Eigen::Vector3f*>> Rings(const PointCloud& scan) {
   if (full.size() < 4) full.clear();
   return full;
 }
-
-double ElevationDeg(const Eigen::Vector3f& p) {
-  return std::atan2(p.z(), std::hypot(p.x(), p.y())) / kDegree;
-}
-
-double AzimuthDeg(const Eigen::Vector3f& p) { return std::atan2(p.y(), p.x()) / kDegree; }
 
 // Each beam's median step of azimuth between its neighbouring points (a lost return makes one
 // step of two, which the median ignores).
@@ -148,13 +148,12 @@ absl::StatusOr<FittedSensor> FitSensor(const std::vector<PointCloud>& scans,
   for (const PointCloud& scan : scans) {
     for (const Eigen::Vector3f& p : scan.points) {
       if (!p.allFinite()) continue;
-      const double horizontal = std::hypot(p.x(), p.y());
       const double range = p.norm();
       if (!(range > 0.05)) continue;
       ranges.push_back(range);
       ++fit.points;
       if (range >= kMinRangeM) {
-        elevations.push_back(std::atan2(p.z(), horizontal) / kDegree);
+        elevations.push_back(ElevationDeg(p));
       }
     }
   }

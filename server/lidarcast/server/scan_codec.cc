@@ -48,12 +48,13 @@ absl::StatusOr<Pose> DecodePose(const v1::Pose& pose) {
   return p;
 }
 
+// fit, unless null: the points measured against the projector's sensor.
 absl::StatusOr<std::vector<float>> ProjectPoints(absl::string_view data, bool with_intensity,
                                                  const RangeProjector& projector, size_t max_points,
                                                  int64_t* count, ScanFit* fit) {
   LIDARCAST_ASSIGN_OR_RETURN(PointCloud cloud, DecodePoints(data, with_intensity, max_points));
   *count = static_cast<int64_t>(cloud.size());
-  *fit = MeasureScanFit(cloud, projector.config());
+  if (fit != nullptr) *fit = MeasureScanFit(cloud, projector.config());
   ProjectionOptions options;
   options.with_attributes = false;
   RangeImage image = projector.Project(cloud, options);
@@ -78,7 +79,7 @@ absl::Status ValidateSensorId(const std::string& sensor_id) {
 }
 
 absl::StatusOr<DecodedScan> DecodeScan(const v1::Scan& scan, const RangeProjector& projector,
-                                       size_t max_points) {
+                                       size_t max_points, bool measure_fit) {
   LIDARCAST_RETURN_IF_ERROR(ValidateSensorId(scan.sensor_id()));
   DecodedScan out;
   const int pixels = projector.height() * projector.width();
@@ -87,7 +88,7 @@ absl::StatusOr<DecodedScan> DecodeScan(const v1::Scan& scan, const RangeProjecto
     case v1::SCAN_ENCODING_POINTS_XYZ_F32:
     case v1::SCAN_ENCODING_POINTS_XYZI_F32:
       ranges = ProjectPoints(scan.data(), scan.encoding() == v1::SCAN_ENCODING_POINTS_XYZI_F32,
-                             projector, max_points, &out.points, &out.fit);
+                             projector, max_points, &out.points, measure_fit ? &out.fit : nullptr);
       break;
     case v1::SCAN_ENCODING_RANGE_IMAGE_U16:
       ranges = DecodeRangeImageU16(scan.data(), pixels);

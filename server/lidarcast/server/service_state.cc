@@ -341,7 +341,8 @@ absl::StatusOr<DecodedScan> ServiceState::Decode(const v1::Scan& scan,
                                                  const SessionSettings& settings) {
   const auto start = Clock::now();
   absl::StatusOr<DecodedScan> decoded =
-      DecodeScan(scan, served_[settings.model_index]->projector, options_.max_points_per_scan);
+      DecodeScan(scan, served_[settings.model_index]->projector, options_.max_points_per_scan,
+                 options_.sensor_mismatch.mode != SensorMismatchMode::kOff);
   metrics_->RecordStage("decode", std::chrono::duration<double>(Clock::now() - start).count());
   if (!decoded.ok()) return decoded;
   if (decoded->points > 0) metrics_->RecordPointsPerScan(decoded->points);
