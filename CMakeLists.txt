@@ -80,6 +80,35 @@ if(NOT LIDARCAST_ROSBAG STREQUAL "OFF")
 endif()
 message(STATUS "lidarcast: ROS bags ${LIDARCAST_WITH_ROSBAG}")
 
+# The ROS 1 node (client/lidarcast/ros, lidarcast-ros): Debian's roscpp, tf2_ros and the
+# sensor_msgs, nav_msgs and diagnostic_msgs headers. Optional: without them everything else builds.
+set(LIDARCAST_ROS_NODE AUTO CACHE STRING "The ROS 1 node lidarcast-ros: AUTO, ON or OFF")
+set(LIDARCAST_WITH_ROS_NODE OFF)
+if(NOT LIDARCAST_ROS_NODE STREQUAL "OFF" AND LIDARCAST_BUILD_SERVER)
+  find_package(PkgConfig QUIET)
+  if(PkgConfig_FOUND)
+    pkg_check_modules(ROS_NODE QUIET IMPORTED_TARGET roscpp tf2_ros rosconsole)
+  endif()
+  find_path(ROS_DIAGNOSTIC_MSGS_INCLUDE_DIR diagnostic_msgs/DiagnosticArray.h)
+  find_path(ROS_NODE_MESSAGES_INCLUDE_DIR sensor_msgs/PointCloud2.h)
+  find_path(ROS_NODE_NAV_MSGS_INCLUDE_DIR nav_msgs/Odometry.h)
+  if(ROS_NODE_FOUND AND ROS_DIAGNOSTIC_MSGS_INCLUDE_DIR AND ROS_NODE_MESSAGES_INCLUDE_DIR AND
+     ROS_NODE_NAV_MSGS_INCLUDE_DIR)
+    set(LIDARCAST_WITH_ROS_NODE ON)
+    add_library(lidarcast_roscpp INTERFACE)
+    # SYSTEM: warnings in ROS's headers are not ours.
+    target_include_directories(lidarcast_roscpp SYSTEM INTERFACE ${ROS_DIAGNOSTIC_MSGS_INCLUDE_DIR}
+                               ${ROS_NODE_MESSAGES_INCLUDE_DIR} ${ROS_NODE_NAV_MSGS_INCLUDE_DIR}
+                               ${ROS_NODE_INCLUDE_DIRS})
+    target_link_libraries(lidarcast_roscpp INTERFACE PkgConfig::ROS_NODE)
+  elseif(LIDARCAST_ROS_NODE STREQUAL "ON")
+    message(FATAL_ERROR "LIDARCAST_ROS_NODE=ON but libroscpp-dev, libtf2-ros-dev or the message "
+                        "headers (libsensor-msgs-dev, libnav-msgs-dev, libdiagnostic-msgs-dev) "
+                        "are missing")
+  endif()
+endif()
+message(STATUS "lidarcast: ROS node ${LIDARCAST_WITH_ROS_NODE}")
+
 # CUDA is used only when the LibTorch found was built with it (Debian's is CPU-only).
 if(TARGET torch_cuda OR TORCH_CUDA_LIBRARIES)
   set(LIDARCAST_WITH_CUDA ON)

@@ -37,3 +37,36 @@ endif()
 # The C++ example README.md quotes, built so that it stays true (run by the load-test test).
 add_executable(lidarcast-example-stream examples/stream_a_drive.cc)
 target_link_libraries(lidarcast-example-stream PRIVATE lidarcast_client lidarcast_io lidarcast_warnings)
+
+# The ROS 1 node (lidarcast/ros/: PointCloud2 conversion, the drop policy, stamps, time jumps, the
+# node) and lidarcast-ros, when Debian's roscpp is there (LIDARCAST_ROS_NODE).
+if(LIDARCAST_WITH_ROS_NODE)
+  lidarcast_library(lidarcast_ros ${CMAKE_CURRENT_SOURCE_DIR}/lidarcast/ros lidarcast/ros
+    lidarcast/ros/cloud_conversion.cc
+    lidarcast/ros/node_params.cc
+    lidarcast/ros/node_stats.cc
+    lidarcast/ros/prediction_node.cc
+    lidarcast/ros/stamps.cc
+    lidarcast/ros/time_jump.cc
+  )
+  target_link_libraries(lidarcast_ros PUBLIC lidarcast_client lidarcast_roscpp absl::status
+                        absl::statusor absl::synchronization
+                        PRIVATE lidarcast_io lidarcast_base lidarcast_warnings)
+  add_executable(lidarcast-ros tools/lidarcast_ros_main.cc)
+  target_link_libraries(lidarcast-ros PRIVATE lidarcast_ros lidarcast_warnings)
+  install(TARGETS lidarcast-ros RUNTIME DESTINATION bin)
+  # A ROS package for roslaunch and rosrun (ROS_PACKAGE_PATH=build/ros): package.xml, the launch
+  # file and the executable side by side; installed as share/ros/lidarcast.
+  set(ros_package ${PROJECT_BINARY_DIR}/ros/lidarcast)
+  file(MAKE_DIRECTORY ${ros_package})
+  foreach(file package.xml lidarcast.launch lidarcast.rviz)
+    file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/ros/${file} ${ros_package}/${file} SYMBOLIC)
+  endforeach()
+  add_custom_command(TARGET lidarcast-ros POST_BUILD
+                     COMMAND ${CMAKE_COMMAND} -E create_symlink $<TARGET_FILE:lidarcast-ros>
+                             ${ros_package}/lidarcast-ros)
+  install(FILES ros/package.xml ros/lidarcast.launch ros/lidarcast.rviz
+          DESTINATION share/ros/lidarcast)
+  install(CODE "file(CREATE_LINK \${CMAKE_INSTALL_PREFIX}/bin/lidarcast-ros
+                \${CMAKE_INSTALL_PREFIX}/share/ros/lidarcast/lidarcast-ros SYMBOLIC)")
+endif()

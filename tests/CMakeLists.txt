@@ -125,6 +125,25 @@ if(LIDARCAST_BUILD_SERVER)
   gtest_discover_tests(lidarcast_client_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endif()
 
+if(LIDARCAST_WITH_ROS_NODE)
+  # lidarcast-ros: its pure logic (gtest), then the node under a real roscore against the real
+  # server, fed by rosbag play of a drive written with python3-rosbag (skipped without ros-core).
+  add_executable(lidarcast_ros_node_tests client/ros_node_test.cc)
+  target_link_libraries(lidarcast_ros_node_tests PRIVATE lidarcast_ros GTest::gtest
+                        GTest::gtest_main lidarcast_warnings)
+  gtest_discover_tests(lidarcast_ros_node_tests TEST_PREFIX "ros_node." DISCOVERY_TIMEOUT 60)
+  if(LIDARCAST_PYTHON AND LIDARCAST_BUILD_TOOLS)
+    foreach(case drive rates drops server_restart loop malformed)
+      add_test(NAME ros_node_${case}
+               COMMAND ${LIDARCAST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/integration/ros_node_test.py
+                       ${PROJECT_BINARY_DIR} ${case})
+      # Rates and stalls are timed: alone.
+      set_tests_properties(ros_node_${case} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300
+                           RUN_SERIAL TRUE)
+    endforeach()
+  endif()
+endif()
+
 if(LIDARCAST_BUILD_SERVER AND LIDARCAST_BUILD_TOOLS)
   add_executable(lidarcast_client_tool_tests client/loadtest_report_test.cc
                                              client/metrics_scrape_test.cc)

@@ -44,6 +44,11 @@ absl::StatusOr<std::unique_ptr<Client>> Client::Connect(const ClientOptions& opt
                 static_cast<int>(std::max<int64_t>(1, options.keepalive_timeout.count())));
     args.SetInt(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 0);
   }
+  if (options.max_reconnect_backoff.count() > 0) {
+    const int backoff_ms = static_cast<int>(options.max_reconnect_backoff.count());
+    args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, backoff_ms);
+    args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, std::min(backoff_ms, 1000));
+  }
   auto channel = grpc::CreateCustomChannel(options.target, Credentials(options), args);
   return std::unique_ptr<Client>(new Client(options, std::move(channel)));
 }

@@ -39,6 +39,9 @@ struct ClientOptions {
   // hanging; 0: off. lidarcast-server accepts pings 10 s apart or more.
   std::chrono::milliseconds keepalive_time{30000};
   std::chrono::milliseconds keepalive_timeout{10000};
+  // The longest wait of the channel between attempts to reach a server that is gone; 0: gRPC's
+  // (120 s). A client that must notice a restarted server within seconds sets a few seconds.
+  std::chrono::milliseconds max_reconnect_backoff{0};
 };
 
 // Reads a PEM file into a string (for ClientOptions).
