@@ -35,11 +35,16 @@ TEST_PACKAGES=(
   # KITTI, PCD and PLY) and for the Python client's lidarcast.drives
   librosbag-storage-dev libsensor-msgs-dev libnav-msgs-dev libtf2-msgs-dev python3-rosbag
   python3-sensor-msgs python3-tf2-msgs python3-geometry-msgs  # the drive test writes bags
+  # The ROS 1 node lidarcast-ros (optional at build: without them the rest builds as before) and
+  # its tests: roscore, rosbag play, rosnode and rospy (ros-core), diagnostics' messages
+  libroscpp-dev libtf2-ros-dev libdiagnostic-msgs-dev ros-core python3-rospy python3-diagnostic-msgs
 )
-# Only for `scripts/test.sh --all` (tests/integration/container_test.sh, the HTML report check).
+# Only for `scripts/test.sh --all` (tests/integration/container_test.sh, the HTML report check)
+# and the RViz picture of docs/ROS.md.
 EXTRA_PACKAGES=(
   buildah podman debootstrap  # building and running the container image without a registry
   chromium                    # headless screenshots of the load test's HTML report
+  rviz xvfb imagemagick       # docs/ROS.md's RViz picture (scripts/ros_rviz_picture.sh)
 )
 
 case "${1:-}" in
