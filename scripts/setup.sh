@@ -38,6 +38,7 @@ TEST_PACKAGES=(
   # The ROS 1 node lidarcast-ros (optional at build: without them the rest builds as before) and
   # its tests: roscore, rosbag play, rosnode and rospy (ros-core), diagnostics' messages
   libroscpp-dev libtf2-ros-dev libdiagnostic-msgs-dev ros-core python3-rospy python3-diagnostic-msgs
+  python3-nav-msgs        # the node's test writes nav_msgs/Odometry
 )
 # Only for `scripts/test.sh --all` (tests/integration/container_test.sh, the HTML report check)
 # and the RViz picture of docs/ROS.md.

@@ -133,7 +133,7 @@ if(LIDARCAST_WITH_ROS_NODE)
                         GTest::gtest_main lidarcast_warnings)
   gtest_discover_tests(lidarcast_ros_node_tests TEST_PREFIX "ros_node." DISCOVERY_TIMEOUT 60)
   if(LIDARCAST_PYTHON AND LIDARCAST_BUILD_TOOLS)
-    foreach(case drive rates drops server_restart loop malformed)
+    foreach(case drive odometry rates drops server_restart loop malformed)
       add_test(NAME ros_node_${case}
                COMMAND ${LIDARCAST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/integration/ros_node_test.py
                        ${PROJECT_BINARY_DIR} ${case})

@@ -4,10 +4,11 @@ simulated drive written with Debian's python3-rosbag (sensor_msgs/PointCloud2 in
 layout, the sensor's pose on /tf).
 
   /usr/bin/python3 tests/integration/ros_node_test.py BUILD_DIR CASE
-CASE: drive (stamps, frames and point counts of every step, `rosnode info`), rates (10 and 20 Hz
-in, the same out), drops (a stalled server: bounded in flight, oldest dropped, counted),
-server_restart (killed and restarted: the node goes on), loop (a bag played in a loop: each
-loop a new window), malformed (broken clouds refused with a throttled log line).
+CASE: drive (through the launch file: stamps, frames and point counts of every step, `rosnode
+info`), odometry (poses from a nav_msgs/Odometry topic), rates (10 and 20 Hz in, the same out),
+drops (a stalled server: bounded in flight, oldest dropped, counted), server_restart (killed and
+restarted: the node goes on), loop (a bag played in a loop: each loop a new window; range-image
+answers), malformed (broken clouds refused with a throttled log line).
 Exit 77 (skipped) when roscore, rosbag or rospy is missing.
 """
 import os
@@ -27,6 +28,7 @@ try:
     from diagnostic_msgs.msg import DiagnosticArray
     from genpy import Time as RosTime
     from geometry_msgs.msg import TransformStamped
+    from nav_msgs.msg import Odometry
     from sensor_msgs.msg import PointCloud2, PointField
     from tf2_msgs.msg import TFMessage
 except ImportError as e:
@@ -131,6 +133,17 @@ def pose_message(m, t):
     return TFMessage(transforms=[tf])
 
 
+def odometry_message(m, t):
+    """The sensor's pose as nav_msgs/Odometry (odom -> velodyne), as a driver gives it."""
+    odom = Odometry()
+    odom.header.stamp, odom.header.frame_id, odom.child_frame_id = t, "odom", "velodyne"
+    q = odom.pose.pose.orientation
+    q.x, q.y, q.z, q.w = quaternion(m[:3, :3])
+    p = odom.pose.pose.position
+    p.x, p.y, p.z = m[:3, 3]
+    return odom
+
+
 def malformed_clouds(good, t):
     """Four ways a PointCloud2 is broken: cut data, no x field, datatype 9, row_step too short."""
     cut = velodyne_cloud(good, t)
@@ -159,6 +172,7 @@ def write_drive_bag(build, work, frames, sensor_flags):
             m = np.eye(4)
             m[:3, :] = poses[i]
             bag.write("/tf", pose_message(m, stamp(i)), stamp(i))
+            bag.write("/odom", odometry_message(m, stamp(i)), stamp(i))
             bag.write("/velodyne_points", velodyne_cloud(points, stamp(i)), stamp(i))
     return scans
 
@@ -326,7 +340,20 @@ def case_drive(graph):
             f"{NODE}/prediction/all_steps", "/diagnostics", "/velodyne_points", "/tf"]:
         check(topic in info, f"rosnode info does not list {topic}:\n{info}")
     print(f"drive: {len(answered)} predictions x {STEPS} steps, stamps and point counts right; "
-          f"latency p50 per period {min(graph.latency_p50s()):.1f}-{max(graph.latency_p50s()):.1f} ms")
+          f"latency p50 per period {min(graph.latency_p50s()):.1f}-"
+          f"{max(graph.latency_p50s()):.1f} ms")
+
+
+def case_odometry(graph):
+    """Poses from a nav_msgs/Odometry topic instead of /tf: every scan sent with its pose (the
+    player waits 1 s after advertising, so that the node is subscribed to both topics)."""
+    graph.play("drive.bag", "-d", "1")
+    graph.settle()
+    check_every_step(graph, [stamp(i).to_nsec() for i in range(FRAMES)])
+    check(len(graph.all_steps) == FRAMES - WARMUP, f"{len(graph.all_steps)} predictions")
+    check(graph.counter("scans_without_pose") == 0,
+          f"{graph.counter('scans_without_pose')} scans sent without their odometry pose")
+    print(f"odometry: {len(graph.all_steps)} predictions, every scan with its /odom pose")
 
 
 def case_rates(graph):
@@ -342,7 +369,8 @@ def case_rates(graph):
         in_hz = 10 * rate
         print(f"rates: {in_hz} Hz in, {out_hz:.1f} Hz of step_1 out "
               f"({len(times)} clouds, {time.time() - start_time:.1f} s), dropped "
-              f"{graph.counter('scans_dropped')}, latency p50 {np.median(graph.latency_p50s()):.1f} ms")
+              f"{graph.counter('scans_dropped')}, latency p50 "
+              f"{np.median(graph.latency_p50s()):.1f} ms")
         check(abs(out_hz - in_hz) < 0.2 * in_hz, f"{out_hz:.1f} Hz out for {in_hz} Hz in")
 
 
@@ -443,7 +471,8 @@ def case_loop(graph):
     runs.append(run)
     check(len(runs) >= loops, f"{len(runs)} runs of predictions for {loops} loops")
     for r in runs[1:]:
-        check(r[0] == stamps[WARMUP], f"a loop's first prediction is for {r[0]}, not {stamps[WARMUP]}")
+        check(r[0] == stamps[WARMUP],
+              f"a loop's first prediction is for {r[0]}, not {stamps[WARMUP]}")
     print(f"loop: {graph.counter('window_restarts')} window restarts, each loop's predictions "
           f"from its scan {WARMUP + 1} on, {graph.counter('scans_dropped')} dropped at the jumps")
 
@@ -462,7 +491,7 @@ def case_malformed(graph):
           f"{graph.counter('predictions')} predictions")
 
 
-CASES = {"drive": case_drive, "rates": case_rates, "drops": case_drops,
+CASES = {"drive": case_drive, "odometry": case_odometry, "rates": case_rates, "drops": case_drops,
          "server_restart": case_server_restart, "loop": case_loop, "malformed": case_malformed}
 
 
@@ -477,6 +506,10 @@ def main():
         write_bags()
         # The baseline answers real points from the poses; the untrained small model would not.
         params = ["_pose_source:=tf", "_fixed_frame:=odom", "_predictor:=constant_velocity"]
+        if CASE == "odometry":
+            params = ["_pose_source:=odometry", "odom:=/odom", "_predictor:=constant_velocity"]
+        if CASE == "loop":  # and the answers as range images, re-projected by the node
+            params += ["_encoding:=range"]
         if CASE == "drops":
             params += ["_max_in_flight:=2", "_max_pending:=1"]
         graph = Graph(params, launch=CASE == "drive")

@@ -4,7 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <exception>
+#include <cctype>
 #include <utility>
 
 #include "absl/status/status.h"
@@ -70,7 +70,12 @@ PredictionNode::PredictionNode(ros::NodeHandle handle, ros::NodeHandle private_h
     tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, handle_);
   }
   if (params_.poses() == PoseSource::kOdometry) {
-    odometry_subscriber_ = handle_.subscribe("odom", 50, &PredictionNode::OnOdometry, this);
+    ros::SubscribeOptions options = ros::SubscribeOptions::create<nav_msgs::Odometry>(
+        "odom", 50, [this](const nav_msgs::OdometryConstPtr& msg) { OnOdometry(msg); },
+        ros::VoidPtr(), &odometry_queue_);
+    odometry_subscriber_ = handle_.subscribe(options);
+    odometry_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &odometry_queue_);
+    odometry_spinner_->start();
   }
   for (int k = 1; k <= params_.steps; ++k) {
     step_publishers_.push_back(private_handle_.advertise<sensor_msgs::PointCloud2>(
@@ -92,6 +97,7 @@ PredictionNode::PredictionNode(ros::NodeHandle handle, ros::NodeHandle private_h
 PredictionNode::~PredictionNode() {
   cloud_subscriber_.shutdown();
   odometry_subscriber_.shutdown();
+  if (odometry_spinner_ != nullptr) odometry_spinner_->stop();
   diagnostics_timer_.stop();
   {
     absl::MutexLock lock(&mutex_);
@@ -210,11 +216,19 @@ std::optional<Pose> PredictionNode::SensorPose(const std::string& frame, const r
                                           ros::Duration(params_.tf_timeout_s))
                         .transform);
     }
+    // The cloud may come before its stamp's odometry (or before the first): wait for it as
+    // tf2_ros waits for /tf.
     std::string odom, child;
-    {
-      absl::MutexLock lock(&mutex_);
-      odom = odometry_frame_;
-      child = odometry_child_;
+    const Clock::time_point give_up = Clock::now() + Millis(params_.tf_timeout_s);
+    while (true) {
+      {
+        absl::MutexLock lock(&mutex_);
+        odom = odometry_frame_;
+        child = odometry_child_;
+      }
+      const bool ready = !odom.empty() && odometry_buffer_.canTransform(odom, child, stamp);
+      if (ready || Clock::now() >= give_up) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
     if (odom.empty()) {
       stats_.Update([](NodeCounters& c) { ++c.scans_without_pose; });

@@ -4,12 +4,13 @@
 // frame) and one of all steps with a `step` field (~prediction/all_steps). Poses, optional, come
 // from /tf or a nav_msgs/Odometry topic (`odom`). Counters and latency go to /diagnostics.
 //
-// Threads: ROS's spinner runs the subscriptions and the diagnostics timer; the node's sender
-// thread sends scans (and waits out the server's absence); the stream's reader thread runs
-// OnAnswer and publishes.
+// Threads: ROS's spinner runs the cloud subscription and the diagnostics timer; the node's own
+// spinner the odometry subscription; the node's sender thread sends scans (and waits out the
+// server's absence); the stream's reader thread runs OnAnswer and publishes.
 #pragma once
 
 #include <nav_msgs/Odometry.h>
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <tf2/buffer_core.h>
@@ -86,6 +87,9 @@ class PredictionNode {
   std::shared_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
   tf2::BufferCore odometry_buffer_;  // nav_msgs/Odometry as transforms, interpolated
+  // Odometry has a thread of its own: a cloud's callback waits for its stamp's odometry.
+  ros::CallbackQueue odometry_queue_;
+  std::unique_ptr<ros::AsyncSpinner> odometry_spinner_;
 
   ros::Subscriber cloud_subscriber_, odometry_subscriber_;
   std::vector<ros::Publisher> step_publishers_;  // step_publishers_[k]: step k + 1
