@@ -168,13 +168,13 @@ void PredictionNode::OnCloud(const sensor_msgs::PointCloud2ConstPtr& msg) {
   // Every scan taken in has its number, so that a dropped one is a gap the server sees.
   pending.scan.set_sequence(next_sequence_++);
   const int dropped = admission_.Offer(std::move(pending));
+  const int waiting = admission_.pending();
   stats_.Update([&](NodeCounters& c) {
     c.scans_dropped += dropped;
-    c.pending = admission_.pending();
+    c.pending = waiting;
   });
 }
 
-// Called under mutex_.
 void PredictionNode::StartNewWindow(const ros::Time& from, const ros::Time& to) {
   const int dropped = admission_.DropPending();
   stats_.Update([&](NodeCounters& c) {
@@ -306,9 +306,10 @@ void PredictionNode::SenderLoop() {
       if (stopping_) return;
       next = std::move(*admission_.TakeToSend());
       in_flight_[next.scan.sequence()] = next.origin;
+      const int in_flight = admission_.in_flight(), waiting = admission_.pending();
       stats_.Update([&](NodeCounters& c) {
-        c.in_flight = admission_.in_flight();
-        c.pending = admission_.pending();
+        c.in_flight = in_flight;
+        c.pending = waiting;
       });
     }
     absl::Status sent = EnsureStream(next.scan.sensor_id());
@@ -319,9 +320,10 @@ void PredictionNode::SenderLoop() {
         in_flight_.erase(next.scan.sequence());
         admission_.Unsent();
       }
+      const int in_flight = admission_.in_flight(), waiting = admission_.pending();
       stats_.Update([&](NodeCounters& c) {
-        c.in_flight = admission_.in_flight();
-        c.pending = admission_.pending();
+        c.in_flight = in_flight;
+        c.pending = waiting;
         if (sent.ok()) {
           ++c.scans_sent;
         } else {
@@ -348,7 +350,8 @@ void PredictionNode::OnAnswer(const client::StreamAnswer& answer) {
     origin = std::move(it->second);
     in_flight_.erase(it);
     admission_.Answered();
-    stats_.Update([&](NodeCounters& c) { c.in_flight = admission_.in_flight(); });
+    const int in_flight = admission_.in_flight();
+    stats_.Update([&](NodeCounters& c) { c.in_flight = in_flight; });
   }
   const v1::StreamPredictResponse& r = answer.response;
   if (r.has_prediction()) {

@@ -67,7 +67,8 @@ class PredictionNode {
   // The sensor's pose at the stamp, when pose_source gives one.
   std::optional<Pose> SensorPose(const std::string& frame, const ros::Time& stamp);
   void Refuse(const std::string& why);
-  void StartNewWindow(const ros::Time& from, const ros::Time& to);
+  void StartNewWindow(const ros::Time& from, const ros::Time& to)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
 
   void SenderLoop();
   // Opens the stream (and, for range answers, reads the model's geometry); sender thread only.
