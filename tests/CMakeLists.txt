@@ -175,6 +175,10 @@ if(LIDARCAST_BUILD_SERVER AND LIDARCAST_BUILD_TOOLS)
   add_test(NAME own_sensor
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/own_sensor_test.sh ${PROJECT_BINARY_DIR})
   set_tests_properties(own_sensor PROPERTIES TIMEOUT 600)
+  # A 128 x 2048 sensor's 223,000-point scans through the server's default limits.
+  add_test(NAME large_scans
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/large_scan_test.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(large_scans PROPERTIES TIMEOUT 300)
   add_test(NAME tls_integration
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/tls_test.sh ${PROJECT_BINARY_DIR})
   set_tests_properties(tls_integration PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)

@@ -19,7 +19,8 @@
 ABSL_FLAG(std::string, out, "", "Dataset root to write: <out>/sequences/NN/... (required)");
 ABSL_FLAG(std::string, sequences, "00", "Sequence ids, e.g. 00-09 or 00,03");
 ABSL_FLAG(int, frames, 100, "Scans per sequence");
-ABSL_FLAG(std::string, preset, "town", "Town preset: town, highway, suburb, static");
+ABSL_FLAG(std::string, preset, "town",
+          "Town preset: town, highway, suburb, static, stop-and-go, turns");
 ABSL_FLAG(uint64_t, seed, 0, "Seed; each sequence draws its own town and traffic from it");
 ABSL_FLAG(double, density, 1.0, "Scale of buildings, trees, poles and parked cars");
 ABSL_FLAG(int, cars, -1, "Moving cars and vans (-1: the preset's)");
