@@ -60,6 +60,10 @@ ABSL_FLAG(double, constant_velocity_below, 0,
           "A window whose newest frame-to-frame motion is shorter than this (m; 0.3 is 3 m/s at "
           "10 Hz) is answered with constant velocity's points alone (0: never). Applied in the "
           "leave-one-drive-out measurement and stored in the model");
+ABSL_FLAG(int, full_choice_weight, 1,
+          "With --constant_velocity_steps: the frames where the selector chooses every pixel "
+          "sample this many times --pixels_per_step pixels (the frames before sample only the "
+          "pixels without a constant-velocity point, which is all the selector decides there)");
 ABSL_FLAG(int, seed, 1, "Seed of the pixel sampling and of the network's initialisation");
 ABSL_FLAG(std::string, data_note, "", "What the drives are (the model's provenance)");
 
@@ -258,6 +262,7 @@ struct TrainFusionOptions {
   int pixels_per_step = 8192;
   int constant_velocity_steps = 0;
   double constant_velocity_below = 0;
+  int full_choice_weight = 1;
   int seed = 1;
   std::string data_note;
 };
@@ -280,6 +285,7 @@ TrainFusionOptions TrainFusionOptionsFromFlags() {
   o.pixels_per_step = absl::GetFlag(FLAGS_pixels_per_step);
   o.constant_velocity_steps = absl::GetFlag(FLAGS_constant_velocity_steps);
   o.constant_velocity_below = absl::GetFlag(FLAGS_constant_velocity_below);
+  o.full_choice_weight = absl::GetFlag(FLAGS_full_choice_weight);
   o.seed = absl::GetFlag(FLAGS_seed);
   o.data_note = absl::GetFlag(FLAGS_data_note);
   return o;
@@ -325,6 +331,12 @@ absl::StatusOr<TrainingSettings> TrainingSettingsFrom(const TrainFusionOptions& 
   if (!(t.cv_below >= 0.0f && t.cv_below <= kMaxConstantVelocityBelowM)) {
     return absl::InvalidArgumentError(absl::StrCat("--constant_velocity_below must lie in [0, ",
                                                    kMaxConstantVelocityBelowM, "]"));
+  }
+  eo.constant_velocity_steps = t.cv_steps;
+  eo.constant_velocity_below_m = t.cv_below;
+  eo.full_choice_weight = options.full_choice_weight;
+  if (eo.full_choice_weight < 1 || eo.full_choice_weight > 64) {
+    return absl::InvalidArgumentError("--full_choice_weight must lie in [1, 64]");
   }
   if (so.iterations < 1 || so.batch < 1 || !(so.learning_rate > 0) || !(eo.empty_cost_m2 > 0)) {
     return absl::InvalidArgumentError(

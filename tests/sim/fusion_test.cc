@@ -370,5 +370,35 @@ TEST_F(FusionTest, TrainingLowersTheCostOfTheChoiceOnItsOwnWindows) {
   }
 }
 
+TEST_F(FusionTest, ExamplesAreTheChoicesTheServedSelectorMakes) {
+  FusionExampleOptions eo;
+  eo.pixels_per_step = 50;
+  eo.with_icp = false;
+  eo.constant_velocity_steps = 3;
+  eo.full_choice_weight = 2;
+  absl::StatusOr<FusionExamples> e = CollectFusionExamples(drive_, *projector_, eo);
+  ASSERT_TRUE(e.ok()) << e.status();
+  // 3 windows with poses: frames 1-3 sample 50 pixels without a constant-velocity point each,
+  // frames 4-5 twice as many among all.
+  ASSERT_EQ(e->rows, 3 * (3 * 50 + 2 * 100));
+  for (int w = 0; w < 3; ++w) {
+    for (int64_t r = 0; r < 350; ++r) {
+      const int64_t row = w * 350 + r;
+      const float* f = e->features.data() + row * kFusionFeatures;
+      const float* cost = e->costs.data() + row * kFusionChoices;
+      EXPECT_GT(f[1] + f[2], 0.0f) << row;  // some candidate
+      if (r < 150) {                        // the kept frames: never a constant-velocity point
+        ASSERT_LE(f[0], 0.0f) << row;
+        ASSERT_LT(cost[kChooseConstantVelocity], 0.0f) << row;
+      }
+    }
+  }
+  // Windows that constant velocity alone answers give nothing.
+  eo.constant_velocity_below_m = 1e3f;
+  e = CollectFusionExamples(drive_, *projector_, eo);
+  ASSERT_TRUE(e.ok()) << e.status();
+  EXPECT_EQ(e->rows, 0);
+}
+
 }  // namespace
 }  // namespace lidarcast

@@ -39,6 +39,53 @@ PredictorInput WindowInput(const FusionDrive& drive, int t, int past, bool with_
   return in;
 }
 
+// One predicted frame of one window, as the examples see it.
+struct ExampleStep {
+  const std::vector<float>& features;  // every pixel's, row-major
+  const StepCandidates& candidates;
+  const std::vector<float>& newest;
+  const PointKdTree& truth;
+  const std::vector<Eigen::Vector3f>& dirs;
+};
+
+// Appends `pixels` of `pixel_ids` (a partial shuffle with rng) to out: their features, each
+// candidate's capped squared distance to the truth (-1 where absent) and the empty pixel's cost.
+void SamplePixels(const ExampleStep& step, std::vector<int64_t> pixel_ids, int64_t pixels,
+                  sim::Rng* rng, const FusionExampleOptions& o, FusionExamples* out) {
+  const int64_t take = std::min<int64_t>(pixels, pixel_ids.size());
+  for (int64_t i = 0; i < take; ++i) {  // partial Fisher-Yates
+    const int64_t j = i + static_cast<int64_t>(rng->Next() % (pixel_ids.size() - i));
+    std::swap(pixel_ids[i], pixel_ids[j]);
+  }
+  const StepCandidates& s = step.candidates;
+  const int64_t first_row = out->rows;
+  double best_sum = 0;
+  for (int64_t n = 0; n < take; ++n) {
+    const int64_t i = pixel_ids[n];
+    out->features.insert(out->features.end(), step.features.begin() + i * kFusionFeatures,
+                         step.features.begin() + (i + 1) * kFusionFeatures);
+    double best = o.max_distance_m * o.max_distance_m;
+    for (float r : {s.constant_velocity[i], s.ray_tracing[i], step.newest[i]}) {
+      if (r <= 0) {
+        out->costs.push_back(-1.0f);
+        continue;
+      }
+      const double d = std::min<double>(
+          o.max_distance_m, std::sqrt(step.truth.Nearest(step.dirs[i] * r).squared_distance));
+      out->costs.push_back(static_cast<float>(d * d));
+      best = std::min(best, d * d);
+    }
+    out->costs.push_back(0.0f);  // the empty pixel's, below
+    best_sum += best;
+    ++out->rows;
+  }
+  const float empty = static_cast<float>(o.empty_cost_m2 + o.empty_cost_relative * best_sum /
+                                                               std::max<int64_t>(1, take));
+  for (int64_t row = first_row; row < out->rows; ++row) {
+    out->costs[row * kFusionChoices + kChooseNothing] = empty;
+  }
+}
+
 }  // namespace
 
 absl::StatusOr<FusionDrive> LoadFusionDrive(const std::string& name, const RecordedDrive& recorded,
@@ -94,49 +141,29 @@ absl::StatusOr<FusionExamples> CollectFusionExamples(const FusionDrive& drive,
       const PredictorInput in = WindowInput(drive, t, o.past_frames, posed);
       LIDARCAST_ASSIGN_OR_RETURN(const WindowCandidates c,
                                  RenderFusionCandidates(in, projector, o.future_frames));
+      if (c.motion.translation().norm() < o.constant_velocity_below_m) continue;
       for (int k = 0; k < o.future_frames; ++k) {
         const PointCloud truth = projector.Reproject(drive.ranges[t + o.past_frames + k]);
         if (truth.points.empty()) continue;
         const PointKdTree tree(truth.points);
         FusionFeatures(c, k, projector, &features);
-        std::vector<int64_t> candidates;
+        const ExampleStep step{features, c.steps[k], *c.newest, tree, dirs};
+        std::vector<int64_t> any, without_cv;
         for (int64_t i = 0; i < static_cast<int64_t>(dirs.size()); ++i) {
           const float* f = features.data() + i * kFusionFeatures;
-          if (f[0] > 0 || f[1] > 0 || f[2] > 0) candidates.push_back(i);
+          if (f[0] > 0 || f[1] > 0 || f[2] > 0) any.push_back(i);
+          if (f[0] <= 0 && (f[1] > 0 || f[2] > 0)) without_cv.push_back(i);
         }
+        // The frames that keep constant velocity's points train the filling of the others only.
+        const bool cv_kept = k < o.constant_velocity_steps;
         sim::Rng rng(sim::HashSeed(o.seed, static_cast<uint64_t>(t), static_cast<uint64_t>(k),
                                    posed ? 1 : 2));
-        const int64_t take = std::min<int64_t>(o.pixels_per_step, candidates.size());
-        for (int64_t i = 0; i < take; ++i) {  // partial Fisher-Yates
-          const int64_t j = i + static_cast<int64_t>(rng.Next() % (candidates.size() - i));
-          std::swap(candidates[i], candidates[j]);
-        }
-        const StepCandidates& s = c.steps[k];
-        const int64_t first_row = out.rows;
-        double best_sum = 0;
-        for (int64_t n = 0; n < take; ++n) {
-          const int64_t i = candidates[n];
-          out.features.insert(out.features.end(), features.begin() + i * kFusionFeatures,
-                              features.begin() + (i + 1) * kFusionFeatures);
-          double best = o.max_distance_m * o.max_distance_m;
-          for (float r : {s.constant_velocity[i], s.ray_tracing[i], (*c.newest)[i]}) {
-            if (r <= 0) {
-              out.costs.push_back(-1.0f);
-              continue;
-            }
-            const double d = std::min<double>(
-                o.max_distance_m, std::sqrt(tree.Nearest(dirs[i] * r).squared_distance));
-            out.costs.push_back(static_cast<float>(d * d));
-            best = std::min(best, d * d);
-          }
-          out.costs.push_back(0.0f);  // the empty pixel's, below
-          best_sum += best;
-          ++out.rows;
-        }
-        const float empty = static_cast<float>(o.empty_cost_m2 + o.empty_cost_relative * best_sum /
-                                                                     std::max<int64_t>(1, take));
-        for (int64_t row = first_row; row < out.rows; ++row) {
-          out.costs[row * kFusionChoices + kChooseNothing] = empty;
+        if (cv_kept) {
+          SamplePixels(step, std::move(without_cv), o.pixels_per_step, &rng, o, &out);
+        } else {
+          const int weight = o.constant_velocity_steps > 0 ? o.full_choice_weight : 1;
+          SamplePixels(step, std::move(any), static_cast<int64_t>(o.pixels_per_step) * weight, &rng,
+                       o, &out);
         }
       }
     }

@@ -49,6 +49,15 @@ struct FusionExampleOptions {
   float empty_cost_relative = 0.0f;
   bool with_poses = true;  // windows with the drive's poses (where it has them)
   bool with_icp = true;    // the same windows with the motion by ICP
+  // The examples the served selector decides (FusionSelector's fields of the same names): in
+  // predicted frames below constant_velocity_steps only the pixels without a constant-velocity
+  // point are sampled, and windows whose newest motion is shorter than constant_velocity_below_m
+  // give none, as constant velocity alone answers them. With constant_velocity_steps > 0 the
+  // frames where the selector chooses every pixel sample full_choice_weight times
+  // pixels_per_step (they alone teach the full choice).
+  int constant_velocity_steps = 0;
+  float constant_velocity_below_m = 0.0f;
+  int full_choice_weight = 1;
   uint64_t seed = 1;
 };
 
