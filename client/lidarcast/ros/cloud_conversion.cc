@@ -41,17 +41,8 @@ void StartCloud(const std_msgs::Header& header, size_t points, uint32_t point_st
 }  // namespace
 
 absl::StatusOr<DecodedCloud> CloudFromPointCloud2(const sensor_msgs::PointCloud2& msg) {
-  PointCloud2Layout layout;
-  layout.height = msg.height;
-  layout.width = msg.width;
-  layout.is_bigendian = msg.is_bigendian != 0;
-  layout.point_step = msg.point_step;
-  layout.row_step = msg.row_step;
-  for (const sensor_msgs::PointField& f : msg.fields) {
-    layout.fields.push_back({f.name, f.offset, f.datatype, f.count});
-  }
   DecodedCloud out;
-  LIDARCAST_ASSIGN_OR_RETURN(out.cloud, DecodePointCloud2(layout, msg.data));
+  LIDARCAST_ASSIGN_OR_RETURN(out.cloud, DecodePointCloud2Message(msg));
   const uint64_t points = uint64_t{msg.width} * msg.height;
   out.left_out = static_cast<size_t>(points - out.cloud.size());
   if (out.cloud.empty()) {

@@ -48,19 +48,6 @@ struct OpenBag {
   std::vector<rosbag::MessageInstance> clouds ABSL_GUARDED_BY(mutex);
 };
 
-absl::StatusOr<PointCloud> Decode(const sensor_msgs::PointCloud2& msg) {
-  PointCloud2Layout layout;
-  layout.height = msg.height;
-  layout.width = msg.width;
-  layout.is_bigendian = msg.is_bigendian != 0;
-  layout.point_step = msg.point_step;
-  layout.row_step = msg.row_step;
-  for (const sensor_msgs::PointField& f : msg.fields) {
-    layout.fields.push_back({f.name, f.offset, f.datatype, f.count});
-  }
-  return DecodePointCloud2(layout, msg.data);
-}
-
 absl::Status AddTransforms(const tf2_msgs::TFMessage& msg, bool is_static, TransformBuffer* tf) {
   for (const geometry_msgs::TransformStamped& t : msg.transforms) {
     const geometry_msgs::Vector3& v = t.transform.translation;
@@ -178,7 +165,7 @@ absl::StatusOr<RecordedDrive> Open(const std::filesystem::path& path, const Driv
           absl::StrCat(name, ": cloud ", f, " on '", topic, "': ", e.what()));
     }
     if (!msg) return absl::DataLossError(absl::StrCat(name, ": cloud ", f, " on '", topic, "'"));
-    absl::StatusOr<PointCloud> cloud = Decode(*msg);
+    absl::StatusOr<PointCloud> cloud = DecodePointCloud2Message(*msg);
     if (!cloud.ok()) {
       return absl::InvalidArgumentError(
           absl::StrCat(name, ": cloud ", f, " on '", topic, "' (stamp ", msg->header.stamp.sec, ".",

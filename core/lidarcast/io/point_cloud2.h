@@ -30,4 +30,18 @@ struct PointCloud2Layout {
 absl::StatusOr<PointCloud> DecodePointCloud2(const PointCloud2Layout& layout,
                                              absl::Span<const uint8_t> data);
 
+// Decodes a sensor_msgs/PointCloud2 message (ROS 1's type, read from a bag or a topic) without
+// including ROS here: Message is any type with the message's fields.
+template <typename Message>
+absl::StatusOr<PointCloud> DecodePointCloud2Message(const Message& msg) {
+  PointCloud2Layout layout;
+  layout.height = msg.height;
+  layout.width = msg.width;
+  layout.is_bigendian = msg.is_bigendian != 0;
+  layout.point_step = msg.point_step;
+  layout.row_step = msg.row_step;
+  for (const auto& f : msg.fields) layout.fields.push_back({f.name, f.offset, f.datatype, f.count});
+  return DecodePointCloud2(layout, msg.data);
+}
+
 }  // namespace lidarcast
