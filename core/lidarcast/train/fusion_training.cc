@@ -148,23 +148,19 @@ absl::StatusOr<FusionExamples> CollectFusionExamples(const FusionDrive& drive,
         const PointKdTree tree(truth.points);
         FusionFeatures(c, k, projector, &features);
         const ExampleStep step{features, c.steps[k], *c.newest, tree, dirs};
-        std::vector<int64_t> any, without_cv;
-        for (int64_t i = 0; i < static_cast<int64_t>(dirs.size()); ++i) {
-          const float* f = features.data() + i * kFusionFeatures;
-          if (f[0] > 0 || f[1] > 0 || f[2] > 0) any.push_back(i);
-          if (f[0] <= 0 && (f[1] > 0 || f[2] > 0)) without_cv.push_back(i);
-        }
         // The frames that keep constant velocity's points train the filling of the others only.
         const bool cv_kept = k < o.constant_velocity_steps;
+        std::vector<int64_t> pixel_ids;
+        for (int64_t i = 0; i < static_cast<int64_t>(dirs.size()); ++i) {
+          const float* f = features.data() + i * kFusionFeatures;
+          const bool has_candidate = f[0] > 0 || f[1] > 0 || f[2] > 0;
+          if (has_candidate && !(cv_kept && f[0] > 0)) pixel_ids.push_back(i);
+        }
         sim::Rng rng(sim::HashSeed(o.seed, static_cast<uint64_t>(t), static_cast<uint64_t>(k),
                                    posed ? 1 : 2));
-        if (cv_kept) {
-          SamplePixels(step, std::move(without_cv), o.pixels_per_step, &rng, o, &out);
-        } else {
-          const int weight = o.constant_velocity_steps > 0 ? o.full_choice_weight : 1;
-          SamplePixels(step, std::move(any), static_cast<int64_t>(o.pixels_per_step) * weight, &rng,
-                       o, &out);
-        }
+        const int weight = cv_kept || o.constant_velocity_steps == 0 ? 1 : o.full_choice_weight;
+        SamplePixels(step, std::move(pixel_ids), static_cast<int64_t>(o.pixels_per_step) * weight,
+                     &rng, o, &out);
       }
     }
   }
