@@ -1,21 +1,25 @@
 # lidarcast-server: the gRPC service over the predictors. lidarcast_server (lidarcast/server/)
 # is everything but main, for the tests and the benchmark.
 lidarcast_library(lidarcast_server ${CMAKE_CURRENT_SOURCE_DIR}/lidarcast/server lidarcast/server
+  lidarcast/server/authoriser.cc
   lidarcast/server/batcher.cc
   lidarcast/server/caller_identity.cc
   lidarcast/server/clock.cc
   lidarcast/server/heap_release.cc
   lidarcast/server/log_rate_limiter.cc
+  lidarcast/server/model_registry.cc
   lidarcast/server/model_repository.cc
   lidarcast/server/periodic_thread.cc
   lidarcast/server/prediction_service.cc
   lidarcast/server/scan_codec.cc
   lidarcast/server/scan_gap.cc
   lidarcast/server/sensor_mismatch.cc
+  lidarcast/server/model_versions.cc
+  lidarcast/server/scan_pipeline.cc
   lidarcast/server/sensor_session.cc
-  lidarcast/server/served_models.cc
   lidarcast/server/server_metrics.cc
   lidarcast/server/service_state.cc
+  lidarcast/server/session_log.cc
   lidarcast/server/session_store.cc
   lidarcast/server/stream_session.cc
   lidarcast/server/structured_log.cc

@@ -410,7 +410,7 @@ void ReloadOnHangup(const ServerMainOptions& flags, bool repository, ServiceStat
     LogEvent(LogLevel::kError, "tokens_not_reloaded", {{"error", tokens.status().ToString()}});
     return;
   }
-  state->ReplaceAuthTokens(std::move(*tokens));
+  state->authoriser().ReplaceTokens(std::move(*tokens));
   LogEvent(LogLevel::kInfo, "tokens_reloaded", {{"file", path}});
 }
 
@@ -455,7 +455,6 @@ int Run() {
   absl::StatusOr<std::unique_ptr<ServiceState>> state = ServiceState::Create(
       options, served->engine.get(), metadata, &metrics, std::move(served->loader));
   if (!state.ok()) return Fail(state.status());
-  const Engine* serving = (*state)->engine();
   PredictionService service(state->get());
   absl::StatusOr<std::unique_ptr<prometheus::Exposer>> exposer =
       StartMetricsEndpoint(flags, &metrics);
@@ -468,7 +467,12 @@ int Run() {
       StartGrpcServer(flags, *credentials, &service, &quota, &bound_port);
   if (!server.ok()) return Fail(server.status());
   (*server)->GetHealthCheckService()->SetServingStatus(true);
-  LogServing(flags, options, metadata, serving, bound_port);
+  {
+    // Held no longer than the log line: a version held is never unloaded.
+    const ModelVersions* versions = (*state)->models().model(0).versions.get();
+    const std::shared_ptr<const ModelVersion> serving = versions ? versions->Default() : nullptr;
+    LogServing(flags, options, metadata, serving ? serving->engine : nullptr, bound_port);
+  }
 
   int signal_number = 0;
   // A new version's load and warm-up (SIGHUP) run here, in the background: this thread has

@@ -97,6 +97,7 @@ if(LIDARCAST_BUILD_SERVER)
     server/server_process_test.cc
     server/service_test.cc
     server/log_rate_limiter_test.cc
+    server/model_registry_test.cc
     server/model_versions_test.cc
     server/scan_gap_test.cc
     server/heap_release_test.cc

@@ -1,4 +1,4 @@
-// lidarcast-train: self-supervised training of TCNet on KITTI-layout sequences.
+// lidarcast-train: self-supervised training of TCNet on recorded drives.
 #include <torch/torch.h>
 
 #include <csignal>
@@ -10,8 +10,10 @@
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
 #include "lidarcast/base/parallel_for.h"
 #include "lidarcast/base/status_macros.h"
+#include "lidarcast/cli/drive_flags.h"
 #include "lidarcast/cli/network_flags.h"
 #include "lidarcast/cli/progress_bar.h"
 #include "lidarcast/cli/sensor_flags.h"
@@ -19,9 +21,14 @@
 #include "lidarcast/io/kitti_sequence.h"
 #include "lidarcast/train/trainer.h"
 
-ABSL_FLAG(std::string, dataset, "", "Dataset root holding sequences/NN (required)");
-ABSL_FLAG(std::string, train, "00-05", "Training sequences");
-ABSL_FLAG(std::string, val, "06-07", "Validation sequences");
+ABSL_FLAG(std::string, dataset, "",
+          "Dataset root holding sequences/NN, each a KITTI sequence (or --train_drives)");
+ABSL_FLAG(std::string, train, "00-05", "Training sequences of --dataset");
+ABSL_FLAG(std::string, val, "06-07", "Validation sequences of --dataset");
+ABSL_FLAG(std::string, train_drives, "",
+          "Instead of --dataset: training drives, comma-separated, each a KITTI sequence folder, "
+          "a folder of PCD or PLY files or a ROS bag (--topic, --pose_topic)");
+ABSL_FLAG(std::string, val_drives, "", "Validation drives, as --train_drives");
 ABSL_FLAG(std::string, out, "train-out",
           "Folder for checkpoint, best.lcm, last.lcm, log.csv, log.json");
 ABSL_FLAG(std::string, network, "default", "default, small, or a JSON file of NetworkConfig");
@@ -66,9 +73,25 @@ void OnSignal(int) { g_stop = true; }
 absl::Status Run() {
   TrainConfig c;
   c.dataset = absl::GetFlag(FLAGS_dataset);
-  if (c.dataset.empty()) return absl::InvalidArgumentError("--dataset is required (see --help)");
-  LIDARCAST_ASSIGN_OR_RETURN(c.train_sequences, ParseSequenceList(absl::GetFlag(FLAGS_train)));
-  LIDARCAST_ASSIGN_OR_RETURN(c.val_sequences, ParseSequenceList(absl::GetFlag(FLAGS_val)));
+  for (absl::string_view d :
+       absl::StrSplit(absl::GetFlag(FLAGS_train_drives), ',', absl::SkipEmpty()))
+    c.train_drives.emplace_back(std::string(d));
+  for (absl::string_view d :
+       absl::StrSplit(absl::GetFlag(FLAGS_val_drives), ',', absl::SkipEmpty()))
+    c.val_drives.emplace_back(std::string(d));
+  const bool drives = !c.train_drives.empty() || !c.val_drives.empty();
+  if (drives == !c.dataset.empty()) {
+    return absl::InvalidArgumentError(
+        "give --dataset (KITTI sequences) or --train_drives and --val_drives (see --help)");
+  }
+  if (drives && (c.train_drives.empty() || c.val_drives.empty())) {
+    return absl::InvalidArgumentError("--train_drives and --val_drives go together");
+  }
+  c.drive_options = tools::DriveOptionsFromFlags();
+  if (!drives) {
+    LIDARCAST_ASSIGN_OR_RETURN(c.train_sequences, ParseSequenceList(absl::GetFlag(FLAGS_train)));
+    LIDARCAST_ASSIGN_OR_RETURN(c.val_sequences, ParseSequenceList(absl::GetFlag(FLAGS_val)));
+  }
   LIDARCAST_ASSIGN_OR_RETURN(c.network, tools::NetworkByName(absl::GetFlag(FLAGS_network)));
   if (!absl::GetFlag(FLAGS_prior).empty()) {
     LIDARCAST_ASSIGN_OR_RETURN(c.network.prior, ParsePriorKind(absl::GetFlag(FLAGS_prior)));
@@ -106,8 +129,10 @@ absl::Status Run() {
   c.max_minutes = absl::GetFlag(FLAGS_max_minutes);
   if (c.zero_output && c.network.prior == PriorKind::kNone)
     return absl::InvalidArgumentError("--zero_output needs a model with a prior (--prior)");
-  c.data_note = absl::StrCat(c.dataset.string(), " train ", absl::GetFlag(FLAGS_train), " val ",
-                             absl::GetFlag(FLAGS_val));
+  c.data_note = drives ? absl::StrCat("train ", absl::GetFlag(FLAGS_train_drives), " val ",
+                                      absl::GetFlag(FLAGS_val_drives))
+                       : absl::StrCat(c.dataset.string(), " train ", absl::GetFlag(FLAGS_train),
+                                      " val ", absl::GetFlag(FLAGS_val));
   // LibTorch 1.13 may count one core on CPUs its cpuinfo does not know (see engine.cc).
   if (absl::GetFlag(FLAGS_threads) > 0 || std::getenv("OMP_NUM_THREADS") == nullptr) {
     torch::set_num_threads(internal::ResolveThreads(absl::GetFlag(FLAGS_threads)));
@@ -163,6 +188,7 @@ int main(int argc, char** argv) {
       "Self-supervised training of TCNet (range L1 + mask BCE, optionally Chamfer).\n"
       "  lidarcast-train --dataset DIR [--train 00-05 --val 06-07] [--network "
       "default|small|net.json]\n"
+      "  lidarcast-train --train_drives A,B --val_drives C [--sensor ...] (any recorded drive)\n"
       "                  [--out DIR] [--epochs 50] [--w_chamfer 0] [--resume]\n"
       "Checkpoints after every epoch and on Ctrl-C; --resume continues. Writes best.lcm, last.lcm, "
       "log.csv, log.json.");

@@ -101,6 +101,15 @@ test "$(ls "$T/sim2ply/"*.ply | wc -l)" -eq 11
   --sensor hdl64e --sensor_height 16 --sensor_width 128 --iterations 5 --pixels_per_step 200 \
   --out "$T/fusion_ply.lcm" --out_dir "$T/fusion_ply" >/dev/null 2>&1
 test -s "$T/fusion_ply.lcm"
+# lidarcast-train from recorded drives of any kind: a KITTI sequence and the folder of PLY files.
+"$BIN/lidarcast-train" --train_drives "$T/sim2ply" --val_drives "$T/sim/sequences/01" \
+  --network small --sensor hdl64e --sensor_height 16 --sensor_width 128 --epochs 1 \
+  --max_batches 1 --max_val_batches 1 --out "$T/train_ply" >/dev/null 2>&1
+test -s "$T/train_ply/best.lcm" && grep -aq "train $T/sim2ply val" "$T/train_ply/best.lcm"
+set +e
+"$BIN/lidarcast-train" --train_drives "$T/sim2ply" --network small 2>"$T/err"; rc=$?
+set -e
+test $rc -eq 1 && grep -q "go together" "$T/err"
 # Per driving regime: a table row and a JSON entry per label, each window labelled.
 grep -q "| cruising |" "$T/evalfusion/table.md" && grep -q "| standing |" "$T/evalfusion/table.md"
 grep -Eq '"regime": ?"turning"' "$T/evalfusion/eval.json"

@@ -303,7 +303,7 @@ TEST(HostileClients, AStreamThatReadsNothingIsCancelledWithItsReasonAndFreesItsA
   options.warm_up = false;
   TestServer s(options);
   NeverReadingStream stalled(s, "mute-1", 12);
-  ASSERT_TRUE(WaitFor([&] { return s.state().unwritten_bytes() > 4096; }));
+  ASSERT_TRUE(WaitFor([&] { return s.state().pipeline().unwritten_bytes() > 4096; }));
   // Others are served meanwhile.
   v1::PredictNextResponse r;
   for (uint64_t i = 1; i <= 5; ++i) {
@@ -314,7 +314,7 @@ TEST(HostileClients, AStreamThatReadsNothingIsCancelledWithItsReasonAndFreesItsA
   const auto start = std::chrono::steady_clock::now();
   ASSERT_TRUE(WaitFor([&] { return s.state().sessions().Find("mute-1") == nullptr; }));
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(5));
-  EXPECT_TRUE(WaitFor([&] { return s.state().unwritten_bytes() == 0; }));
+  EXPECT_TRUE(WaitFor([&] { return s.state().pipeline().unwritten_bytes() == 0; }));
   EXPECT_TRUE(WaitFor([&] { return s.state().write_watchdog().watched() == 0; }));
   EXPECT_GE(s.Metric("lidarcast_dropped_total{reason=\"write_stalled\"}"), 1);
   // The client learns why once it reads.
@@ -331,7 +331,7 @@ TEST(HostileClients, UnwrittenAnswersOverTheGlobalBudgetStopNewWindowsNotTheStre
   options.warm_up = false;
   TestServer s(options);
   auto stalled = std::make_unique<NeverReadingStream>(s, "mute-1", 12);
-  ASSERT_TRUE(WaitFor([&] { return s.state().unwritten_bytes() > 4096; }));
+  ASSERT_TRUE(WaitFor([&] { return s.state().pipeline().unwritten_bytes() > 4096; }));
   OpenStream calm(s);
   v1::StreamPredictResponse r;
   uint64_t i = 1;
@@ -344,7 +344,7 @@ TEST(HostileClients, UnwrittenAnswersOverTheGlobalBudgetStopNewWindowsNotTheStre
   EXPECT_NE(r.error().message().find("have not read yet"), std::string::npos);
   // Once the mute client is gone, its answers are freed and the calm stream is computed again.
   stalled.reset();
-  ASSERT_TRUE(WaitFor([&] { return s.state().unwritten_bytes() < 4096; }));
+  ASSERT_TRUE(WaitFor([&] { return s.state().pipeline().unwritten_bytes() < 4096; }));
   ++i;
   r = calm.Send(PointScan(s.sensor(), "car-2", i, 0.4 * i));
   EXPECT_TRUE(r.has_prediction()) << r.DebugString();

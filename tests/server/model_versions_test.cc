@@ -301,7 +301,7 @@ TEST_F(ModelVersionsTest, TwoModelsOfDifferentSensorsAreServedEachToItsOwnSessio
   server::ServiceOptions options = Options();
   options.repository.model = "a";
   TestServer s(options);
-  ASSERT_EQ(s.state().model_count(), 2);
+  ASSERT_EQ(s.state().models().size(), 2);
   const v1::ModelInfo info = Info(s);
   EXPECT_EQ(info.sensor().width(), 128);  // the default model's
   ASSERT_EQ(info.versions_size(), 2);

@@ -5,6 +5,7 @@
 #include <thread>
 
 #include "lidarcast/geometry/range_projector.h"
+#include "lidarcast/server/batcher.h"
 #include "manual_time.h"
 #include "synthetic_scan.h"
 
@@ -158,6 +159,19 @@ TEST(SensorSession, ClosedSessionsAcceptNothing) {
   PredictorInput window;
   EXPECT_EQ(s.Accept(1, 0, {1.0f}, std::nullopt, &window).status().code(),
             absl::StatusCode::kFailedPrecondition);
+}
+
+// A window's callback holds its session, so the session must not hold the window.
+TEST(SensorSession, HoldsItsLatestWindowOnlyUntilItIsAnswered) {
+  SensorSession s("car-1", 3, 4, {});
+  auto first = std::make_shared<WorkItem>();
+  EXPECT_EQ(s.ExchangeLatestWindow(first), nullptr);
+  auto second = std::make_shared<WorkItem>();
+  EXPECT_EQ(s.ExchangeLatestWindow(second), first);
+  std::weak_ptr<WorkItem> answered = second;
+  second.reset();  // answered: the batcher let it go
+  EXPECT_TRUE(answered.expired());
+  EXPECT_EQ(s.ExchangeLatestWindow(nullptr), nullptr);
 }
 
 TEST(SessionStore, CapsSessionsAndFreesSlotsOnRemove) {

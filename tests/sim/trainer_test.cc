@@ -296,6 +296,25 @@ TEST_F(TrainerTest, RefusesDevicesItCannotUse) {
   }
 }
 
+TEST_F(TrainerTest, TrainsOnRecordedDrivesAsOnTheSequencesOfADataset) {
+  config_.epochs = 1;
+  absl::StatusOr<TrainResult> sequences = Train(config_, {});
+  ASSERT_TRUE(sequences.ok()) << sequences.status();
+  TrainConfig drives = config_;
+  drives.dataset.clear();
+  drives.train_sequences.clear();
+  drives.val_sequences.clear();
+  drives.train_drives = {dir() / "data" / "sequences" / "00"};
+  drives.val_drives = {dir() / "data" / "sequences" / "01"};
+  drives.out_dir = dir() / "run_drives";
+  absl::StatusOr<TrainResult> recorded = Train(drives, {});
+  ASSERT_TRUE(recorded.ok()) << recorded.status();
+  EXPECT_EQ(recorded->epochs[0].train_loss, sequences->epochs[0].train_loss);
+  EXPECT_EQ(recorded->epochs[0].val_loss, sequences->epochs[0].val_loss);
+  drives.val_drives.clear();
+  EXPECT_EQ(Train(drives, {}).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
 TEST_F(TrainerTest, RefusesMismatchedSetups) {
   TrainConfig bad = config_;
   bad.sensor.width = 256;

@@ -215,16 +215,29 @@ absl::StatusOr<TrainResult> Train(const TrainConfig& c,
   if (ec) return absl::PermissionDeniedError(absl::StrCat(c.out_dir.string(), ": ", ec.message()));
   const int past = c.network.past_frames;
   const int future = c.network.future_frames();
-  auto load = [&](const std::vector<std::string>& ids) {
-    return WindowDataset::Load(
-        c.dataset, ids, c.sensor, past, future,
-        [&](int done, int total) {
-          if (progress) progress({0, done, total, 0.0, "load"});
-        },
-        c.network.prior, c.mask_distance_weight > 0);
+  const bool drives = !c.train_drives.empty() || !c.val_drives.empty();
+  if (drives && (c.train_drives.empty() || c.val_drives.empty())) {
+    return absl::InvalidArgumentError("training and validation drives must both be given");
+  }
+  const auto on_load = [&](int done, int total) {
+    if (progress) progress({0, done, total, 0.0, "load"});
   };
-  LIDARCAST_ASSIGN_OR_RETURN(WindowDataset train, load(c.train_sequences));
-  LIDARCAST_ASSIGN_OR_RETURN(WindowDataset val, load(c.val_sequences));
+  auto load = [&](const std::vector<std::string>& ids,
+                  const std::vector<fs::path>& paths) -> absl::StatusOr<WindowDataset> {
+    if (!drives) {
+      return WindowDataset::Load(c.dataset, ids, c.sensor, past, future, on_load, c.network.prior,
+                                 c.mask_distance_weight > 0);
+    }
+    std::vector<RecordedDrive> opened;
+    for (const fs::path& path : paths) {
+      LIDARCAST_ASSIGN_OR_RETURN(RecordedDrive d, OpenRecordedDrive(path, c.drive_options));
+      opened.push_back(std::move(d));
+    }
+    return WindowDataset::Load(opened, c.sensor, past, future, on_load, c.network.prior,
+                               c.mask_distance_weight > 0);
+  };
+  LIDARCAST_ASSIGN_OR_RETURN(WindowDataset train, load(c.train_sequences, c.train_drives));
+  LIDARCAST_ASSIGN_OR_RETURN(WindowDataset val, load(c.val_sequences, c.val_drives));
   LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(c.sensor));
   LIDARCAST_ASSIGN_OR_RETURN(const torch::Device device, ParseTorchDevice(c.device));
   const torch::Tensor directions = PixelDirectionTensor(projector, PixelAnchor::kCenter).to(device);

@@ -1,4 +1,4 @@
-// Self-supervised training of TCNet on KITTI-layout sequences, resumable across sessions:
+// Self-supervised training of TCNet on recorded drives, resumable across sessions:
 // a checkpoint after every epoch and on interrupt, `resume` continues where it stopped.
 #pragma once
 
@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "lidarcast/drive/recorded_drive.h"
 #include "lidarcast/geometry/sensor_config.h"
 #include "lidarcast/model/network_config.h"
 #include "lidarcast/network/model_file.h"
@@ -16,9 +17,14 @@
 namespace lidarcast {
 
 struct TrainConfig {
-  std::filesystem::path dataset;  // holds sequences/
+  // The drives: KITTI sequences of a dataset (`dataset` holds sequences/), or recorded drives of
+  // any kind (train_drives and val_drives, read with drive_options; RecordedDrive).
+  std::filesystem::path dataset;
   std::vector<std::string> train_sequences;
   std::vector<std::string> val_sequences;
+  std::vector<std::filesystem::path> train_drives;
+  std::vector<std::filesystem::path> val_drives;
+  DriveOptions drive_options;
   NetworkConfig network;
   SensorConfig sensor;
   std::filesystem::path out_dir;     // checkpoint, best.lcm, last.lcm, log.csv, log.json

@@ -9,7 +9,6 @@
 #include "lidarcast/base/status_macros.h"
 #include "lidarcast/geometry/point_kd_tree.h"
 #include "lidarcast/geometry/range_projector.h"
-#include "lidarcast/io/kitti_sequence.h"
 #include "lidarcast/predict/baselines.h"
 #include "lidarcast/predict/engine_predictor.h"
 
@@ -20,15 +19,21 @@ absl::StatusOr<WindowDataset> WindowDataset::Load(const std::filesystem::path& r
                                                   const SensorConfig& sensor, int past, int future,
                                                   const std::function<void(int, int)>& progress,
                                                   PriorKind prior, bool prior_distances) {
+  if (sequences.empty()) return absl::InvalidArgumentError("no sequences named");
+  LIDARCAST_ASSIGN_OR_RETURN(std::vector<NamedDrive> named, OpenDrives(root, sequences));
+  std::vector<RecordedDrive> drives;
+  for (NamedDrive& d : named) drives.push_back(std::move(d.drive));
+  return Load(drives, sensor, past, future, progress, prior, prior_distances);
+}
+
+absl::StatusOr<WindowDataset> WindowDataset::Load(const std::vector<RecordedDrive>& seqs,
+                                                  const SensorConfig& sensor, int past, int future,
+                                                  const std::function<void(int, int)>& progress,
+                                                  PriorKind prior, bool prior_distances) {
   LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(sensor));
   if (past < 1 || future < 1) return absl::InvalidArgumentError("past and future must be >= 1");
-  std::vector<KittiSequence> seqs;
   int total = 0;
-  for (const std::string& id : sequences) {
-    LIDARCAST_ASSIGN_OR_RETURN(KittiSequence s, KittiSequence::Open(root, id));
-    total += s.num_frames();
-    seqs.push_back(std::move(s));
-  }
+  for (const RecordedDrive& d : seqs) total += d.num_frames();
   WindowDataset data;
   data.past_ = past;
   data.future_ = future;
@@ -52,7 +57,7 @@ absl::StatusOr<WindowDataset> WindowDataset::Load(const std::filesystem::path& r
   }
   if (data.index_.empty()) {
     return absl::InvalidArgumentError(
-        absl::StrCat("no sequence has the ", past + future, " frames one window needs"));
+        absl::StrCat("no drive has the ", past + future, " frames one window needs"));
   }
   if (prior == PriorKind::kFusion) {
     return absl::UnimplementedError(
@@ -67,16 +72,14 @@ absl::StatusOr<WindowDataset> WindowDataset::Load(const std::filesystem::path& r
 }
 
 absl::Status WindowDataset::ComputePriors(const SensorConfig& sensor,
-                                          const std::vector<KittiSequence>& seqs,
+                                          const std::vector<RecordedDrive>& seqs,
                                           const std::function<void(int, int)>& progress,
                                           bool distances) {
   LIDARCAST_ASSIGN_OR_RETURN(RangeProjector projector, RangeProjector::Create(sensor));
   const BaselinePredictor ray_tracing(BaselineKind::kRayTracing, projector, future_);
   std::vector<std::vector<Pose>> poses;
   poses.reserve(seqs.size());
-  for (const KittiSequence& s : seqs) {
-    poses.push_back(s.lidar_poses());
-  }
+  for (const RecordedDrive& d : seqs) poses.push_back(d.poses());
   const int64_t pixels = static_cast<int64_t>(sensor.height) * sensor.width;
   priors_ = torch::empty({size(), future_, sensor.height, sensor.width}, torch::kHalf);
   if (distances) {

@@ -1,5 +1,5 @@
-// Training and evaluation samples from KITTI-layout sequences: P past and F future range images,
-// one frame apart, projected once and kept in memory.
+// Training and evaluation samples from recorded drives (KITTI sequences, PCD or PLY folders, ROS
+// bags): P past and F future range images, one frame apart, projected once and kept in memory.
 #pragma once
 
 #include <torch/torch.h>
@@ -10,9 +10,9 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "lidarcast/drive/recorded_drive.h"
 #include "lidarcast/geometry/range_projector.h"
 #include "lidarcast/geometry/sensor_config.h"
-#include "lidarcast/io/kitti_sequence.h"
 #include "lidarcast/model/network_config.h"
 
 namespace lidarcast {
@@ -45,10 +45,16 @@ WindowBatch MirroredBatch(const WindowBatch& batch);
 
 class WindowDataset {
  public:
-  // Projects every scan of the listed sequences (dataset_root/sequences/NN) with `sensor`;
-  // progress(done, total) is called while it does. With a prior, every window's prior
-  // prediction is computed once (from the sequence's poses where it has them) and kept too, and
-  // with prior_distances the Chamfer weight of each of its pixels (WindowBatch::prior_distance).
+  // Projects every scan of the drives with `sensor`; progress(done, total) is called while it
+  // does. With a prior, every window's prior prediction is computed once (from the drive's
+  // poses where it has them) and kept too, and with prior_distances the Chamfer weight of each
+  // of its pixels (WindowBatch::prior_distance).
+  static absl::StatusOr<WindowDataset> Load(const std::vector<RecordedDrive>& drives,
+                                            const SensorConfig& sensor, int past, int future,
+                                            const std::function<void(int, int)>& progress = {},
+                                            PriorKind prior = PriorKind::kNone,
+                                            bool prior_distances = false);
+  // The listed KITTI sequences of a dataset (dataset_root/sequences/NN).
   static absl::StatusOr<WindowDataset> Load(const std::filesystem::path& dataset_root,
                                             const std::vector<std::string>& sequences,
                                             const SensorConfig& sensor, int past, int future,
@@ -62,7 +68,7 @@ class WindowDataset {
   WindowBatch Batch(const std::vector<int64_t>& indices) const;
 
  private:
-  absl::Status ComputePriors(const SensorConfig& sensor, const std::vector<KittiSequence>& seqs,
+  absl::Status ComputePriors(const SensorConfig& sensor, const std::vector<RecordedDrive>& drives,
                              const std::function<void(int, int)>& progress, bool distances);
 
   int past_ = 0;

@@ -31,14 +31,8 @@ class PredictionService final : public v1::LidarCast::CallbackService {
   // Finishes a unary call and records it.
   void Finish(grpc::ServerUnaryReactor* reactor, const char* rpc, Clock::time_point start,
               const absl::Status& status);
-  absl::Status StartPredictNext(grpc::CallbackServerContext* context,
-                                const v1::PredictNextRequest* request,
-                                v1::PredictNextResponse* response,
-                                grpc::ServerUnaryReactor* reactor, Clock::time_point start);
   absl::Status CloseSessionOf(const grpc::CallbackServerContext& context,
                               const std::string& sensor_id, v1::CloseSessionResponse* response);
-  absl::StatusOr<PredictorInput> DecodeWindow(const v1::PredictRequest& request,
-                                              const SessionSettings& settings, ScanMeta* last);
 
   ServiceState* state_;
 };

@@ -284,6 +284,14 @@ bool SensorSession::Revert(uint64_t sequence) {
   return true;
 }
 
+std::shared_ptr<WorkItem> SensorSession::ExchangeLatestWindow(
+    const std::shared_ptr<WorkItem>& item) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::shared_ptr<WorkItem> before = latest_window_.lock();
+  latest_window_ = item;
+  return before;
+}
+
 uint64_t SensorSession::scans_accepted() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return accepted_;

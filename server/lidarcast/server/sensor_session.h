@@ -28,6 +28,8 @@
 
 namespace lidarcast::server {
 
+struct WorkItem;
+
 // What a session does when scans go missing (lidarcast.v1.GapPolicy).
 enum class GapPolicy { kRewarm = 0, kFill = 1 };
 
@@ -37,7 +39,7 @@ struct SessionSettings {
   // new version); see SessionOptions.model.
   std::string model;
   int64_t model_version = 0;
-  // Which of the server's models (ServiceState::model) the session's scans are for: its sensor
+  // Which of the server's models (ModelRegistry::model) the session's scans are for: its sensor
   // geometry, window, baselines and network versions. 0: the default model.
   int model_index = 0;
   int prediction_encoding = 1;  // lidarcast.v1.PredictionEncoding
@@ -106,6 +108,10 @@ class SensorSession {
   bool TryReserveWindow(int max);
   void ReleaseWindow() { queued_windows_.fetch_sub(1); }
   int queued_windows() const { return queued_windows_.load(); }
+  // Latest wins: the session's newest window that may still be queued, for the next one to
+  // withdraw; returns the one it replaces, null once that was answered. The session holds it
+  // weakly: a window's callback holds its session.
+  std::shared_ptr<WorkItem> ExchangeLatestWindow(const std::shared_ptr<WorkItem>& item);
 
   uint64_t scans_accepted() const;
   Clock::time_point last_active() const;
@@ -181,6 +187,7 @@ class SensorSession {
   uint64_t predicted_sequence_ = 0;
   Clock::time_point last_active_;
   bool closed_ = false;
+  std::weak_ptr<WorkItem> latest_window_;
 };
 
 }  // namespace lidarcast::server

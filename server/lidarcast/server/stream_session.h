@@ -33,9 +33,8 @@ class StreamSession final
  private:
   // Handles request_; returns a status only for faults that end the whole stream.
   absl::Status HandleScan(uint64_t slot, Clock::time_point accepted);
-  absl::Status EnsureSession(const v1::Scan& scan);
-  void SubmitWindow(uint64_t slot, PredictorInput window, const v1::Scan& scan, int filled_inputs,
-                    std::vector<SensorMismatch> mismatches, Clock::time_point accepted);
+  // A window's answer is in: the stream may finish now.
+  void WindowAnswered() ABSL_LOCKS_EXCLUDED(mutex_);
   void AnswerError(uint64_t slot, uint64_t sequence, const absl::Status& status,
                    Clock::time_point accepted);
   void Answer(uint64_t slot, v1::StreamPredictResponse response, absl::StatusCode code,
@@ -62,16 +61,11 @@ class StreamSession final
   bool reads_done_ ABSL_GUARDED_BY(mutex_) = false;
   bool finished_ ABSL_GUARDED_BY(mutex_) = false;
   std::optional<absl::Status> stream_error_ ABSL_GUARDED_BY(mutex_);
-  int in_flight_ ABSL_GUARDED_BY(mutex_) = 0;  // windows in the batcher
+  int in_flight_ ABSL_GUARDED_BY(mutex_) = 0;  // windows in the pipeline
   // Bytes of the answers in answers_ and of writing_response_, and of writing_response_ alone.
   int64_t unwritten_bytes_ ABSL_GUARDED_BY(mutex_) = 0;
   int64_t writing_bytes_ ABSL_GUARDED_BY(mutex_) = 0;
   const std::shared_ptr<WriteWatch> write_watch_;
-  // The newest window still queued, for latest-wins.
-  std::shared_ptr<WorkItem> pending_ ABSL_GUARDED_BY(mutex_);
-  uint64_t pending_slot_ ABSL_GUARDED_BY(mutex_) = 0;
-  uint64_t pending_sequence_ ABSL_GUARDED_BY(mutex_) = 0;
-  Clock::time_point pending_accepted_ ABSL_GUARDED_BY(mutex_);
   // Used only by the read path (one read at a time: reading_ stays set while a scan is handled).
   bool first_message_ = true;
   SessionSettings settings_;

@@ -68,20 +68,20 @@ struct RepositoryOptions {
 // file reads), without loading an engine: the server's sensor and window.
 absl::StatusOr<ModelMetadata> PeekRepositoryMetadata(const RepositoryOptions& options);
 
-class ServedModels {
+class ModelVersions {
  public:
   // The one model file (--model): version 1 of a model named after the file, engine borrowed,
   // its windows in the queue "tcnet" and its answers' predictor "NAME/1".
-  static absl::StatusOr<std::unique_ptr<ServedModels>> Fixed(const std::string& path,
-                                                             const Engine* engine,
-                                                             QueueOptions batching,
-                                                             Batcher* batcher,
-                                                             const ModelWarmUp& warm_up);
+  static absl::StatusOr<std::unique_ptr<ModelVersions>> Fixed(const std::string& path,
+                                                              const Engine* engine,
+                                                              QueueOptions batching,
+                                                              Batcher* batcher,
+                                                              const ModelWarmUp& warm_up);
   // A repository: its versions loaded now; an error when none can serve.
-  static absl::StatusOr<std::unique_ptr<ServedModels>> FromRepository(RepositoryOptions options,
-                                                                      ModelLoader loader,
-                                                                      Batcher* batcher,
-                                                                      const ModelWarmUp& warm_up);
+  static absl::StatusOr<std::unique_ptr<ModelVersions>> FromRepository(RepositoryOptions options,
+                                                                       ModelLoader loader,
+                                                                       Batcher* batcher,
+                                                                       const ModelWarmUp& warm_up);
 
   // The version a window goes to: the default (version 0) or that version; NOT_FOUND when it is
   // not ready, UNAVAILABLE when no version is.
@@ -113,7 +113,8 @@ class ServedModels {
     int64_t modified_ns = 0;
     QueueOptions batching;
   };
-  ServedModels(RepositoryOptions options, ModelLoader loader, Batcher* batcher, ModelWarmUp warm_up)
+  ModelVersions(RepositoryOptions options, ModelLoader loader, Batcher* batcher,
+                ModelWarmUp warm_up)
       : options_(std::move(options)),
         loader_(std::move(loader)),
         batcher_(batcher),

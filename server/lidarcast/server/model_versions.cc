@@ -1,4 +1,4 @@
-#include "lidarcast/server/served_models.h"
+#include "lidarcast/server/model_versions.h"
 
 #include <algorithm>
 
@@ -76,12 +76,12 @@ absl::StatusOr<ModelMetadata> PeekRepositoryMetadata(const RepositoryOptions& op
       why.empty() ? std::string() : absl::StrCat(": ", absl::StrJoin(why, "; "))));
 }
 
-absl::StatusOr<std::unique_ptr<ServedModels>> ServedModels::Fixed(const std::string& path,
-                                                                  const Engine* engine,
-                                                                  QueueOptions batching,
-                                                                  Batcher* batcher,
-                                                                  const ModelWarmUp& warm_up) {
-  std::unique_ptr<ServedModels> models(new ServedModels({}, nullptr, batcher, warm_up));
+absl::StatusOr<std::unique_ptr<ModelVersions>> ModelVersions::Fixed(const std::string& path,
+                                                                    const Engine* engine,
+                                                                    QueueOptions batching,
+                                                                    Batcher* batcher,
+                                                                    const ModelWarmUp& warm_up) {
+  std::unique_ptr<ModelVersions> models(new ModelVersions({}, nullptr, batcher, warm_up));
   auto v = std::make_shared<ModelVersion>();
   v->name = std::filesystem::path(path).stem().string();
   v->version = 1;
@@ -104,7 +104,7 @@ absl::StatusOr<std::unique_ptr<ServedModels>> ServedModels::Fixed(const std::str
   return models;
 }
 
-absl::StatusOr<std::unique_ptr<ServedModels>> ServedModels::FromRepository(
+absl::StatusOr<std::unique_ptr<ModelVersions>> ModelVersions::FromRepository(
     RepositoryOptions options, ModelLoader loader, Batcher* batcher, const ModelWarmUp& warm_up) {
   if (options.max_resident_versions < 2) {
     return absl::InvalidArgumentError(
@@ -120,8 +120,8 @@ absl::StatusOr<std::unique_ptr<ServedModels>> ServedModels::FromRepository(
     }
     name = scanned.front().name;  // the first by name
   }
-  std::unique_ptr<ServedModels> models(
-      new ServedModels(std::move(options), std::move(loader), batcher, warm_up));
+  std::unique_ptr<ModelVersions> models(
+      new ModelVersions(std::move(options), std::move(loader), batcher, warm_up));
   models->name_ = name;
   LIDARCAST_ASSIGN_OR_RETURN(const std::string changes, models->Reload());
   if (models->Default() == nullptr) {
@@ -138,8 +138,8 @@ absl::StatusOr<std::unique_ptr<ServedModels>> ServedModels::FromRepository(
   return models;
 }
 
-absl::StatusOr<std::shared_ptr<ModelVersion>> ServedModels::Load(const RepositoryVersion& rv,
-                                                                 QueueOptions batching) {
+absl::StatusOr<std::shared_ptr<ModelVersion>> ModelVersions::Load(const RepositoryVersion& rv,
+                                                                  QueueOptions batching) {
   LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<Engine> engine, loader_(rv.file.string()));
   LIDARCAST_RETURN_IF_ERROR(CheckServable(engine->metadata()));
   if (std::shared_ptr<const ModelVersion> serving = Default()) {
@@ -162,12 +162,12 @@ absl::StatusOr<std::shared_ptr<ModelVersion>> ServedModels::Load(const Repositor
   return v;
 }
 
-void ServedModels::SetStatus(const Status& s) {
+void ModelVersions::SetStatus(const Status& s) {
   absl::MutexLock lock(&mutex_);
   statuses_[s.version] = s;
 }
 
-absl::StatusOr<std::string> ServedModels::Reload() {
+absl::StatusOr<std::string> ModelVersions::Reload() {
   if (!repository()) return std::string();
   absl::MutexLock reload(&reload_mutex_);
   LIDARCAST_ASSIGN_OR_RETURN(const std::vector<RepositoryModel> scanned,
@@ -270,7 +270,7 @@ absl::StatusOr<std::string> ServedModels::Reload() {
   return absl::StrJoin(changes, ", ");
 }
 
-void ServedModels::UnloadIdle() {
+void ModelVersions::UnloadIdle() {
   std::vector<std::shared_ptr<ModelVersion>> freed;  // destroyed after the lock
   {
     absl::MutexLock lock(&mutex_);
@@ -289,8 +289,8 @@ void ServedModels::UnloadIdle() {
   }
 }
 
-absl::StatusOr<std::shared_ptr<const ModelVersion>> ServedModels::Resolve(const std::string& model,
-                                                                          int64_t version) const {
+absl::StatusOr<std::shared_ptr<const ModelVersion>> ModelVersions::Resolve(const std::string& model,
+                                                                           int64_t version) const {
   absl::MutexLock lock(&mutex_);
   if (!model.empty() && model != name_) {
     return absl::NotFoundError(
@@ -310,17 +310,17 @@ absl::StatusOr<std::shared_ptr<const ModelVersion>> ServedModels::Resolve(const 
   return std::shared_ptr<const ModelVersion>(it->second);
 }
 
-std::shared_ptr<const ModelVersion> ServedModels::Default() const {
+std::shared_ptr<const ModelVersion> ModelVersions::Default() const {
   absl::MutexLock lock(&mutex_);
   return default_;
 }
 
-int ServedModels::resident() const {
+int ModelVersions::resident() const {
   absl::MutexLock lock(&mutex_);
   return static_cast<int>(ready_.size() + unloading_.size());
 }
 
-void ServedModels::FillStatus(v1::ModelInfo* info) const {
+void ModelVersions::FillStatus(v1::ModelInfo* info) const {
   absl::MutexLock lock(&mutex_);
   for (const auto& [version, s] : statuses_) {
     v1::ModelVersionStatus* out = info->add_versions();
