@@ -51,7 +51,7 @@ int64_t ServedModel::period_us() const {
 absl::StatusOr<std::unique_ptr<ModelRegistry>> ModelRegistry::Create(const ServiceOptions& options,
                                                                      const Engine* engine,
                                                                      ModelMetadata metadata,
-                                                                     ModelLoader loader,
+                                                                     const ModelLoader& loader,
                                                                      Batcher* batcher) {
   const bool repository = !options.repository.dir.empty();
   if (repository && (engine != nullptr || !loader)) {

@@ -48,7 +48,7 @@ class ModelRegistry {
   static absl::StatusOr<std::unique_ptr<ModelRegistry>> Create(const ServiceOptions& options,
                                                                const Engine* engine,
                                                                ModelMetadata metadata,
-                                                               ModelLoader loader,
+                                                               const ModelLoader& loader,
                                                                Batcher* batcher);
 
   int size() const { return static_cast<int>(models_.size()); }

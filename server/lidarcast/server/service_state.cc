@@ -34,9 +34,9 @@ absl::StatusOr<std::unique_ptr<ServiceState>> ServiceState::Create(ServiceOption
   LIDARCAST_RETURN_IF_ERROR(CheckOptions(options));
   if (options.cpu_cache_bytes > 0) SetCachingCpuAllocatorLimit(options.cpu_cache_bytes);
   std::unique_ptr<ServiceState> state(new ServiceState(std::move(options), metrics));
-  LIDARCAST_ASSIGN_OR_RETURN(state->models_,
-                             ModelRegistry::Create(state->options_, engine, std::move(metadata),
-                                                   std::move(loader), state->batcher_.get()));
+  LIDARCAST_ASSIGN_OR_RETURN(
+      state->models_, ModelRegistry::Create(state->options_, engine, std::move(metadata), loader,
+                                            state->batcher_.get()));
   state->pipeline_ = std::make_unique<ScanPipeline>(
       state->options_, state->models_.get(), &state->authoriser_, &state->sessions_,
       &state->session_log_, state->batcher_.get(), &state->heap_release_, metrics);
