@@ -64,6 +64,10 @@ ABSL_FLAG(int, full_choice_weight, 1,
           "With --constant_velocity_steps: the frames where the selector chooses every pixel "
           "sample this many times --pixels_per_step pixels (the frames before sample only the "
           "pixels without a constant-velocity point, which is all the selector decides there)");
+ABSL_FLAG(bool, fallback, true,
+          "When constant velocity beats the selector leave-one-drive-out (with poses or by ICP), "
+          "the model written answers every window slower than 10 m a frame with constant "
+          "velocity alone");
 ABSL_FLAG(int, seed, 1, "Seed of the pixel sampling and of the network's initialisation");
 ABSL_FLAG(std::string, data_note, "", "What the drives are (the model's provenance)");
 
@@ -250,6 +254,7 @@ struct TrainFusionOptions {
   std::string out = "fusion.lcm";
   std::string out_dir = "fusion-out";
   bool lodo = true;
+  bool fallback = true;
   std::string hidden = "32,32";
   int iterations = 600;
   int batch = 8192;
@@ -273,6 +278,7 @@ TrainFusionOptions TrainFusionOptionsFromFlags() {
   o.out = absl::GetFlag(FLAGS_out);
   o.out_dir = absl::GetFlag(FLAGS_out_dir);
   o.lodo = absl::GetFlag(FLAGS_lodo);
+  o.fallback = absl::GetFlag(FLAGS_fallback);
   o.hidden = absl::GetFlag(FLAGS_hidden);
   o.iterations = absl::GetFlag(FLAGS_iterations);
   o.batch = absl::GetFlag(FLAGS_batch);
@@ -495,6 +501,30 @@ absl::Status WriteFusionModel(const ModelMetadata& m, int seed, const std::strin
   return absl::OkStatus();
 }
 
+// A selector that loses to constant velocity leave-one-drive-out is not served: the model answers
+// with constant velocity alone (every window slower than kMaxConstantVelocityBelowM a frame).
+// Returns what lodo.md says of it.
+std::string FallBackWhereConstantVelocityWins(const LodoResults& lodo, TrainingSettings* served,
+                                              nlohmann::json* report) {
+  std::string worse;
+  for (bool posed : {true, false}) {
+    if (lodo.pooled[posed ? 1 : 0].empty()) continue;
+    const DriveSummary all = Summarize("all", posed, lodo.pooled[posed ? 1 : 0]);
+    if (all.mean[0] > all.mean[1]) {
+      absl::StrAppendFormat(&worse, "%s%.3f against %.3f %s", worse.empty() ? "" : ", ",
+                            all.mean[0], all.mean[1], posed ? "with poses" : "by ICP");
+    }
+  }
+  (*report)["fallback_to_constant_velocity"] = !worse.empty();
+  if (worse.empty()) return "";
+  served->cv_below = kMaxConstantVelocityBelowM;
+  return absl::StrFormat(
+      "\n**The model written answers with constant velocity alone** (every window slower than "
+      "%.0f m a frame): leave-one-drive-out the selector is behind it over all windows (%s). "
+      "`--fallback=false` writes the selector as trained.\n",
+      kMaxConstantVelocityBelowM, worse);
+}
+
 absl::Status Run() {
   // Debian's LibTorch counts one core on some CPUs: all of them, unless OMP_NUM_THREADS says.
   if (std::getenv("OMP_NUM_THREADS") == nullptr) {
@@ -513,21 +543,23 @@ absl::Status Run() {
   fs::create_directories(out_dir, ec);
   nlohmann::json report = {{"drives", nlohmann::json::array()}};
   std::string md;
+  TrainingSettings served = settings;
   if (options.lodo) {
     LIDARCAST_ASSIGN_OR_RETURN(
         const LodoResults lodo,
         MeasureLeaveOneDriveOut(loaded, projector, settings, options.lodo_windows));
     md = LodoReport(lodo, sensor, &report);
+    if (options.fallback) md += FallBackWhereConstantVelocityWins(lodo, &served, &report);
   }
   std::vector<const FusionExamples*> all;
   int64_t rows = 0;
   for (const FusionExamples& e : loaded.examples) all.push_back(&e), rows += e.rows;
   LIDARCAST_ASSIGN_OR_RETURN(FusionSelector selector, TrainFusionSelector(all, settings.selector));
   selector.empty_cost_m2 = settings.examples.empty_cost_m2;
-  selector.constant_velocity_steps = settings.cv_steps;
-  selector.constant_velocity_below_m = settings.cv_below;
+  selector.constant_velocity_steps = served.cv_steps;
+  selector.constant_velocity_below_m = served.cv_below;
   LIDARCAST_RETURN_IF_ERROR(
-      WriteFusionModel(FusionModelMetadata(options, specs, sensor, settings, selector, rows),
+      WriteFusionModel(FusionModelMetadata(options, specs, sensor, served, selector, rows),
                        options.seed, options.out));
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

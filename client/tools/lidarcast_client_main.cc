@@ -463,7 +463,7 @@ int main(int argc, char** argv) {
       argc, argv,
       "lidarcast-client: streams a recorded drive through lidarcast-server.\n"
       "  lidarcast-client --target HOST:PORT --sequence DIR/sequences/00 [--rate 10]\n"
-      "                   [--out DIR --format bin|ply] [--predictor tcnet] [--encoding range]\n"
+      "                   [--out DIR --format bin|ply] [--predictor model] [--encoding range]\n"
       "  lidarcast-client --target HOST:PORT --sequence drive.bag --topic /velodyne_points\n"
       "                   [--pose_topic /tf]\n"
       "  lidarcast-client --target HOST:PORT --health | --info\n"

@@ -33,6 +33,14 @@ for sensor in vlp16 os1-128; do
   "$build/tools/lidarcast-eval" --model "$work/repo/$sensor/1/model.lcm" --dataset "$work/$sensor:03" \
     --samples 4 --out_dir "$work/eval-$sensor" >"$work/eval-$sensor.log" 2>&1 || fail "eval $sensor"
   grep -q "| model |" "$work/eval-$sensor/table.md" || fail "no $sensor eval table"
+  # A selector behind constant velocity leave-one-drive-out is not served: the model is constant
+  # velocity on the held-out drive, to the last digit.
+  if [ "$(json "d['fallback_to_constant_velocity']" "$work/train-$sensor/lodo.json")" = True ]; then
+    means=$(json "*[m['mean'] for m in d['methods'] if m['method'] in ('model', 'constant_velocity')]" \
+      "$work/eval-$sensor/eval.json")
+    read -r model cv <<<"$means"
+    [ "$model" = "$cv" ] || fail "$sensor: the fallback model is not constant velocity ($means)"
+  fi
 done
 
 port=$(free_port); metrics=$(free_port)

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "lidarcast/predict/engine.h"
+#include "lidarcast/server/scan_codec.h"
 #include "model_test_util.h"
 #include "test_server.h"
 
@@ -67,6 +68,13 @@ TEST_F(ModelRegistryTest, FindsAModelByNameOrSensorAndSaysWhatItServesOtherwise)
   EXPECT_EQ(info.versions_size(), 1);
   EXPECT_EQ(info.predictors(0), kNetworkPredictor);
   EXPECT_EQ(info.period_us(), 100000);
+}
+
+TEST(PredictorName, TheModelsNetworkIsTheDefaultAndTcnetNamesItToo) {
+  EXPECT_EQ(PredictorName(""), kNetworkPredictor);
+  EXPECT_EQ(PredictorName("tcnet"), kNetworkPredictor);
+  EXPECT_EQ(PredictorName("model"), kNetworkPredictor);
+  EXPECT_EQ(PredictorName("ray_tracing"), "ray_tracing");
 }
 
 TEST_F(ModelRegistryTest, RefusesAModelItCannotServe) {

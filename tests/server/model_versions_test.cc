@@ -372,7 +372,7 @@ TEST_F(ModelVersionsTest, TwoModelsOfDifferentSensorsAreServedEachToItsOwnSessio
     }
   }
   EXPECT_GT(s.Metric("lidarcast_model_predictions_total{model=\"b\",version=\"1\"}"), 0);
-  EXPECT_GT(s.Metric("lidarcast_inference_seconds_count{predictor=\"tcnet@b/1\"}"), 0);
+  EXPECT_GT(s.Metric("lidarcast_inference_seconds_count{predictor=\"model@b/1\"}"), 0);
 
   // A sensor no model is for, and a PredictNext session that changes model, are refused.
   grpc::Status st;

@@ -36,7 +36,7 @@ TEST(Service, GetModelInfoDescribesTheModel) {
   EXPECT_EQ(info.sensor().height(), 16);
   EXPECT_EQ(info.sensor().width(), 128);
   EXPECT_EQ(info.predictors_size(), 4);
-  EXPECT_EQ(info.predictors(0), "tcnet");
+  EXPECT_EQ(info.predictors(0), "model");
   EXPECT_FLOAT_EQ(info.range_scale_m(), kWireRangeScaleM);
   EXPECT_NE(info.metadata_json().find("\"network\""), std::string::npos);
   EXPECT_EQ(info.device(), "cpu");

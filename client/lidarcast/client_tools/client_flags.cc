@@ -15,7 +15,8 @@ ABSL_FLAG(std::string, tls_server_name, "", "Name to check the server certificat
 ABSL_FLAG(std::string, auth_token_file, "",
           "File holding the bearer token to send (servers run with --auth_tokens)");
 ABSL_FLAG(int, deadline_ms, 10000, "Deadline of each unary call");
-ABSL_FLAG(std::string, predictor, "tcnet", "tcnet, constant_velocity, ray_tracing or identity");
+ABSL_FLAG(std::string, predictor, "model",
+          "model (the server's model), constant_velocity, ray_tracing or identity");
 ABSL_FLAG(std::string, model, "",
           "The model of the server's repository to serve this sensor, by name (empty: by "
           "--model_for_sensor, else the server's default)");

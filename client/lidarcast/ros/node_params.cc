@@ -31,7 +31,7 @@ std::vector<ParamDoc> ParamDocs() {
       {"tls_server_name", Quoted(d.tls_server_name), "name to check the certificate against"},
       {"auth_token_file", Quoted(d.auth_token_file), "file holding the bearer token to send"},
       {"sensor_id", Quoted(d.sensor_id), "the sensor's session id (empty: the cloud's frame id)"},
-      {"predictor", Quoted(d.predictor), "tcnet, constant_velocity, ray_tracing or identity"},
+      {"predictor", Quoted(d.predictor), "model (the server's model), constant_velocity, ray_tracing or identity"},
       {"model", Quoted(d.model), "the model of the server's repository, by name"},
       {"model_for_sensor", Quoted(d.model_for_sensor), "without model: the model for this sensor"},
       {"encoding", Quoted(d.encoding), "answers as points or range (compact range images)"},

@@ -20,7 +20,7 @@ struct NodeParams {
   std::string tls_ca, tls_cert, tls_key, tls_server_name, auth_token_file;
   // Empty: the frame id of the first cloud.
   std::string sensor_id;
-  std::string predictor = "tcnet";
+  std::string predictor = "model";
   std::string model, model_for_sensor;
   std::string encoding = "points";  // points or range
   std::string gap_policy = "fill";  // fill or rewarm

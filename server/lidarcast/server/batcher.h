@@ -36,7 +36,7 @@ struct WorkResult {
 };
 
 struct WorkItem {
-  std::string predictor;  // the name of its queue: "tcnet" or a baseline's
+  std::string predictor;  // the name of its queue: a model version's or a baseline's
   std::string sensor_id;  // whose window: the batcher serves sensors round-robin
   PredictorInput input;
   Clock::time_point submitted;

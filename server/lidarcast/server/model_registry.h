@@ -22,8 +22,9 @@ class Engine;
 
 namespace lidarcast::server {
 
-// The predictor name of a model's own network in SessionOptions.predictor.
-inline constexpr char kNetworkPredictor[] = "tcnet";
+// The predictor name of a model's own network (TCNet or fusion) in SessionOptions.predictor;
+// "tcnet" is taken for it too, as earlier clients name it.
+inline constexpr char kNetworkPredictor[] = "model";
 
 struct ServedModel {
   std::string name;

@@ -86,7 +86,7 @@ absl::StatusOr<std::unique_ptr<ModelVersions>> ModelVersions::Fixed(const std::s
   v->name = std::filesystem::path(path).stem().string();
   v->version = 1;
   v->path = path;
-  v->queue = "tcnet";
+  v->queue = "model";
   // Named after what made the answer, as a repository's versions are: NAME/1.
   v->predictor = absl::StrCat(v->name.empty() ? "model" : v->name, "/1");
   v->metadata = engine->metadata();
@@ -149,7 +149,7 @@ absl::StatusOr<std::shared_ptr<ModelVersion>> ModelVersions::Load(const Reposito
   v->name = rv.name;
   v->version = rv.version;
   v->path = rv.file.string();
-  v->queue = absl::StrCat("tcnet@", rv.name, "/", rv.version);
+  v->queue = absl::StrCat("model@", rv.name, "/", rv.version);
   v->predictor = absl::StrCat(rv.name, "/", rv.version);
   v->metadata = engine->metadata();
   v->batching = batching;

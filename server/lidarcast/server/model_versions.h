@@ -71,7 +71,7 @@ absl::StatusOr<ModelMetadata> PeekRepositoryMetadata(const RepositoryOptions& op
 class ModelVersions {
  public:
   // The one model file (--model): version 1 of a model named after the file, engine borrowed,
-  // its windows in the queue "tcnet" and its answers' predictor "NAME/1".
+  // its windows in the queue "model" and its answers' predictor "NAME/1".
   static absl::StatusOr<std::unique_ptr<ModelVersions>> Fixed(const std::string& path,
                                                               const Engine* engine,
                                                               QueueOptions batching,

@@ -114,7 +114,7 @@ absl::StatusOr<DecodedScan> DecodeScan(const v1::Scan& scan, const RangeProjecto
 }
 
 std::string PredictorName(const std::string& requested) {
-  return requested.empty() ? "tcnet" : requested;
+  return requested.empty() || requested == "tcnet" ? "model" : requested;
 }
 
 absl::StatusOr<v1::PredictionEncoding> ResolveEncoding(int requested) {

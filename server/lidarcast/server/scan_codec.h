@@ -32,7 +32,8 @@ absl::Status ValidateSensorId(const std::string& sensor_id);
 // measure_fit: also measure the points against the projector's sensor (DecodedScan::fit).
 absl::StatusOr<DecodedScan> DecodeScan(const v1::Scan& scan, const RangeProjector& projector,
                                        size_t max_points, bool measure_fit = true);
-// "" and "tcnet" are the network; the others must be served (checked by the caller).
+// "", "model" and "tcnet" are the model's network ("model"); the others must be served (checked by
+// the caller).
 std::string PredictorName(const std::string& requested);
 // The encoding to answer with: UNSPECIFIED means points; unknown values are rejected.
 absl::StatusOr<v1::PredictionEncoding> ResolveEncoding(int requested);

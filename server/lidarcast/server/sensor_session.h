@@ -34,7 +34,7 @@ struct WorkItem;
 enum class GapPolicy { kRewarm = 0, kFill = 1 };
 
 struct SessionSettings {
-  std::string predictor = "tcnet";
+  std::string predictor = "model";
   // The network's model and version ("" and 0: the served model's default, followed to each
   // new version); see SessionOptions.model.
   std::string model;
