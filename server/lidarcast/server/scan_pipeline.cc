@@ -90,16 +90,16 @@ absl::StatusOr<SessionSettings> ScanPipeline::ResolveSettings(
 absl::StatusOr<AcceptedScan> ScanPipeline::Take(ScanJob job) {
   const v1::Scan& scan = *job.scan;
   const bool stream = job.stream_session != nullptr;
-  SessionSettings settings;
-  if (job.settings != nullptr) {
-    settings = *job.settings;
-  } else {
-    LIDARCAST_ASSIGN_OR_RETURN(settings, ResolveSettings(*job.options));
+  // A stream's settings are its own, fixed by its first message: not copied for every scan.
+  SessionSettings resolved;
+  if (job.settings == nullptr) {
+    LIDARCAST_ASSIGN_OR_RETURN(resolved, ResolveSettings(*job.options));
   }
+  const SessionSettings& settings = job.settings != nullptr ? *job.settings : resolved;
   LIDARCAST_ASSIGN_OR_RETURN(DecodedScan decoded, Decode(scan, settings));
-  LIDARCAST_ASSIGN_OR_RETURN(std::shared_ptr<SensorSession> session,
-                             stream ? StreamSessionFor(job, std::move(settings))
-                                    : UnarySessionFor(job, std::move(settings)));
+  LIDARCAST_ASSIGN_OR_RETURN(
+      std::shared_ptr<SensorSession> session,
+      stream ? StreamSessionFor(job, settings) : UnarySessionFor(job, std::move(resolved)));
   LogSensorMismatch(*session, decoded);
   PredictorInput window;
   LIDARCAST_ASSIGN_OR_RETURN(
@@ -193,7 +193,7 @@ std::shared_ptr<SensorSession> ScanPipeline::NewSession(const std::string& senso
 }
 
 absl::StatusOr<std::shared_ptr<SensorSession>> ScanPipeline::StreamSessionFor(
-    const ScanJob& job, SessionSettings settings) {
+    const ScanJob& job, const SessionSettings& stream_settings) {
   const std::string& sensor_id = job.scan->sensor_id();
   std::shared_ptr<SensorSession>& current = *job.stream_session;
   if (current != nullptr) {
@@ -204,6 +204,7 @@ absl::StatusOr<std::shared_ptr<SensorSession>> ScanPipeline::StreamSessionFor(
     }
     return current;
   }
+  SessionSettings settings = stream_settings;
   LIDARCAST_ASSIGN_OR_RETURN(settings.owner, authoriser_->Identify(*job.context, sensor_id));
   std::shared_ptr<SensorSession> session = NewSession(sensor_id, settings);
   LIDARCAST_RETURN_IF_ERROR(sessions_->Replace(session));

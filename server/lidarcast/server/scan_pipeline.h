@@ -85,8 +85,8 @@ class ScanPipeline {
  private:
   absl::StatusOr<DecodedScan> Decode(const v1::Scan& scan, const SessionSettings& settings);
   // A stream's session, opened with its first scan (taking its sensor over).
-  absl::StatusOr<std::shared_ptr<SensorSession>> StreamSessionFor(const ScanJob& job,
-                                                                  SessionSettings settings);
+  absl::StatusOr<std::shared_ptr<SensorSession>> StreamSessionFor(
+      const ScanJob& job, const SessionSettings& stream_settings);
   // The sensor's PredictNext session, opened with its first call.
   absl::StatusOr<std::shared_ptr<SensorSession>> UnarySessionFor(const ScanJob& job,
                                                                  SessionSettings settings);
