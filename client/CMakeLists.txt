@@ -1,6 +1,8 @@
 # The client library (lidarcast_client, lidarcast/client/: gRPC and the torch-free geometry and
-# wire format) and its tools: lidarcast_client_tools (lidarcast/client_tools/: flags, scan
-# dropping, latency statistics, /metrics scraping, the HTML report) and the two executables.
+# wire format) and its tools: lidarcast_client_tools (lidarcast/client_tools/: the two
+# executables' phases: flags, drive loading, streaming and online evaluation, the load test's
+# senders, tally, runs and sweep, scan dropping, latency statistics, /metrics scraping, the
+# reports) and the two executables.
 lidarcast_library(lidarcast_client ${CMAKE_CURRENT_SOURCE_DIR}/lidarcast/client lidarcast/client
   lidarcast/client/client.cc
   lidarcast/client/sensor_stream.cc
@@ -13,15 +15,32 @@ target_link_libraries(lidarcast_client PUBLIC lidarcast_geometry lidarcast_rpc l
 if(LIDARCAST_BUILD_TOOLS)
   lidarcast_library(lidarcast_client_tools ${CMAKE_CURRENT_SOURCE_DIR}/lidarcast/client_tools
                     lidarcast/client_tools
+    lidarcast/client_tools/capture_period.cc
     lidarcast/client_tools/client_flags.cc
+    lidarcast/client_tools/client_summary.cc
+    lidarcast/client_tools/client_tool_options.cc
+    lidarcast/client_tools/drive_streaming.cc
+    lidarcast/client_tools/drive_to_stream.cc
+    lidarcast/client_tools/evaluation_thread.cc
     lidarcast/client_tools/latency_stats.cc
+    lidarcast/client_tools/load_options.cc
+    lidarcast/client_tools/load_results.cc
+    lidarcast/client_tools/load_run.cc
+    lidarcast/client_tools/load_run_summary.cc
+    lidarcast/client_tools/load_sensor_sender.cc
+    lidarcast/client_tools/load_sequences.cc
+    lidarcast/client_tools/load_sweep.cc
+    lidarcast/client_tools/load_table.cc
+    lidarcast/client_tools/load_tally.cc
     lidarcast/client_tools/loadtest_report.cc
     lidarcast/client_tools/metrics_scrape.cc
+    lidarcast/client_tools/online_evaluation.cc
     lidarcast/client_tools/scan_dropper.cc
+    lidarcast/client_tools/scan_hooks.cc
     lidarcast/client_tools/svg_chart.cc
   )
   target_link_libraries(lidarcast_client_tools PUBLIC lidarcast_client lidarcast_io lidarcast_cli
-                        PRIVATE lidarcast_warnings)
+                        lidarcast_viz PRIVATE lidarcast_warnings)
   foreach(tool lidarcast-client lidarcast-loadtest)
     string(REPLACE "-" "_" source ${tool})
     if(tool STREQUAL "lidarcast-client")

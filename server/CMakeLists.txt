@@ -31,10 +31,20 @@ target_link_libraries(lidarcast_server
          absl::synchronization
   PRIVATE nlohmann_json::nlohmann_json lidarcast_warnings)
 
+# lidarcast_server_startup (lidarcast/server_startup/): main's phases: the listeners (gRPC with
+# TLS, /metrics), the model served at start and the batching defaults, signals, reload, drain.
+lidarcast_library(lidarcast_server_startup ${CMAKE_CURRENT_SOURCE_DIR}/lidarcast/server_startup
+                  lidarcast/server_startup
+  lidarcast/server_startup/lifecycle.cc
+  lidarcast/server_startup/listener.cc
+  lidarcast/server_startup/startup_model.cc
+)
+target_link_libraries(lidarcast_server_startup PUBLIC lidarcast_server prometheus-cpp::pull
+                      PRIVATE gRPC::grpc++_reflection lidarcast_warnings)
+
 add_executable(lidarcast-server server_main.cc)
-target_link_libraries(lidarcast-server PRIVATE lidarcast_server gRPC::grpc++_reflection
-                      prometheus-cpp::pull absl::flags absl::flags_parse absl::flags_usage
-                      lidarcast_warnings)
+target_link_libraries(lidarcast-server PRIVATE lidarcast_server_startup absl::flags
+                      absl::flags_parse absl::flags_usage lidarcast_warnings)
 install(TARGETS lidarcast-server RUNTIME DESTINATION bin)
 
 if(LIDARCAST_BUILD_BENCHMARKS AND LIDARCAST_BUILD_TOOLS)

@@ -1,31 +1,21 @@
 // lidarcast-server: the gRPC prediction service. See docs/SERVER.md.
-#include <grpcpp/ext/proto_server_reflection_plugin.h>
-#include <grpcpp/grpcpp.h>
-#include <grpcpp/health_check_service_interface.h>
-#include <grpcpp/resource_quota.h>
-#include <grpcpp/security/server_credentials.h>
-#include <grpcpp/security/tls_certificate_provider.h>
-#include <grpcpp/security/tls_credentials_options.h>
-#include <prometheus/exposer.h>
 #include <signal.h>
 
-#include <cstdio>
+#include <algorithm>
 #include <optional>
 
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
 #include "absl/flags/usage.h"
-#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "lidarcast/base/allocator_tuning.h"
 #include "lidarcast/base/background_thread.h"
-#include "lidarcast/base/file_util.h"
 #include "lidarcast/base/status_macros.h"
-#include "lidarcast/network/model_file.h"
-#include "lidarcast/predict/cuda_forward.h"
-#include "lidarcast/predict/engine.h"
 #include "lidarcast/server/prediction_service.h"
 #include "lidarcast/server/structured_log.h"
+#include "lidarcast/server_startup/lifecycle.h"
+#include "lidarcast/server_startup/listener.h"
+#include "lidarcast/server_startup/startup_model.h"
 
 ABSL_FLAG(std::string, address, "0.0.0.0:50051", "gRPC listen address");
 ABSL_FLAG(int, metrics_port, 9464, "Port of the Prometheus /metrics endpoint (0: off)");
@@ -126,38 +116,6 @@ ABSL_FLAG(std::string, log_level, "info", "debug, info, warning or error");
 namespace lidarcast::server {
 namespace {
 
-// TLS through gRPC's file-watching provider: a certificate, key or CA replaced on disk is served
-// within --tls_reload_interval_s, without a restart (rotation).
-absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials() {
-  const std::string cert = absl::GetFlag(FLAGS_tls_cert), key = absl::GetFlag(FLAGS_tls_key),
-                    ca = absl::GetFlag(FLAGS_tls_client_ca);
-  if (cert.empty() && key.empty() && ca.empty()) return grpc::InsecureServerCredentials();
-  if (cert.empty() || key.empty()) {
-    return absl::InvalidArgumentError("TLS needs both --tls_cert and --tls_key");
-  }
-  for (const std::string& path : {cert, key, ca}) {
-    if (path.empty()) continue;
-    if (absl::StatusOr<std::string> pem = ReadFileBytes(path); !pem.ok()) return pem.status();
-  }
-  const int interval = std::max(1, absl::GetFlag(FLAGS_tls_reload_interval_s));
-  auto provider = std::make_shared<grpc::experimental::FileWatcherCertificateProvider>(
-      key, cert, ca, static_cast<unsigned int>(interval));
-  grpc::experimental::TlsServerCredentialsOptions options(provider);
-  options.watch_identity_key_cert_pairs();
-  if (!ca.empty()) {
-    options.watch_root_certs();
-    options.set_cert_request_type(GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY);
-  } else {
-    options.set_cert_request_type(GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE);
-  }
-  return grpc::experimental::TlsServerCredentials(options);
-}
-
-absl::StatusOr<TokenTable> ReadTokenFile(const std::string& path) {
-  LIDARCAST_ASSIGN_OR_RETURN(std::string text, ReadFileBytes(path));
-  return TokenTable::Parse(text);
-}
-
 absl::StatusOr<ServiceOptions> OptionsFromFlags() {
   ServiceOptions o;
   if (const std::string path = absl::GetFlag(FLAGS_auth_tokens); !path.empty()) {
@@ -185,16 +143,9 @@ absl::StatusOr<ServiceOptions> OptionsFromFlags() {
                              ParseSensorMismatchMode(absl::GetFlag(FLAGS_sensor_mismatch)));
   o.session_idle_timeout_s = std::max(1, absl::GetFlag(FLAGS_session_idle_timeout_s));
   o.stream_scan_timeout_ms = std::max(0, absl::GetFlag(FLAGS_stream_scan_timeout_ms));
-  // GPUs batch for throughput: a millisecond of waiting is 1% of a 10 Hz sensor's period and
-  // lets windows that arrive together share a graph launch; CPUs gain nothing from waiting.
-  const bool cuda = absl::StartsWith(absl::GetFlag(FLAGS_device), "cuda");
-  const int batch = absl::GetFlag(FLAGS_max_batch_size);
-  const int delay = absl::GetFlag(FLAGS_max_queue_delay_us);
-  const int engines = absl::GetFlag(FLAGS_engines);
-  o.batcher.max_batch_size = batch > 0 ? batch : (cuda ? 32 : 8);
-  o.batcher.max_queue_delay_us = delay >= 0 ? delay : (cuda ? 1000 : 0);
-  o.batcher.max_queue_size = std::max(1, absl::GetFlag(FLAGS_max_queue_size));
-  o.batcher.workers = engines > 0 ? engines : (cuda ? 2 : 1);
+  o.batcher = BatcherOptionsFor(absl::GetFlag(FLAGS_device), absl::GetFlag(FLAGS_max_batch_size),
+                                absl::GetFlag(FLAGS_max_queue_delay_us),
+                                absl::GetFlag(FLAGS_max_queue_size), absl::GetFlag(FLAGS_engines));
   if (const std::string dir = absl::GetFlag(FLAGS_model_repository); !dir.empty()) {
     o.repository.dir = dir;
     o.repository.model = absl::GetFlag(FLAGS_model_name);
@@ -207,44 +158,40 @@ absl::StatusOr<ServiceOptions> OptionsFromFlags() {
   return o;
 }
 
-// The flags this binary reads itself: the engine's, the listener's and the drain's (the
-// service's: OptionsFromFlags; TLS: Credentials).
+// The flags this binary reads itself: the engine's, the listeners' and the drain's (the
+// service's: OptionsFromFlags).
 struct ServerMainOptions {
   std::string log_level = "info";
-  std::string device = "cpu";
-  int threads = 0;
-  bool cuda_graphs = true;
+  EngineFlags engine;
   bool baselines_only = false;
-  std::string address = "0.0.0.0:50051";
+  ListenerOptions listener;
+  TlsFiles tls;
   std::string metrics_address = "0.0.0.0";
   int metrics_port = 9464;
-  int max_message_bytes = 32 << 20;
-  int max_concurrent_streams = 100;
-  int keepalive_time_ms = 30000;
-  int keepalive_timeout_ms = 10000;
-  int max_connection_age_s = 0;
-  int resource_quota_mb = 0;
-  double drain_grace_s = 10;
   std::string auth_tokens;
 };
 
 ServerMainOptions ServerMainOptionsFromFlags() {
   ServerMainOptions o;
   o.log_level = absl::GetFlag(FLAGS_log_level);
-  o.device = absl::GetFlag(FLAGS_device);
-  o.threads = absl::GetFlag(FLAGS_threads);
-  o.cuda_graphs = absl::GetFlag(FLAGS_cuda_graphs);
+  o.engine.device = absl::GetFlag(FLAGS_device);
+  o.engine.threads = absl::GetFlag(FLAGS_threads);
+  o.engine.cuda_graphs = absl::GetFlag(FLAGS_cuda_graphs);
   o.baselines_only = absl::GetFlag(FLAGS_baselines_only);
-  o.address = absl::GetFlag(FLAGS_address);
+  o.listener.address = absl::GetFlag(FLAGS_address);
+  o.listener.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);
+  o.listener.max_concurrent_streams = absl::GetFlag(FLAGS_max_concurrent_streams);
+  o.listener.keepalive_time_ms = absl::GetFlag(FLAGS_keepalive_time_ms);
+  o.listener.keepalive_timeout_ms = absl::GetFlag(FLAGS_keepalive_timeout_ms);
+  o.listener.max_connection_age_s = absl::GetFlag(FLAGS_max_connection_age_s);
+  o.listener.resource_quota_mb = absl::GetFlag(FLAGS_resource_quota_mb);
+  o.listener.drain_grace_s = absl::GetFlag(FLAGS_drain_grace_s);
+  o.tls.cert = absl::GetFlag(FLAGS_tls_cert);
+  o.tls.key = absl::GetFlag(FLAGS_tls_key);
+  o.tls.client_ca = absl::GetFlag(FLAGS_tls_client_ca);
+  o.tls.reload_interval_s = absl::GetFlag(FLAGS_tls_reload_interval_s);
   o.metrics_address = absl::GetFlag(FLAGS_metrics_address);
   o.metrics_port = absl::GetFlag(FLAGS_metrics_port);
-  o.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);
-  o.max_concurrent_streams = absl::GetFlag(FLAGS_max_concurrent_streams);
-  o.keepalive_time_ms = absl::GetFlag(FLAGS_keepalive_time_ms);
-  o.keepalive_timeout_ms = absl::GetFlag(FLAGS_keepalive_timeout_ms);
-  o.max_connection_age_s = absl::GetFlag(FLAGS_max_connection_age_s);
-  o.resource_quota_mb = absl::GetFlag(FLAGS_resource_quota_mb);
-  o.drain_grace_s = absl::GetFlag(FLAGS_drain_grace_s);
   o.auth_tokens = absl::GetFlag(FLAGS_auth_tokens);
   return o;
 }
@@ -254,130 +201,10 @@ int Fail(const absl::Status& status) {
   return 1;
 }
 
-// SIGTERM, SIGINT and SIGHUP, blocked here so that WaitForDrainSignal takes them by sigwait;
-// every thread started later inherits the mask.
-sigset_t BlockServerSignals() {
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGTERM);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGHUP);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
-  return signals;
-}
-
-EngineOptions EngineOptionsFor(const ServerMainOptions& flags, const ServiceOptions& options) {
-  EngineOptions eo;
-  eo.device = flags.device;
-  eo.precision = options.precision;
-  eo.threads = flags.threads;
-  eo.cuda_streams = options.batcher.workers;
-  eo.cuda_graphs = flags.cuda_graphs;
-  eo.max_batch_size = options.batcher.max_batch_size;
-  for (int64_t b : CapturedBatchSizes(eo.max_batch_size)) {
-    eo.warm_batch_sizes.push_back(static_cast<int>(b));
-  }
-  return eo;
-}
-
-// What the service serves: an engine loaded here, a repository's loader, or (--baselines_only)
-// the model file's metadata alone.
-struct ServedModel {
-  std::unique_ptr<Engine> engine;
-  ModelMetadata metadata;
-  ModelLoader loader;
-  bool repository = false;
-};
-
-absl::StatusOr<ServedModel> LoadServedModel(const ServerMainOptions& flags, const EngineOptions& eo,
-                                            ServiceOptions* options) {
-  ServedModel served;
-  served.repository = !options->repository.dir.empty();
-  if (served.repository) {
-    if (flags.baselines_only) {
-      return absl::InvalidArgumentError("--baselines_only serves no repository");
-    }
-    LIDARCAST_ASSIGN_OR_RETURN(served.metadata, PeekRepositoryMetadata(options->repository));
-    served.loader = [eo](const std::string& path) -> absl::StatusOr<std::unique_ptr<Engine>> {
-      LIDARCAST_ASSIGN_OR_RETURN(std::unique_ptr<Engine> e, Engine::Load(path, eo));
-      if (const std::string error = e->cuda_graph_error(); !error.empty()) {
-        LogEvent(LogLevel::kWarning, "cuda_graphs_off", {{"error", error}, {"model", path}});
-      }
-      return e;
-    };
-  } else if (flags.baselines_only) {
-    LIDARCAST_ASSIGN_OR_RETURN(served.metadata, ReadModelMetadata(options->model_path));
-  } else {
-    LIDARCAST_ASSIGN_OR_RETURN(served.engine, Engine::Load(options->model_path, eo));
-    if (const std::string error = served.engine->cuda_graph_error(); !error.empty()) {
-      LogEvent(LogLevel::kWarning, "cuda_graphs_off", {{"error", error}});
-    }
-    served.metadata = served.engine->metadata();
-    options->precision = served.engine->precision();
-  }
-  return served;
-}
-
-// The Prometheus /metrics endpoint, or none with --metrics_port 0.
-absl::StatusOr<std::unique_ptr<prometheus::Exposer>> StartMetricsEndpoint(
-    const ServerMainOptions& flags, ServerMetrics* metrics) {
-  std::unique_ptr<prometheus::Exposer> exposer;
-  if (const int port = flags.metrics_port; port > 0) {
-    try {
-      exposer =
-          std::make_unique<prometheus::Exposer>(absl::StrCat(flags.metrics_address, ":", port));
-    } catch (const std::exception& e) {
-      return absl::UnavailableError(absl::StrCat("metrics port ", port, ": ", e.what()));
-    }
-    exposer->RegisterCollectable(metrics->registry());
-  }
-  return exposer;
-}
-
-// The gRPC server on --address with the connection flags; `quota` must outlive it.
-absl::StatusOr<std::unique_ptr<grpc::Server>> StartGrpcServer(
-    const ServerMainOptions& flags, const std::shared_ptr<grpc::ServerCredentials>& credentials,
-    PredictionService* service, std::optional<grpc::ResourceQuota>* quota, int* bound_port) {
-  grpc::EnableDefaultHealthCheckService(true);
-  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
-  grpc::ServerBuilder builder;
-  builder.AddListeningPort(flags.address, credentials, bound_port);
-  builder.SetMaxReceiveMessageSize(flags.max_message_bytes);
-  builder.SetMaxSendMessageSize(flags.max_message_bytes);
-  if (const int n = flags.max_concurrent_streams; n > 0) {
-    builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS, n);
-  }
-  if (const int ms = flags.keepalive_time_ms; ms > 0) {
-    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, ms);
-    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS,
-                               std::max(1, flags.keepalive_timeout_ms));
-    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
-  }
-  // Clients' keepalive pings (the client library's: 30 s) are welcome down to 10 s apart; by
-  // default gRPC counts pings more often than every 5 minutes without data as abuse.
-  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
-  if (const int s = flags.max_connection_age_s; s > 0) {
-    builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_MS, s * 1000);
-    builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS,
-                               static_cast<int>(flags.drain_grace_s * 1000));
-  }
-  if (const int mb = flags.resource_quota_mb; mb > 0) {
-    quota->emplace("lidarcast-server");
-    (*quota)->Resize(static_cast<size_t>(mb) << 20);
-    builder.SetResourceQuota(**quota);
-  }
-  builder.RegisterService(service);
-  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
-  if (server == nullptr || *bound_port == 0) {
-    return absl::UnavailableError(absl::StrCat("cannot listen on ", flags.address));
-  }
-  return server;
-}
-
 void LogServing(const ServerMainOptions& flags, const ServiceOptions& options,
                 const ModelMetadata& metadata, const Engine* serving, int bound_port) {
   LogEvent(LogLevel::kInfo, "serving",
-           {{"address", flags.address},
+           {{"address", flags.listener.address},
             {"port", std::to_string(bound_port)},
             {"metrics_port", std::to_string(flags.metrics_port)},
             {"model", options.model_path},
@@ -392,42 +219,6 @@ void LogServing(const ServerMainOptions& flags, const ServiceOptions& options,
                                     metadata.sensor.width)}});
 }
 
-// SIGHUP: scans the model repository and re-reads the token file (a bad one is refused and the
-// tokens in use stay).
-void ReloadOnHangup(const ServerMainOptions& flags, bool repository, ServiceState* state) {
-  if (repository) {
-    absl::StatusOr<std::string> changed = state->ReloadModels();
-    LogEvent(changed.ok() ? LogLevel::kInfo : LogLevel::kError, "model_repository_scanned",
-             {{"changes", changed.ok() ? *changed : changed.status().ToString()}});
-  }
-  const std::string& path = flags.auth_tokens;
-  if (path.empty()) return;
-  absl::StatusOr<TokenTable> tokens = ReadTokenFile(path);
-  if (tokens.ok() && tokens->empty()) {
-    tokens = absl::InvalidArgumentError(path + " has no token (that would turn tokens off)");
-  }
-  if (!tokens.ok()) {
-    LogEvent(LogLevel::kError, "tokens_not_reloaded", {{"error", tokens.status().ToString()}});
-    return;
-  }
-  state->authoriser().ReplaceTokens(std::move(*tokens));
-  LogEvent(LogLevel::kInfo, "tokens_reloaded", {{"file", path}});
-}
-
-// Refuses new calls, lets in-flight ones finish within --drain_grace_s, then cancels them.
-void Drain(const ServerMainOptions& flags, int signal_number, grpc::Server* server,
-           ServiceState* state) {
-  LogEvent(LogLevel::kInfo, "draining",
-           {{"signal", signal_number == SIGTERM ? "SIGTERM" : "SIGINT"},
-            {"grace_s", absl::StrCat(flags.drain_grace_s)}});
-  server->GetHealthCheckService()->SetServingStatus(false);
-  const auto grace = std::chrono::system_clock::now() +
-                     std::chrono::milliseconds(static_cast<int64_t>(flags.drain_grace_s * 1000));
-  server->Shutdown(grace);
-  state->batcher().Stop();
-  LogEvent(LogLevel::kInfo, "stopped", {});
-}
-
 int Run() {
   sigset_t signals = BlockServerSignals();
   const ServerMainOptions flags = ServerMainOptionsFromFlags();
@@ -439,8 +230,8 @@ int Run() {
   absl::StatusOr<ServiceOptions> parsed_options = OptionsFromFlags();
   if (!parsed_options.ok()) return Fail(parsed_options.status());
   ServiceOptions options = std::move(*parsed_options);
-  const EngineOptions eo = EngineOptionsFor(flags, options);
-  absl::StatusOr<ServedModel> served = LoadServedModel(flags, eo, &options);
+  const EngineOptions eo = EngineOptionsFor(flags.engine, options);
+  absl::StatusOr<StartupModel> served = LoadStartupModel(eo, flags.baselines_only, &options);
   if (!served.ok()) return Fail(served.status());
   const ModelMetadata& metadata = served->metadata;
   ModelLabels labels{options.model_path,
@@ -457,14 +248,15 @@ int Run() {
   if (!state.ok()) return Fail(state.status());
   PredictionService service(state->get());
   absl::StatusOr<std::unique_ptr<prometheus::Exposer>> exposer =
-      StartMetricsEndpoint(flags, &metrics);
+      StartMetricsEndpoint(flags.metrics_address, flags.metrics_port, &metrics);
   if (!exposer.ok()) return Fail(exposer.status());
-  absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials = Credentials();
+  absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials =
+      ServerCredentialsFor(flags.tls);
   if (!credentials.ok()) return Fail(credentials.status());
   std::optional<grpc::ResourceQuota> quota;
   int bound_port = 0;
   absl::StatusOr<std::unique_ptr<grpc::Server>> server =
-      StartGrpcServer(flags, *credentials, &service, &quota, &bound_port);
+      StartGrpcServer(flags.listener, *credentials, &service, &quota, &bound_port);
   if (!server.ok()) return Fail(server.status());
   (*server)->GetHealthCheckService()->SetServingStatus(true);
   {
@@ -479,9 +271,9 @@ int Run() {
   // nothing else to do but wait for signals and drain.
   RunThisThreadInTheBackground();
   while (sigwait(&signals, &signal_number) == 0 && signal_number == SIGHUP) {
-    ReloadOnHangup(flags, served->repository, state->get());
+    ReloadModelsAndTokens(flags.auth_tokens, served->repository, state->get());
   }
-  Drain(flags, signal_number, server->get(), state->get());
+  DrainServer(flags.listener.drain_grace_s, signal_number, server->get(), state->get());
   return 0;
 }
 

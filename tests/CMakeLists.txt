@@ -102,11 +102,12 @@ if(LIDARCAST_BUILD_SERVER)
     server/scan_gap_test.cc
     server/heap_release_test.cc
     server/sensor_mismatch_test.cc
+    server/server_startup_test.cc
     server/session_store_test.cc
     server/stream_test.cc
   )
   target_link_libraries(lidarcast_server_tests PRIVATE lidarcast_server_test_support
-                        lidarcast_proto GTest::gtest GTest::gtest_main lidarcast_warnings)
+                        lidarcast_server_startup lidarcast_proto GTest::gtest GTest::gtest_main lidarcast_warnings)
   target_compile_definitions(lidarcast_server_tests PRIVATE
                              LIDARCAST_SERVER_BINARY="$<TARGET_FILE:lidarcast-server>"
                              LIDARCAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -145,11 +146,22 @@ if(LIDARCAST_WITH_ROS_NODE)
   endif()
 endif()
 
+if(LIDARCAST_BUILD_TOOLS)
+  add_subdirectory(tools)
+endif()
+
 if(LIDARCAST_BUILD_SERVER AND LIDARCAST_BUILD_TOOLS)
   add_executable(lidarcast_client_tool_tests client/loadtest_report_test.cc
-                                             client/metrics_scrape_test.cc)
+                                             client/metrics_scrape_test.cc
+                                             client/client_summary_test.cc
+                                             client/load_inputs_test.cc
+                                             client/load_run_summary_test.cc
+                                             client/load_tally_test.cc
+                                             client/online_evaluation_test.cc
+                                             client/tool_phases_server_test.cc)
   target_link_libraries(lidarcast_client_tool_tests PRIVATE lidarcast_client_tools
-                        GTest::gtest GTest::gtest_main lidarcast_warnings)
+                        lidarcast_server_test_support GTest::gtest GTest::gtest_main
+                        lidarcast_warnings)
   gtest_discover_tests(lidarcast_client_tool_tests DISCOVERY_TIMEOUT 60)
   add_test(NAME loadtest_integration
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/loadtest_test.sh ${PROJECT_BINARY_DIR})

@@ -60,6 +60,9 @@ TEST(ModelMetadata, AFusionSelectorTravelsInTheMetadata) {
   m.fusion->empty_cost_m2 = 0.7f;
   m.fusion->constant_velocity_steps = 3;
   m.fusion->constant_velocity_below_m = 0.3f;
+  // Written only where set: a selector without it keeps its JSON as it was.
+  EXPECT_EQ(FusionSelectorToJson(*m.fusion).find("newest_within_m"), std::string::npos);
+  m.fusion->newest_within_m = 2.5f;
   absl::StatusOr<ModelMetadata> back = ModelMetadataFromJson(ModelMetadataToJson(m), "m");
   ASSERT_TRUE(back.ok()) << back.status();
   ASSERT_TRUE(back->fusion.has_value());
@@ -69,6 +72,11 @@ TEST(ModelMetadata, AFusionSelectorTravelsInTheMetadata) {
   EXPECT_FLOAT_EQ(back->fusion->empty_cost_m2, 0.7f);
   EXPECT_EQ(back->fusion->constant_velocity_steps, 3);
   EXPECT_FLOAT_EQ(back->fusion->constant_velocity_below_m, 0.3f);
+  EXPECT_FLOAT_EQ(back->fusion->newest_within_m, 2.5f);
+  m.fusion->newest_within_m = -1.0f;
+  EXPECT_FALSE(m.fusion->Validate().ok());
+  m.fusion->newest_within_m = kMaxNewestWithinM * 2;
+  EXPECT_FALSE(m.fusion->Validate().ok());
   EXPECT_EQ(back->fusion->ParameterCount(), kFusionFeatures * kFusionChoices + kFusionChoices);
   EXPECT_TRUE(CheckConsistent(*back).ok());
 }

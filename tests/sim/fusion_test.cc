@@ -189,6 +189,67 @@ TEST_F(FusionTest, ASlowWindowIsAnsweredWithConstantVelocityAlone) {
   }
 }
 
+// The newest scan's points stay candidates only where the window's motion moves them by at most
+// newest_within_m by the predicted frame: a sensor moving straight moves every static point by
+// its own travel, so at 1 m a frame the steps keep all of them up to the gate and none past it;
+// a selector that prefers the newest point takes it only where it is kept.
+TEST_F(FusionTest, TheNewestPointsAreCandidatesOnlyWhereTheMotionMovesThemLittle) {
+  PredictorInput in = Window(true);
+  for (int f = 0; f < 5; ++f) {
+    in.past_poses[f] = Pose::Identity();
+    in.past_poses[f].translation().x() = 1.0 * f;
+  }
+  WindowCandidates c = *RenderFusionCandidates(in, *projector_, 5);
+  ASSERT_NEAR(c.motion.translation().norm(), 1.0, 1e-6);
+  FusionSelector s = testing::ConstantSelector({5.0f, 1.0f, 10.0f, -20.0f});  // newest first
+  const PredictorOutput all = FusedPredictor(s, *projector_, 5).Choose(c);
+  s.newest_within_m = 2.5f;
+  const PredictorOutput gated = FusedPredictor(s, *projector_, 5).Choose(c);
+  WindowCandidates kept = c;
+  KeepNewestWithin(2.5f, *projector_, &kept);
+  int64_t newest_points = 0;
+  for (float r : *c.newest) newest_points += r > 0;
+  ASSERT_GT(newest_points, 1000);
+  for (int step = 0; step < 5; ++step) {
+    int64_t candidates = 0;
+    for (float r : kept.steps[step].newest_kept) candidates += r > 0;
+    // Steps 1 and 2 move every point by 1 and 2 m, steps 3 to 5 by 3 to 5 m.
+    EXPECT_EQ(candidates, step < 2 ? newest_points : 0) << step;
+    std::vector<float> features;
+    FusionFeatures(kept, step, *projector_, &features);
+    const std::vector<uint8_t> choices = SelectFusionChoices(s, features);
+    EXPECT_EQ(gated.ranges[step], ApplyFusionChoices(kept, step, choices)) << step;
+    if (step < 2) {
+      EXPECT_EQ(gated.ranges[step], all.ranges[step]) << step;
+    } else {
+      EXPECT_NE(gated.ranges[step], all.ranges[step]) << step;
+      for (size_t i = 0; i < choices.size(); ++i) ASSERT_NE(choices[i], kChooseNewest) << i;
+    }
+  }
+  // Off (0) leaves the candidates as rendered.
+  WindowCandidates untouched = c;
+  KeepNewestWithin(0.0f, *projector_, &untouched);
+  EXPECT_TRUE(untouched.steps[4].newest_kept.empty());
+}
+
+// The examples leave the newest point out where the served selector would not see it.
+TEST_F(FusionTest, ExamplesLeaveOutTheNewestPointsPastTheGate) {
+  FusionExampleOptions eo;
+  eo.max_windows = 1;
+  eo.pixels_per_step = 4000;
+  eo.with_icp = false;
+  const FusionExamples open = *CollectFusionExamples(drive_, *projector_, eo);
+  eo.newest_within_m = 0.01f;
+  const FusionExamples gated = *CollectFusionExamples(drive_, *projector_, eo);
+  auto newest_costs = [](const FusionExamples& e) {
+    int64_t n = 0;
+    for (int64_t r = 0; r < e.rows; ++r) n += e.costs[r * kFusionChoices + kChooseNewest] >= 0;
+    return n;
+  };
+  EXPECT_GT(newest_costs(open), 1000);
+  EXPECT_LT(newest_costs(gated), newest_costs(open) / 10);
+}
+
 // A selector with hidden layers of odd widths (the vector code's tails) chooses what a plain
 // forward pass in double chooses wherever the two best logits are apart, and the predictor, which
 // computes features and choices block by block, answers what the per-image functions give.

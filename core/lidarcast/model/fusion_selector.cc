@@ -60,6 +60,8 @@ absl::Status FusionSelector::Validate() const {
         constant_velocity_below_m <= kMaxConstantVelocityBelowM))
     return Bad(absl::StrCat("constant_velocity_below_m must lie in [0, ",
                             kMaxConstantVelocityBelowM, "]"));
+  if (!(newest_within_m >= 0.0f && newest_within_m <= kMaxNewestWithinM))
+    return Bad(absl::StrCat("newest_within_m must lie in [0, ", kMaxNewestWithinM, "]"));
   return absl::OkStatus();
 }
 
@@ -75,14 +77,16 @@ std::string FusionSelectorToJson(const FusionSelector& s) {
     layers.push_back(
         {{"inputs", l.inputs}, {"outputs", l.outputs}, {"weight", l.weight}, {"bias", l.bias}});
   }
-  return nlohmann::json{{"features", kFusionFeatures},
-                        {"mean", s.mean},
-                        {"std", s.std},
-                        {"layers", layers},
-                        {"empty_cost_m2", s.empty_cost_m2},
-                        {"constant_velocity_steps", s.constant_velocity_steps},
-                        {"constant_velocity_below_m", s.constant_velocity_below_m}}
-      .dump();
+  nlohmann::json j = {{"features", kFusionFeatures},
+                      {"mean", s.mean},
+                      {"std", s.std},
+                      {"layers", layers},
+                      {"empty_cost_m2", s.empty_cost_m2},
+                      {"constant_velocity_steps", s.constant_velocity_steps},
+                      {"constant_velocity_below_m", s.constant_velocity_below_m}};
+  // Written only where set, so that a selector without it keeps its file byte for byte.
+  if (s.newest_within_m > 0) j["newest_within_m"] = s.newest_within_m;
+  return j.dump();
 }
 
 absl::StatusOr<FusionSelector> FusionSelectorFromJson(absl::string_view text) {
@@ -98,6 +102,7 @@ absl::StatusOr<FusionSelector> FusionSelectorFromJson(absl::string_view text) {
     s.empty_cost_m2 = j.value("empty_cost_m2", 1.0f);
     s.constant_velocity_steps = j.value("constant_velocity_steps", 0);
     s.constant_velocity_below_m = j.value("constant_velocity_below_m", 0.0f);
+    s.newest_within_m = j.value("newest_within_m", 0.0f);
     for (const nlohmann::json& l : j.at("layers")) {
       DenseLayer d;
       d.inputs = l.at("inputs").get<int>();

@@ -33,6 +33,7 @@ struct DenseLayer {
 
 inline constexpr int kMaxConstantVelocitySteps = 64;
 inline constexpr float kMaxConstantVelocityBelowM = 10.0f;
+inline constexpr float kMaxNewestWithinM = 100.0f;
 
 struct FusionSelector {
   std::vector<float> mean;  // feature standardisation, kFusionFeatures each
@@ -51,6 +52,11 @@ struct FusionSelector {
   // filled: standing or creeping, a pixel the newest scan leaves empty is mostly a true
   // no-return, and what the older scans saw there is stale (docs/TRAINING.md). 0: never.
   float constant_velocity_below_m = 0.0f;
+  // The newest scan's point is a candidate only where the window's motion would move it by at
+  // most this much (metres) by the predicted frame (a static point, taken where it is): in a
+  // turn or at speed the unmoved point lies far from where the sensor will see it, a choice the
+  // training drives may never have shown (docs/TRAINING.md). 0: wherever it has a point.
+  float newest_within_m = 0.0f;
 
   absl::Status Validate() const;
   int64_t ParameterCount() const;

@@ -132,7 +132,7 @@ inline float ChosenRange(const WindowCandidates& c, const StepCandidates& s, siz
                          uint8_t choice, bool keep_cv) {
   const float cv = s.constant_velocity[i];
   const float rt = s.ray_tracing[i];
-  const float newest = (*c.newest)[i];
+  const float newest = s.Newest(*c.newest)[i];
   const float moved = choice == kChooseConstantVelocity ? cv : rt;
   const float any = choice == kChooseNewest ? newest : moved;
   const float chosen = choice >= kChooseNothing ? -1.0f : any;
@@ -206,8 +206,9 @@ FusedPredictor::FusedPredictor(FusionSelector selector, const RangeProjector& pr
 
 absl::StatusOr<PredictorOutput> FusedPredictor::Predict(const PredictorInput& input) const {
   const auto start = std::chrono::steady_clock::now();
-  LIDARCAST_ASSIGN_OR_RETURN(const WindowCandidates candidates,
+  LIDARCAST_ASSIGN_OR_RETURN(WindowCandidates candidates,
                              RenderFusionCandidates(input, projector_, future_, icp_));
+  KeepNewestWithin(selector_.newest_within_m, projector_, &candidates);
   const auto rendered = std::chrono::steady_clock::now();
   PredictorOutput out = Choose(candidates);
   out.stages.candidates_seconds = std::chrono::duration<double>(rendered - start).count();
@@ -216,7 +217,15 @@ absl::StatusOr<PredictorOutput> FusedPredictor::Predict(const PredictorInput& in
   return out;
 }
 
-PredictorOutput FusedPredictor::Choose(const WindowCandidates& candidates) const {
+PredictorOutput FusedPredictor::Choose(const WindowCandidates& rendered) const {
+  // Candidates rendered for another predictor (the evaluation's baselines) keep every newest point.
+  std::optional<WindowCandidates> kept;
+  if (selector_.newest_within_m > 0 && !rendered.steps.empty() &&
+      rendered.steps[0].newest_kept.empty()) {
+    kept.emplace(rendered);
+    KeepNewestWithin(selector_.newest_within_m, projector_, &*kept);
+  }
+  const WindowCandidates& candidates = kept ? *kept : rendered;
   PredictorOutput out;
   out.ranges.resize(future_);
   out.mask_prob.resize(future_);

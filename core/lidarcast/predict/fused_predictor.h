@@ -41,8 +41,9 @@ class FusedPredictor : public Predictor {
                  IcpOptions icp = {});
   std::string name() const override { return "fusion"; }
   absl::StatusOr<PredictorOutput> Predict(const PredictorInput& input) const override;
-  // The same for candidates already rendered (at this predictor's sensor and horizon).
-  PredictorOutput Choose(const WindowCandidates& candidates) const;
+  // The same for candidates already rendered (at this predictor's sensor and horizon; the
+  // selector's newest_within_m is applied here where they keep every newest point).
+  PredictorOutput Choose(const WindowCandidates& rendered) const;
 
  private:
   FusionSelector selector_;

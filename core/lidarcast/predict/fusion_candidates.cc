@@ -218,6 +218,7 @@ absl::StatusOr<WindowCandidates> RenderFusionCandidates(const PredictorInput& in
     for (int64_t step = begin; step < end; ++step) {
       const std::vector<float>* scans = renders.data() + step * p;
       StepCandidates& s = out.steps[step];
+      s.newest_in_frame = motion.LastInFuture(static_cast<int>(step) + 1).cast<float>();
       s.constant_velocity = scans[p - 1];
       s.ray_tracing.assign(pixels, -1.0f);
       s.ray_tracing_source.assign(pixels, -1);
@@ -235,9 +236,26 @@ absl::StatusOr<WindowCandidates> RenderFusionCandidates(const PredictorInput& in
   return out;
 }
 
+void KeepNewestWithin(float within_m, const RangeProjector& projector, WindowCandidates* c) {
+  if (!(within_m > 0)) return;
+  const std::vector<Eigen::Vector3f>& directions = projector.PixelDirections(PixelAnchor::kCenter);
+  const std::vector<float>& newest = *c->newest;
+  const float within2 = within_m * within_m;
+  for (StepCandidates& s : c->steps) {
+    s.newest_kept.assign(newest.size(), -1.0f);
+    for (size_t i = 0; i < newest.size(); ++i) {
+      if (newest[i] <= 0) continue;
+      const Eigen::Vector3f point = directions[i] * newest[i];
+      if ((s.newest_in_frame * point - point).squaredNorm() <= within2) {
+        s.newest_kept[i] = newest[i];
+      }
+    }
+  }
+}
+
 StepFeatures::StepFeatures(const WindowCandidates& c, int step, const RangeProjector& projector)
     : step_(c.steps[step]),
-      newest_(*c.newest),
+      newest_(c.steps[step].Newest(*c.newest)),
       directions_(projector.PixelDirections(PixelAnchor::kCenter)),
       height_(projector.height()),
       width_(projector.width()),

@@ -21,6 +21,13 @@ struct StepCandidates {
   std::vector<int8_t> ray_tracing_source;  // the past frame (0 oldest) that won, -1 where empty
   std::vector<uint8_t> agreeing;           // past frames within 5% (+10 cm) of ray tracing's range
   std::vector<uint8_t> covering;           // past frames with a point in the pixel
+  // Maps the newest frame's points into this predicted frame's (the window's motion).
+  Eigen::Isometry3f newest_in_frame = Eigen::Isometry3f::Identity();
+  // The newest scan's points this frame may take (KeepNewestWithin), or empty: all of them.
+  std::vector<float> newest_kept;
+  const std::vector<float>& Newest(const std::vector<float>& newest) const {
+    return newest_kept.empty() ? newest : newest_kept;
+  }
 };
 
 struct WindowCandidates {
@@ -36,6 +43,12 @@ absl::StatusOr<WindowCandidates> RenderFusionCandidates(const PredictorInput& in
                                                         const RangeProjector& projector,
                                                         int future_frames,
                                                         const IcpOptions& icp = {});
+
+// Leaves each predicted frame only the newest scan's points that the window's motion moves by at
+// most within_m (a static point at its place in the newest scan against the same point seen from
+// the predicted frame); 0 keeps every point. (FusionSelector::newest_within_m)
+void KeepNewestWithin(float within_m, const RangeProjector& projector,
+                      WindowCandidates* candidates);
 
 // The features of one predicted frame (step, 0-based), pixel by pixel, in the order:
 //   has cv, has rt, has newest; log range of cv, rt, newest (0 where empty); relative range

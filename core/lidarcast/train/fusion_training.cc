@@ -139,15 +139,16 @@ absl::StatusOr<FusionExamples> CollectFusionExamples(const FusionDrive& drive,
   for (bool posed : modes) {
     for (int t : starts) {
       const PredictorInput in = WindowInput(drive, t, o.past_frames, posed);
-      LIDARCAST_ASSIGN_OR_RETURN(const WindowCandidates c,
+      LIDARCAST_ASSIGN_OR_RETURN(WindowCandidates c,
                                  RenderFusionCandidates(in, projector, o.future_frames));
+      KeepNewestWithin(o.newest_within_m, projector, &c);
       if (c.motion.translation().norm() < o.constant_velocity_below_m) continue;
       for (int k = 0; k < o.future_frames; ++k) {
         const PointCloud truth = projector.Reproject(drive.ranges[t + o.past_frames + k]);
         if (truth.points.empty()) continue;
         const PointKdTree tree(truth.points);
         FusionFeatures(c, k, projector, &features);
-        const ExampleStep step{features, c.steps[k], *c.newest, tree, dirs};
+        const ExampleStep step{features, c.steps[k], c.steps[k].Newest(*c.newest), tree, dirs};
         // The frames that keep constant velocity's points train the filling of the others only.
         const bool cv_kept = k < o.constant_velocity_steps;
         std::vector<int64_t> pixel_ids;
@@ -250,8 +251,8 @@ absl::StatusOr<std::vector<FusionWindowResult>> EvaluateFusion(
   std::vector<float> features;
   for (int t : WindowStarts(static_cast<int>(drive.ranges.size()), past + future, max_windows)) {
     const PredictorInput in = WindowInput(drive, t, past, with_poses);
-    LIDARCAST_ASSIGN_OR_RETURN(const WindowCandidates c,
-                               RenderFusionCandidates(in, projector, future));
+    LIDARCAST_ASSIGN_OR_RETURN(WindowCandidates c, RenderFusionCandidates(in, projector, future));
+    KeepNewestWithin(selector.newest_within_m, projector, &c);
     FusionWindowResult r;
     r.first_frame = t;
     r.with_poses = with_poses && !drive.poses.empty();

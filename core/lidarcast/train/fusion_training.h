@@ -58,6 +58,8 @@ struct FusionExampleOptions {
   int constant_velocity_steps = 0;
   float constant_velocity_below_m = 0.0f;
   int full_choice_weight = 1;
+  // FusionSelector::newest_within_m: the newest scan's points beyond it are no candidate.
+  float newest_within_m = 0.0f;
   uint64_t seed = 1;
 };
 
