@@ -128,11 +128,13 @@ class BlockSelector {
 
 // The range a choice gives pixel i (-1: nothing), without branches; with keep_cv (a step below
 // FusionSelector::constant_velocity_steps) a pixel with a constant-velocity point keeps it.
-inline float ChosenRange(const WindowCandidates& c, const StepCandidates& s, size_t i,
+// newest_points: the step's newest-scan candidates (StepCandidates::Newest), looked up once a
+// step.
+inline float ChosenRange(const std::vector<float>& newest_points, const StepCandidates& s, size_t i,
                          uint8_t choice, bool keep_cv) {
   const float cv = s.constant_velocity[i];
   const float rt = s.ray_tracing[i];
-  const float newest = s.Newest(*c.newest)[i];
+  const float newest = newest_points[i];
   const float moved = choice == kChooseConstantVelocity ? cv : rt;
   const float any = choice == kChooseNewest ? newest : moved;
   const float chosen = choice >= kChooseNothing ? -1.0f : any;
@@ -186,7 +188,8 @@ std::vector<float> ApplyFusionChoices(const WindowCandidates& c, int step,
   const StepCandidates& s = c.steps[step];
   const bool keep = step < constant_velocity_steps;
   std::vector<float> out(choices.size(), -1.0f);
-  for (size_t i = 0; i < choices.size(); ++i) out[i] = ChosenRange(c, s, i, choices[i], keep);
+  const std::vector<float>& newest = s.Newest(*c.newest);
+  for (size_t i = 0; i < choices.size(); ++i) out[i] = ChosenRange(newest, s, i, choices[i], keep);
   return out;
 }
 
@@ -271,12 +274,13 @@ PredictorOutput FusedPredictor::Choose(const WindowCandidates& rendered) const {
       uint8_t choices[kPair][kBlock];
       selector.Choose(choices);
       const StepCandidates& s = candidates.steps[k];
+      const std::vector<float>& newest = s.Newest(*candidates.newest);
       const bool keep = k < selector_.constant_velocity_steps;
       for (int b = 0; b < used; ++b) {
         const int n = b < slot ? kBlock : lanes;
         for (int l = 0; l < n; ++l) {
           const int64_t i = pending[b][l];
-          const float r = ChosenRange(candidates, s, i, choices[b][l], keep);
+          const float r = ChosenRange(newest, s, i, choices[b][l], keep);
           out.ranges[k][i] = r;
           out.mask_prob[k][i] = r > 0 ? 1.0f : 0.0f;
         }
