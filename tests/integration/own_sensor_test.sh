@@ -27,7 +27,7 @@ for sensor in vlp16 os1-128; do
   mkdir -p "$work/repo/$sensor/1"
   "$build/tools/lidarcast-train-fusion" --sensor "$work/$sensor.json" \
     --drives "a=$work/$sensor/sequences/00,b=$work/$sensor/sequences/01,c=$work/$sensor/sequences/02" \
-    --constant_velocity_steps 5 --constant_velocity_below 0.3 --newest_within 2.5 \
+    --constant_velocity_steps 5 --constant_velocity_below 0.3 --newest_within 2.5 --empty_cost 2 \
     --iterations 40 --pixels_per_step 1000 --out "$work/repo/$sensor/1/model.lcm" \
     --out_dir "$work/train-$sensor" >"$work/train-$sensor.log" 2>&1 || fail "training $sensor"
   grep -qF "| **mean over drives** |" "$work/train-$sensor/lodo.md" || fail "no $sensor LODO table"
